@@ -32,3 +32,18 @@ endif()
 if(NOT RTLM_HAVE_SYSTEMC)
   message(STATUS "SystemC (Debian 'libsystemc-dev') not found: the kernel benchmark runs without its SystemC side")
 endif()
+
+# Rendering libraries (the platforms' scenes, firmware and golden references).
+rtlm_require(glm libglm-dev)
+rtlm_require(embree libembree-dev 3)
+rtlm_require(OpenImageIO libopenimageio-dev CONFIG)
+# Debian 12's exported OpenImageIO target names /usr/include/opencv4, which exists only with
+# libopencv-core-dev; OpenImageIO's headers do not need it, so drop it rather than install OpenCV.
+if(TARGET OpenImageIO::OpenImageIO)
+  get_target_property(_oiio_inc OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTORIES)
+  if(_oiio_inc)
+    list(FILTER _oiio_inc EXCLUDE REGEX "opencv4")
+    set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_oiio_inc}")
+  endif()
+endif()
+rtlm_require(TinyGLTF libtinygltf-dev)

@@ -1,12 +1,19 @@
-# Hardware models and the platforms that assemble them. common/ holds shared pieces.
+# Hardware models (rtlm_models: common/, cell/, g5/, mpbr/) and the platforms that assemble them
+# with firmware and scenes (rtlm_platforms, the rtlm executable).
 file(GLOB RTLM_MODEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/cell/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/mpbr/*.cpp
-     ${CMAKE_CURRENT_SOURCE_DIR}/platforms/*.cpp)
-list(FILTER RTLM_MODEL_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+     ${CMAKE_CURRENT_SOURCE_DIR}/cell/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/g5/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/mpbr/*.cpp)
 add_library(rtlm_models STATIC ${RTLM_MODEL_SOURCES})
 target_include_directories(rtlm_models PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rtlm_models PUBLIC rtlm_tlm PRIVATE rtlm_warnings)
 
+file(GLOB RTLM_PLATFORM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/platforms/*.cpp)
+list(FILTER RTLM_PLATFORM_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+add_library(rtlm_platforms STATIC ${RTLM_PLATFORM_SOURCES})
+target_include_directories(rtlm_platforms PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(rtlm_platforms PUBLIC rtlm_models rtlm_firmware rtlm_scenes rtlm_golden
+                      PRIVATE rtlm_warnings)
+
 add_executable(rtlm ${CMAKE_CURRENT_SOURCE_DIR}/platforms/main.cpp)
-target_link_libraries(rtlm PRIVATE rtlm_models CLI11::CLI11 rtlm_warnings)
+target_link_libraries(rtlm PRIVATE rtlm_platforms CLI11::CLI11 rtlm_warnings)
 set_target_properties(rtlm PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,1 +1,7 @@
-# Scene loaders and built-in scenes: added by the platform issues.
+# Scene loaders, procedural generators and built-in scene data (terrain for the TRE, meshes and
+# background maps for Mobile-PBR). Library rtlm_scenes; no simulation code.
+file(GLOB_RECURSE RTLM_SCENE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(rtlm_scenes STATIC ${RTLM_SCENE_SOURCES})
+target_include_directories(rtlm_scenes PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(rtlm_scenes PUBLIC rtlm_tlm glm::glm OpenImageIO::OpenImageIO
+                      PRIVATE rtlm_warnings)

@@ -12,6 +12,7 @@ function(rtlm_test name)
 endfunction()
 
 add_subdirectory(unit)
+add_subdirectory(golden)
 add_subdirectory(timing)
 add_subdirectory(slow)
 if(RTLM_BUILD_BENCH)
