@@ -4,7 +4,8 @@
 
 namespace rtlm::cell {
 
-CellSystem::CellSystem(ModelContext& ctx, Fidelity fidelity) : ctx_(ctx), fidelity_(fidelity) {
+CellSystem::CellSystem(ModelContext& ctx, Fidelity fidelity, std::uint64_t memory_default)
+    : ctx_(ctx), fidelity_(fidelity) {
   auto& reg = ctx.params;
   const auto hz = static_cast<std::uint64_t>(
       reg.get_int("cell.clock", 3'200'000'000, 1'000'000'000, 6'000'000'000, "Hz",
@@ -15,7 +16,7 @@ CellSystem::CellSystem(ModelContext& ctx, Fidelity fidelity) : ctx_(ctx), fideli
   spes_per_chip_ = static_cast<int>(
       reg.get_int("cell.spes", 8, 1, 8, "SPEs per chip", "SPEs in use on each chip (CBE: 8 per chip)"));
   memory_bytes_ = static_cast<std::uint64_t>(
-      reg.get_int("cell.memory", 64 << 20, 1 << 20, std::int64_t{1} << 32, "bytes",
+      reg.get_int("cell.memory", static_cast<std::int64_t>(memory_default), 1 << 20, std::int64_t{1} << 32, "bytes",
                   "XDR memory modelled per chip (host RAM is allocated for it; the blade had 512 MB per chip)"));
   clock_ = std::make_unique<tlm::Clock>(hz, "cell.clock");
   costs_ = SpuCostTable::declare(reg, "cell.spu.cost");
@@ -29,12 +30,12 @@ CellSystem::CellSystem(ModelContext& ctx, Fidelity fidelity) : ctx_(ctx), fideli
   ic.fidelity = fidelity;
   ic_ = std::make_unique<CellInterconnect>(ctx, "cell", ic);
 
-  mem_.resize(static_cast<std::size_t>(chips_));
-  for (int c = 0; c < chips_; ++c) {
-    mem_[static_cast<std::size_t>(c)].assign(memory_bytes_, 0);
-    map_.add({fmt::format("chip{}.xdr", c), memory_ea(c), memory_bytes_, mem_[static_cast<std::size_t>(c)].data(),
+  // One host block for all chips, so data laid across the chips' memories (EA-contiguous) is
+  // host-contiguous too.
+  mem_.assign(static_cast<std::size_t>(chips_) * memory_bytes_, 0);
+  for (int c = 0; c < chips_; ++c)
+    map_.add({fmt::format("chip{}.xdr", c), memory_ea(c), memory_bytes_, mem_.data() + memory_ea(c),
               Endpoint{c, Ramp::MIC}, false});
-  }
   for (int c = 0; c < chips_; ++c) {
     for (int s = 0; s < spes_per_chip_; ++s) {
       const std::string name = fmt::format("cell.chip{}.spe{}", c, s);
@@ -63,6 +64,11 @@ Spe& CellSystem::spe(int chip, int index) {
 
 Ppe& CellSystem::ppe(int chip) { return *ppes_.at(static_cast<std::size_t>(chip)); }
 
-std::span<std::uint8_t> CellSystem::memory(int chip) { return mem_.at(static_cast<std::size_t>(chip)); }
+std::span<std::uint8_t> CellSystem::memory(int chip) {
+  if (chip < 0 || chip >= chips_) throw std::out_of_range(fmt::format("no chip {} ({} chips)", chip, chips_));
+  return {mem_.data() + memory_ea(chip), memory_bytes_};
+}
+
+std::span<std::uint8_t> CellSystem::all_memory() { return {mem_.data(), mem_.size()}; }
 
 }  // namespace rtlm::cell

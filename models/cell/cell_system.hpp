@@ -26,8 +26,9 @@ class CellSystem {
   static constexpr std::uint64_t kLsBase = 0x4000'0000'0000ULL;
   static constexpr std::uint64_t kLsStride = 1ULL << 20;
 
-  // Declares every `cell.*` parameter and builds the system at `fidelity`.
-  CellSystem(ModelContext& ctx, Fidelity fidelity);
+  // Declares every `cell.*` parameter and builds the system at `fidelity`. `memory_default`
+  // is cell.memory's default (a platform that knows what it stores sizes it).
+  CellSystem(ModelContext& ctx, Fidelity fidelity, std::uint64_t memory_default = 64ULL << 20);
   ~CellSystem();
 
   int chips() const { return chips_; }
@@ -41,6 +42,8 @@ class CellSystem {
   const AddressMap& address_map() const { return map_; }
   // Chip c's main memory: host bytes and its effective address.
   std::span<std::uint8_t> memory(int chip);
+  // Every chip's memory as one block: EA e is all_memory()[e].
+  std::span<std::uint8_t> all_memory();
   std::uint64_t memory_ea(int chip) const { return static_cast<std::uint64_t>(chip) * memory_bytes_; }
   std::uint64_t memory_bytes() const { return memory_bytes_; }
   std::uint64_t ls_ea(int chip, int spe) const {
@@ -54,7 +57,7 @@ class CellSystem {
   int spes_per_chip_ = 8;
   std::uint64_t memory_bytes_ = 0;
   std::unique_ptr<tlm::Clock> clock_;
-  std::vector<std::vector<std::uint8_t>> mem_;
+  std::vector<std::uint8_t> mem_;
   AddressMap map_;
   SpuCostTable costs_;
   std::unique_ptr<CellInterconnect> ic_;
