@@ -1,0 +1,291 @@
+#include "scenes/camera_path.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "tlm/config.hpp"
+
+namespace rtlm::scenes {
+
+namespace {
+
+constexpr int kChannels = 6;  // x, y, z, yaw, pitch, roll
+
+std::array<double, kChannels> channels(const CameraPose& p) {
+  return {p.eye.x, p.eye.y, p.eye.z, p.yaw, p.pitch, p.roll};
+}
+
+double sign(double v) { return static_cast<double>((v > 0.0) - (v < 0.0)); }
+
+// splitmix64 (Steele, Lea, Flood 2014): a small, seedable, portable generator.
+struct Rng {
+  std::uint64_t state;
+  std::uint64_t next() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  double symmetric() { return 2.0 * uniform() - 1.0; }                          // [-1, 1)
+};
+
+void check(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("random camera path: " + what);
+}
+
+}  // namespace
+
+CameraPath CameraPath::from_keyframes(std::vector<Keyframe> keys, Interpolation interp) {
+  if (keys.size() < 2)
+    throw std::invalid_argument(
+        fmt::format("camera path: needs at least 2 keyframes, got {}", keys.size()));
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    const auto c = channels(keys[i].pose);
+    static constexpr const char* kNames[kChannels] = {"x", "y", "z", "yaw", "pitch", "roll"};
+    if (!std::isfinite(keys[i].time))
+      throw std::invalid_argument(fmt::format("camera path: keyframe {}: time is not finite", i));
+    for (int k = 0; k < kChannels; ++k)
+      if (!std::isfinite(c[static_cast<std::size_t>(k)]))
+        throw std::invalid_argument(
+            fmt::format("camera path: keyframe {}: {} is not finite", i, kNames[k]));
+    if (i > 0 && !(keys[i].time > keys[i - 1].time))
+      throw std::invalid_argument(fmt::format(
+          "camera path: keyframe {}: time {} s is not after keyframe {}'s {} s (times must "
+          "increase strictly)",
+          i, keys[i].time, i - 1, keys[i - 1].time));
+  }
+  // Shortest turn: each yaw within pi of the previous one.
+  for (std::size_t i = 1; i < keys.size(); ++i) {
+    const double prev = keys[i - 1].pose.yaw;
+    keys[i].pose.yaw = prev + std::remainder(keys[i].pose.yaw - prev, 2.0 * std::numbers::pi);
+  }
+
+  CameraPath path;
+  path.interp_ = interp;
+  const std::size_t n = keys.size();
+  path.tangents_.assign(n * kChannels, 0.0);
+  for (int k = 0; k < kChannels; ++k) {
+    const auto ck = static_cast<std::size_t>(k);
+    auto val = [&](std::size_t i) { return channels(keys[i].pose)[ck]; };
+    auto slope = [&](std::size_t i) {  // of segment i .. i+1
+      return (val(i + 1) - val(i)) / (keys[i + 1].time - keys[i].time);
+    };
+    double* m = path.tangents_.data();
+    m[0 * kChannels + ck] = slope(0);
+    m[(n - 1) * kChannels + ck] = slope(n - 2);
+    for (std::size_t i = 1; i + 1 < n; ++i) {
+      double t;
+      if (interp == Interpolation::catmull_rom) {
+        t = (val(i + 1) - val(i - 1)) / (keys[i + 1].time - keys[i - 1].time);
+      } else {
+        // Steffen (1990), eq. 11: the parabola's slope, limited by twice the smaller secant.
+        const double h0 = keys[i].time - keys[i - 1].time, h1 = keys[i + 1].time - keys[i].time;
+        const double s0 = slope(i - 1), s1 = slope(i);
+        const double par = (s0 * h1 + s1 * h0) / (h0 + h1);
+        t = (sign(s0) + sign(s1)) *
+            std::min({std::fabs(s0), std::fabs(s1), 0.5 * std::fabs(par)});
+      }
+      m[i * kChannels + ck] = t;
+    }
+  }
+  path.keys_ = std::move(keys);
+  return path;
+}
+
+CameraPose CameraPath::at(double time) const {
+  if (!std::isfinite(time))
+    throw std::invalid_argument(fmt::format("camera path: time {} is not finite", time));
+  if (time <= keys_.front().time) return keys_.front().pose;
+  if (time >= keys_.back().time) return keys_.back().pose;
+  const auto it = std::upper_bound(keys_.begin(), keys_.end(), time,
+                                   [](double t, const Keyframe& k) { return t < k.time; });
+  const auto i = static_cast<std::size_t>(it - keys_.begin()) - 1;
+  const double t0 = keys_[i].time, dt = keys_[i + 1].time - t0;
+  const double s = (time - t0) / dt, s2 = s * s, s3 = s2 * s;
+  const double h00 = 2 * s3 - 3 * s2 + 1, h10 = s3 - 2 * s2 + s, h01 = -2 * s3 + 3 * s2,
+               h11 = s3 - s2;
+  const auto a = channels(keys_[i].pose), b = channels(keys_[i + 1].pose);
+  std::array<double, kChannels> v{};
+  for (std::size_t k = 0; k < kChannels; ++k)
+    v[k] = h00 * a[k] + h10 * dt * tangents_[i * kChannels + k] + h01 * b[k] +
+           h11 * dt * tangents_[(i + 1) * kChannels + k];
+  CameraPose p;
+  p.eye = {v[0], v[1], v[2]};
+  p.yaw = v[3];
+  p.pitch = v[4];
+  p.roll = v[5];
+  return p;
+}
+
+CameraPath CameraPath::random_smooth(std::uint64_t seed, const Terrain& terrain,
+                                     const RandomPathParams& rp) {
+  const int W = terrain.info.width, H = terrain.info.height;
+  check(W >= 4 && H >= 4 &&
+            terrain.texels.size() == static_cast<std::size_t>(W) * static_cast<std::size_t>(H),
+        fmt::format("terrain is {}x{} with {} texels (need at least 4x4, width*height texels)",
+                    W, H, terrain.texels.size()));
+  auto positive = [](const char* name, double v) {
+    check(std::isfinite(v) && v > 0.0, fmt::format("{} = {} must be finite and > 0", name, v));
+  };
+  positive("duration_s", rp.duration_s);
+  positive("speed", rp.speed);
+  positive("clearance", rp.clearance);
+  positive("key_interval_s", rp.key_interval_s);
+  positive("max_turn_rate", rp.max_turn_rate);
+  check(std::isfinite(rp.margin) && rp.margin >= 0.0,
+        fmt::format("margin = {} must be finite and >= 0", rp.margin));
+  check(std::isfinite(rp.max_climb) && rp.max_climb >= 0.0 && rp.max_climb <= 1.0,
+        fmt::format("max_climb = {} is outside [0, 1]", rp.max_climb));
+  check(std::isfinite(rp.max_pitch) && rp.max_pitch >= 0.0 && rp.max_pitch <= 0.5,
+        fmt::format("max_pitch = {} rad is outside [0, 0.5]", rp.max_pitch));
+  check(std::isfinite(rp.pitch) && rp.pitch >= 0.0 && rp.pitch <= rp.max_pitch,
+        fmt::format("pitch = {} rad is outside [0, max_pitch = {}]", rp.pitch, rp.max_pitch));
+  check(rp.key_interval_s <= rp.duration_s,
+        fmt::format("key_interval_s = {} exceeds duration_s = {}", rp.key_interval_s, rp.duration_s));
+  check(rp.max_turn_rate * rp.key_interval_s <= 0.5,
+        fmt::format("max_turn_rate * key_interval_s = {} rad exceeds 0.5 rad per key (not smooth)",
+                    rp.max_turn_rate * rp.key_interval_s));
+
+  // The box the path stays in, and room to turn around in it: a circle of the turn radius
+  // R = speed / max_turn_rate needs 2R; steering starts 2R ahead of an edge, so ask for 4R.
+  const double x0 = rp.margin, x1 = W - 1 - rp.margin, y0 = rp.margin, y1 = H - 1 - rp.margin;
+  const double radius = rp.speed / rp.max_turn_rate;
+  check(x1 - x0 >= 4.0 * radius && y1 - y0 >= 4.0 * radius,
+        fmt::format("the {}x{} map less a margin of {} leaves {}x{} map units, less than 4 turn "
+                    "radii (speed / max_turn_rate = {}) each way; use a bigger map, a slower "
+                    "speed or a faster turn rate",
+                    W, H, rp.margin, x1 - x0, y1 - y0, radius));
+
+  Rng rng{seed};
+  const int n = static_cast<int>(std::ceil(rp.duration_s / rp.key_interval_s - 1e-9)) + 1;
+  const double dt = rp.duration_s / (n - 1);
+  const double lookahead = 2.0 * radius;
+  const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
+  auto inside = [&](double x, double y, double pad) {
+    return x >= x0 + pad && x <= x1 - pad && y >= y0 + pad && y <= y1 - pad;
+  };
+
+  std::vector<Keyframe> keys(static_cast<std::size_t>(n));
+  double x = x0 + radius + rng.uniform() * (x1 - x0 - 2.0 * radius);
+  double y = y0 + radius + rng.uniform() * (y1 - y0 - 2.0 * radius);
+  double heading = rng.uniform() * 2.0 * std::numbers::pi;
+  double rate = 0.0;
+  for (int i = 0; i < n; ++i) {
+    keys[static_cast<std::size_t>(i)].time = i * dt;
+    keys[static_cast<std::size_t>(i)].pose.eye = {x, y, 0.0};
+    keys[static_cast<std::size_t>(i)].pose.yaw = heading;
+    if (i == n - 1) break;
+    // The turn rate wanders (a first-order random process: its change per key is bounded), or
+    // steers towards the centre when the point `lookahead` ahead would leave the box.
+    double want = rate + 0.5 * (rng.symmetric() * rp.max_turn_rate - rate);
+    const double ax = x + lookahead * std::cos(heading), ay = y + lookahead * std::sin(heading);
+    if (!inside(ax, ay, 0.0)) {
+      const double to_centre = std::atan2(cy - y, cx - x);
+      want = sign(std::remainder(to_centre - heading, 2.0 * std::numbers::pi)) * rp.max_turn_rate;
+    }
+    rate = std::clamp(want, -rp.max_turn_rate, rp.max_turn_rate);
+    // Fly the arc in small steps.
+    constexpr int kSub = 8;
+    for (int s = 0; s < kSub; ++s) {
+      heading += rate * dt / (2 * kSub);
+      x += rp.speed * dt / kSub * std::cos(heading);
+      y += rp.speed * dt / kSub * std::sin(heading);
+      heading += rate * dt / (2 * kSub);
+    }
+    // Never leave the box, even if steering could not turn in time (it can, given 4R).
+    x = std::clamp(x, x0, x1);
+    y = std::clamp(y, y0, y1);
+  }
+
+  // Heights: every vertex within `clearance` of the box between neighbouring keys (which holds
+  // the monotone spline between them) stays `clearance` below the key.
+  const double per_unit = terrain.info.units_per_height();
+  auto highest = [&](const glm::dvec3& a, const glm::dvec3& b) {
+    const int ix0 = std::max(0, static_cast<int>(std::floor(std::min(a.x, b.x) - rp.clearance)));
+    const int ix1 = std::min(W - 1, static_cast<int>(std::ceil(std::max(a.x, b.x) + rp.clearance)));
+    const int iy0 = std::max(0, static_cast<int>(std::floor(std::min(a.y, b.y) - rp.clearance)));
+    const int iy1 = std::min(H - 1, static_cast<int>(std::ceil(std::max(a.y, b.y) + rp.clearance)));
+    std::uint16_t top = 0;
+    for (int yy = iy0; yy <= iy1; ++yy)
+      for (int xx = ix0; xx <= ix1; ++xx) top = std::max(top, texel_height(terrain.at(xx, yy)));
+    return top * per_unit;
+  };
+  std::vector<double> z(static_cast<std::size_t>(n), 0.0);
+  for (std::size_t i = 0; i + 1 < keys.size(); ++i) {
+    const double h = highest(keys[i].pose.eye, keys[i + 1].pose.eye) + rp.clearance;
+    z[i] = std::max(z[i], h);
+    z[i + 1] = std::max(z[i + 1], h);
+  }
+  // Limit climbs and descents by raising keys only (forward, then backward).
+  const double dz = rp.max_climb * rp.speed * dt;
+  for (std::size_t i = 1; i < z.size(); ++i) z[i] = std::max(z[i], z[i - 1] - dz);
+  for (std::size_t i = z.size() - 1; i-- > 0;) z[i] = std::max(z[i], z[i + 1] - dz);
+
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    keys[i].pose.eye.z = z[i];
+    // Look a little up when climbing, down when descending, within [-max_pitch, 0].
+    const std::size_t a = i == 0 ? 0 : i - 1, b = std::min(keys.size() - 1, i + 1);
+    const double climb = (z[b] - z[a]) / (rp.speed * (keys[b].time - keys[a].time));
+    keys[i].pose.pitch = std::clamp(-rp.pitch + 0.5 * std::atan(climb), -rp.max_pitch, 0.0);
+    keys[i].pose.roll = 0.0;
+  }
+  return from_keyframes(std::move(keys), Interpolation::monotone);
+}
+
+std::vector<Keyframe> parse_keyframes(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array())
+    throw tlm::ConfigError(fmt::format("{}: keyframes must be an array of objects, got {}", where,
+                                       j.type_name()));
+  if (j.size() < 2)
+    throw tlm::ConfigError(fmt::format("{}: needs at least 2 keyframes, got {}", where, j.size()));
+  static const char* const kKeys[] = {"t", "x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg"};
+  std::vector<Keyframe> out;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const auto& k = j[i];
+    if (!k.is_object())
+      throw tlm::ConfigError(fmt::format("{}[{}]: a keyframe must be an object with keys t, x, "
+                                         "y, z, yaw_deg, pitch_deg, roll_deg; got {}",
+                                         where, i, k.type_name()));
+    for (const auto& [key, value] : k.items())
+      if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* n) { return key == n; }) ==
+          std::end(kKeys))
+        throw tlm::ConfigError(fmt::format("{}[{}]: unknown key '{}'; valid keys: t, x, y, z, "
+                                           "yaw_deg, pitch_deg, roll_deg",
+                                           where, i, key));
+    auto num = [&](const char* key, bool required) {
+      if (!k.contains(key)) {
+        if (required) throw tlm::ConfigError(fmt::format("{}[{}]: missing key '{}'", where, i, key));
+        return 0.0;
+      }
+      const auto& v = k[key];
+      if (!v.is_number())
+        throw tlm::ConfigError(fmt::format("{}[{}].{}: must be a number, got {}", where, i, key, v.dump()));
+      const double d = v.get<double>();
+      if (!std::isfinite(d))
+        throw tlm::ConfigError(fmt::format("{}[{}].{}: must be finite, got {}", where, i, key, d));
+      return d;
+    };
+    constexpr double kDeg = std::numbers::pi / 180.0;
+    Keyframe kf;
+    kf.time = num("t", true);
+    kf.pose.eye = {num("x", true), num("y", true), num("z", true)};
+    kf.pose.yaw = num("yaw_deg", true) * kDeg;
+    kf.pose.pitch = num("pitch_deg", false) * kDeg;
+    kf.pose.roll = num("roll_deg", false) * kDeg;
+    if (!out.empty() && !(kf.time > out.back().time))
+      throw tlm::ConfigError(fmt::format("{}[{}].t: {} s is not after keyframe {}'s {} s (times "
+                                         "must increase strictly)",
+                                         where, i, kf.time, i - 1, out.back().time));
+    out.push_back(kf);
+  }
+  return out;
+}
+
+}  // namespace rtlm::scenes
