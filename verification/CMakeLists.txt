@@ -1,15 +1,28 @@
 include(GoogleTest)
 
-# rtlm_test(<name> LABEL <unit|golden|timing|slow> SOURCES ... [LIBS ...])
+# rtlm_test(<name> LABEL <unit|golden|timing|slow> SOURCES ... [LIBS ...] [PROPERTIES ...])
+# PROPERTIES are extra CTest properties for every test in the file (e.g. FIXTURES_REQUIRED).
 function(rtlm_test name)
-  cmake_parse_arguments(T "" "LABEL" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "LABEL" "SOURCES;LIBS;PROPERTIES" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main
                         rtlm_warnings)
   target_compile_definitions(${name} PRIVATE
     RTLM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RTLM_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABEL} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABEL} ${T_PROPERTIES} DISCOVERY_TIMEOUT 60)
 endfunction()
+
+# Test data made by scripts (CTest fixtures; tests name them in FIXTURES_REQUIRED).
+set(RTLM_PYTHON "${PROJECT_SOURCE_DIR}/.venv/bin/python" CACHE FILEPATH
+    "Python with numpy and matplotlib for test data (scripts/setup creates .venv)")
+if(NOT EXISTS "${RTLM_PYTHON}")
+  message(STATUS "${RTLM_PYTHON} not found: run scripts/setup, or the tests needing the "
+                 "jacksboro_dem fixture fail")
+endif()
+# jacksboro_dem: matplotlib's sample DEM as a 16-bit PNG + JSON sidecar in ${PROJECT_BINARY_DIR}/data.
+add_test(NAME data_jacksboro_dem
+         COMMAND ${RTLM_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/jacksboro_dem.py ${PROJECT_BINARY_DIR}/data)
+set_tests_properties(data_jacksboro_dem PROPERTIES FIXTURES_SETUP jacksboro_dem LABELS unit)
 
 add_subdirectory(unit)
 add_subdirectory(golden)
