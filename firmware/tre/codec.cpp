@@ -469,6 +469,28 @@ void decode_block(Reader& r, const float* step, float* coef, const std::string& 
   }
 }
 
+// 4:2:0 chroma back to 16x16: bilinear between the sample centres (chroma sample i sits at
+// pixel 2i + 0.5), clamped at the tile's edge so each tile decodes on its own.
+void upsample_chroma(const float* cb, const float* cr, float up[2][kTile][kTile]) {
+  int i0[kTile], i1[kTile];
+  float f[kTile];
+  for (int p = 0; p < kTile; ++p) {
+    const float pos = std::clamp((static_cast<float>(p) - 0.5f) * 0.5f, 0.0f, 7.0f);
+    i0[p] = static_cast<int>(pos);
+    i1[p] = std::min(i0[p] + 1, 7);
+    f[p] = pos - static_cast<float>(i0[p]);
+  }
+  const float* src[2] = {cb, cr};
+  for (int c = 0; c < 2; ++c)
+    for (int y = 0; y < kTile; ++y)
+      for (int x = 0; x < kTile; ++x) {
+        const float* s = src[c];
+        const float a = s[i0[y] * 8 + i0[x]] + f[x] * (s[i0[y] * 8 + i1[x]] - s[i0[y] * 8 + i0[x]]);
+        const float b = s[i1[y] * 8 + i0[x]] + f[x] * (s[i1[y] * 8 + i1[x]] - s[i1[y] * 8 + i0[x]]);
+        up[c][y][x] = a + f[y] * (b - a);
+      }
+}
+
 }  // namespace
 
 DecodedFrame decode_frame(std::span<const std::uint8_t> s) {
@@ -505,13 +527,15 @@ DecodedFrame decode_frame(std::span<const std::uint8_t> s) {
       throw std::runtime_error(fmt::format("TRE stream: byte offset {}: tile ({}, {}) has {} unused payload bytes", r.pos(),
                                            tx, ty, r.left()));
     const int w = std::min(kTile, h.width - tx * kTile), hh = std::min(kTile, h.height - ty * kTile);
+    float up[2][kTile][kTile];
+    if (h.chroma == Chroma::Sub420) upsample_chroma(coef[4], coef[5], up);
     for (int y = 0; y < hh; ++y)
       for (int x = 0; x < w; ++x) {
         const float yy = coef[(y / 8) * 2 + x / 8][(y % 8) * 8 + x % 8] + kLevelShift;
         float cbv, crv;
         if (h.chroma == Chroma::Sub420) {
-          cbv = coef[4][(y / 2) * 8 + x / 2];
-          crv = coef[5][(y / 2) * 8 + x / 2];
+          cbv = up[0][y][x];
+          crv = up[1][y][x];
         } else {
           cbv = coef[4 + (y / 8) * 2 + x / 8][(y % 8) * 8 + x % 8];
           crv = coef[8 + (y / 8) * 2 + x / 8][(y % 8) * 8 + x % 8];

@@ -8,7 +8,7 @@
 // Choices (the paper names the stages, not the details):
 //   colour      JFIF YCbCr (ITU-T T.871), 8-bit scale (x 255), Y level-shifted by -128
 //   chroma      4:2:0 (2x2 average, 6 blocks of 8x8 per tile: 4 Y, Cb, Cr) by default, or 4:4:4
-//               (12 blocks); the decoder replicates each chroma sample over its 2x2 pixels
+//               (12 blocks); the decoder interpolates 4:2:0 chroma bilinearly within the tile
 //   DCT         separable orthonormal 8x8 DCT-II in float (the JPEG FDCT's scaling)
 //   quantiser   the JPEG Annex K tables scaled by quality 1..100 as libjpeg does (quality 100:
 //               every step 1)
