@@ -225,7 +225,7 @@ tlm::Co<void> CompressKernel::frame(std::uint32_t job_ea) {
   for (int t = 0; t < tiles; ++t) {
     const int b = t & 1;
     if (t + 1 < tiles) {
-      // List 1-b still describes tile t-1, whose clear may be in flight.
+      // List 1-b described tile t-1; its clear was issued before tile t-1 was encoded.
       co_await spe_.mfc().wait_tags(1u << (kTagClear0 + static_cast<std::uint32_t>(1 - b)), true);
       co_await fetch(job, t + 1, 1 - b);
     }
@@ -233,6 +233,10 @@ tlm::Co<void> CompressKernel::frame(std::uint32_t job_ea) {
     const int tx = t / tiles_y_, ty = t % tiles_y_;
     const int w = std::min(kTile, static_cast<int>(job.width) - tx * kTile);
     const int h = std::min(kTile, static_cast<int>(job.height) - ty * kTile);
+    // The clear: the zero tile through the same list, issued before the encode so that it
+    // completes while the tile is encoded (list b is rewritten for tile t+2 only after that).
+    co_await spe_.mfc().putl(ls_.zero, job.accum_ea, ls_.list[b], static_cast<std::uint32_t>(w) * 8u,
+                             kTagClear0 + static_cast<std::uint32_t>(b));
     const AccumPixel* px = spe_.ls_ptr<AccumPixel>(ls_.tile[b], static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
     std::uint8_t* rec = spe_.ls_ptr<std::uint8_t>(ls_.record, rec_bytes);
     TileOps ops;
@@ -240,9 +244,6 @@ tlm::Co<void> CompressKernel::frame(std::uint32_t job_ea) {
                                       std::span<std::uint8_t>(rec, rec_bytes), &ops);
     co_await charge(ops.total());
     frames_.back().ops += ops;
-    // The clear: the zero tile through the same list.
-    co_await spe_.mfc().putl(ls_.zero, job.accum_ea, ls_.list[b], static_cast<std::uint32_t>(w) * 8u,
-                             kTagClear0 + static_cast<std::uint32_t>(b));
     ++frames_.back().tiles;
     frames_.back().bytes_in += static_cast<std::uint64_t>(w) * static_cast<std::uint64_t>(h) * sizeof(AccumPixel);
     co_await append(job, rec, static_cast<std::uint32_t>(n));
