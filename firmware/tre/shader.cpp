@@ -320,7 +320,9 @@ Rgb shade_window(const ShadeParams& p, const ShadeWindow& w, const ShadeInput& i
 
   // 4. Diffuse + ambient; clouds between the hit and the sun take away cloud_shadow of the sun.
   const glm::vec3 L = p.sun_dir();
-  float sun = std::max(0.0f, glm::dot(n, L)) * p.sun_intensity;
+  // A sun below the horizon lights nothing directly (a steep slope could face it, but the
+  // horizon is in the way); this is a per-frame constant.
+  float sun = L.z > 0.0f ? std::max(0.0f, glm::dot(n, L)) * p.sun_intensity : 0.0f;
   if (p.cloud_shadow > 0.0f && p.cloud_coverage > 0.0f && p.cloud_octaves > 0) {
     float s;
     sun *= 1.0f - p.cloud_shadow * cloud_crossing(p, in.hit, L, 1e30f, &s);
