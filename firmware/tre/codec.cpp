@@ -209,18 +209,18 @@ void idct8x8(float* f) {
     }
 }
 
-void write_header(const FrameHeader& h, std::span<std::uint8_t> out) {
+void write_header(const StreamHeader& h, std::span<std::uint8_t> out) {
   check_size(h.width, h.height, "TRE stream header");
   check_quality(h.quality);
   const std::uint32_t tiles = static_cast<std::uint32_t>(tiles_along(h.width)) * static_cast<std::uint32_t>(tiles_along(h.height));
   if (h.tiles != tiles)
     throw std::invalid_argument(fmt::format("TRE stream header: tile count {} does not match {}x{} ({} tiles)", h.tiles,
                                             h.width, h.height, tiles));
-  if (out.size() < FrameHeader::kBytes)
-    throw std::length_error(fmt::format("TRE stream header: {} bytes of room, needs {}", out.size(), FrameHeader::kBytes));
+  if (out.size() < StreamHeader::kBytes)
+    throw std::length_error(fmt::format("TRE stream header: {} bytes of room, needs {}", out.size(), StreamHeader::kBytes));
   std::uint8_t* p = out.data();
-  put32(p, FrameHeader::kMagic);
-  p[4] = FrameHeader::kVersion;
+  put32(p, StreamHeader::kMagic);
+  p[4] = StreamHeader::kVersion;
   p[5] = static_cast<std::uint8_t>(h.chroma);
   p[6] = static_cast<std::uint8_t>(h.quality);
   p[7] = 0;
@@ -230,21 +230,21 @@ void write_header(const FrameHeader& h, std::span<std::uint8_t> out) {
   put32(p + 16, h.tiles);
 }
 
-FrameHeader parse_header(std::span<const std::uint8_t> s) {
-  if (s.size() < FrameHeader::kBytes)
+StreamHeader parse_header(std::span<const std::uint8_t> s) {
+  if (s.size() < StreamHeader::kBytes)
     throw std::runtime_error(fmt::format("TRE stream: truncated at byte offset {}: the frame header needs {} bytes",
-                                         s.size(), FrameHeader::kBytes));
+                                         s.size(), StreamHeader::kBytes));
   const std::uint8_t* p = s.data();
-  if (get32(p) != FrameHeader::kMagic)
+  if (get32(p) != StreamHeader::kMagic)
     throw std::runtime_error(
-        fmt::format("TRE stream: byte offset 0: bad magic 0x{:08x} (expected 0x{:08x}, \"TREC\")", get32(p), FrameHeader::kMagic));
-  if (p[4] != FrameHeader::kVersion)
-    throw std::runtime_error(fmt::format("TRE stream: byte offset 4: version {} (expected {})", p[4], FrameHeader::kVersion));
+        fmt::format("TRE stream: byte offset 0: bad magic 0x{:08x} (expected 0x{:08x}, \"TREC\")", get32(p), StreamHeader::kMagic));
+  if (p[4] != StreamHeader::kVersion)
+    throw std::runtime_error(fmt::format("TRE stream: byte offset 4: version {} (expected {})", p[4], StreamHeader::kVersion));
   if (p[5] > 1)
     throw std::runtime_error(fmt::format("TRE stream: byte offset 5: chroma mode {} (valid 0 = 4:2:0, 1 = 4:4:4)", p[5]));
   if (p[6] < 1 || p[6] > 100)
     throw std::runtime_error(fmt::format("TRE stream: byte offset 6: quality {} (valid 1..100)", p[6]));
-  FrameHeader h;
+  StreamHeader h;
   h.chroma = static_cast<Chroma>(p[5]);
   h.quality = p[6];
   h.width = static_cast<int>(get16(p + 8));
@@ -387,14 +387,14 @@ std::vector<std::uint8_t> encode_frame(std::span<const AccumPixel> accum, int wi
     throw std::invalid_argument(
         fmt::format("encode_frame: accumulation buffer holds {} pixels, a {}x{} frame needs {}", accum.size(), width, height, px));
   const int tx_n = tiles_along(width), ty_n = tiles_along(height);
-  FrameHeader h;
+  StreamHeader h;
   h.width = width;
   h.height = height;
   h.quality = prm.quality;
   h.chroma = prm.chroma;
   h.frame = frame;
   h.tiles = static_cast<std::uint32_t>(tx_n) * static_cast<std::uint32_t>(ty_n);
-  std::vector<std::uint8_t> out(FrameHeader::kBytes);
+  std::vector<std::uint8_t> out(StreamHeader::kBytes);
   write_header(h, out);
   const QuantTables q = make_quant_tables(prm.quality);
   std::vector<std::uint8_t> rec(max_tile_record_bytes(prm.chroma));
@@ -496,12 +496,12 @@ void upsample_chroma(const float* cb, const float* cr, float up[2][kTile][kTile]
 DecodedFrame decode_frame(std::span<const std::uint8_t> s) {
   DecodedFrame d;
   d.header = parse_header(s);
-  const FrameHeader& h = d.header;
+  const StreamHeader& h = d.header;
   d.image = scenes::Image(h.width, h.height);
   const QuantTables q = make_quant_tables(h.quality);
   const int ty_n = tiles_along(h.height);
   const int nblocks = blocks_per_tile(h.chroma);
-  std::size_t off = FrameHeader::kBytes;
+  std::size_t off = StreamHeader::kBytes;
   for (std::uint32_t t = 0; t < h.tiles; ++t) {
     const int etx = static_cast<int>(t) / ty_n, ety = static_cast<int>(t) % ty_n;
     Reader hr(s, off, s.size());

@@ -54,7 +54,7 @@ void check_quality(int quality);
 constexpr int blocks_per_tile(Chroma c) { return c == Chroma::Sub420 ? 6 : 12; }
 
 // ---- Stream layout -------------------------------------------------------------------------
-struct FrameHeader {
+struct StreamHeader {
   static constexpr std::uint32_t kMagic = 0x43455254u;  // "TREC" in little-endian byte order
   static constexpr std::uint8_t kVersion = 1;
   static constexpr std::size_t kBytes = 20;
@@ -74,9 +74,9 @@ constexpr int tiles_along(int pixels) { return (pixels + kTile - 1) / kTile; }
 
 // Writes the 20-byte header into out[0..20); std::invalid_argument for a size outside 1..65535,
 // a bad quality or tile count, std::length_error when `out` is shorter than 20 bytes.
-void write_header(const FrameHeader& h, std::span<std::uint8_t> out);
+void write_header(const StreamHeader& h, std::span<std::uint8_t> out);
 // Parses and checks a header; std::runtime_error naming the byte offset and the field.
-FrameHeader parse_header(std::span<const std::uint8_t> stream);
+StreamHeader parse_header(std::span<const std::uint8_t> stream);
 
 // ---- Quantisation ----------------------------------------------------------------------------
 // Step sizes (natural order, index v * 8 + u) for luma and chroma at `quality`, and their
@@ -138,7 +138,7 @@ std::vector<std::uint8_t> encode_frame(std::span<const AccumPixel> accum, int wi
 
 // ---- Decoding --------------------------------------------------------------------------------
 struct DecodedFrame {
-  FrameHeader header;
+  StreamHeader header;
   scenes::Image image;
 };
 // Decodes a whole stream (exactly: trailing bytes are an error). std::runtime_error naming the

@@ -209,16 +209,16 @@ tlm::Co<void> CompressKernel::frame(std::uint32_t job_ea) {
   qt.load_store = 32 * 2;
   co_await charge(qt);
 
-  FrameHeader hdr;
+  StreamHeader hdr;
   hdr.width = static_cast<int>(job.width);
   hdr.height = static_cast<int>(job.height);
   hdr.quality = static_cast<int>(job.quality);
   hdr.chroma = prm_.chroma;
   hdr.frame = job.frame;
   hdr.tiles = static_cast<std::uint32_t>(tiles);
-  std::uint8_t hb[FrameHeader::kBytes];
+  std::uint8_t hb[StreamHeader::kBytes];
   write_header(hdr, hb);
-  co_await append(job, hb, FrameHeader::kBytes);
+  co_await append(job, hb, StreamHeader::kBytes);
 
   const std::uint32_t rec_bytes = round16(max_tile_record_bytes(prm_.chroma));
   co_await fetch(job, 0, 0);

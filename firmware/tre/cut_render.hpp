@@ -13,6 +13,7 @@
 // than a map step apart on the ground the spacing halves (down to 1/ms_max), if less than a
 // quarter step it doubles (up to 1/ms_min). Once a ray misses, every later ray of the cut is
 // sky and is shaded without marching.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -95,7 +96,12 @@ void render_cut(const FrameHeader& fh, const WorkBlock& b, const ShadeParams& sp
       float t;
       if (hit.hit) {
         t = hit.s * norm;
-        const ShadeInput in{eye, dir, t, glm::vec3{ex + hit.s * b.h[0], ey + hit.s * b.h[1], hit.z}};
+        // The hit point, kept inside its cell (rounding may put it a hair across an edge, and
+        // the shader's 4x4 window is the cell's).
+        const float cxf = static_cast<float>(hit.cx), cyf = static_cast<float>(hit.cy);
+        const float hxp = std::clamp(ex + hit.s * b.h[0], cxf, std::nextafter(cxf + 1.0f, cxf));
+        const float hyp = std::clamp(ey + hit.s * b.h[1], cyf, std::nextafter(cyf + 1.0f, cyf));
+        const ShadeInput in{eye, dir, t, glm::vec3{hxp, hyp, hit.z}};
         rgb = shade_terrain(sp, ti, fetch, in);
         ++c.terrain;
         if (hits == 0) first_s = hit.s;

@@ -41,7 +41,11 @@ std::uint32_t elements_for(std::uint32_t bytes) { return bytes == 0 ? 0 : (bytes
 }  // namespace
 
 RayKernel::RayKernel(cell::Spe& spe, const RayKernelConfig& cfg, std::vector<SampleRecord>* records)
-    : spe_(spe), cfg_(cfg), records_(records) {}
+    : spe_(spe),
+      cfg_(cfg),
+      records_(records),
+      shade_terrain_(shade_terrain_cost(cfg.shade)),
+      shade_sky_(shade_sky_cost(cfg.shade)) {}
 
 tlm::Co<void> RayKernel::run() {
   // The program image and stack as the paper measured them, and one buffer area.
@@ -244,16 +248,19 @@ tlm::Co<void> RayKernel::compute(const FrameHeader& fh, Slot& s) {
   const double lock = d(&CutCounters::lockstep), groups = d(&CutCounters::groups);
   const double terr = d(&CutCounters::terrain), sky = d(&CutCounters::sky);
   const double samples4 = (terr + sky) / 4.0, splats = d(&CutCounters::splats) + d(&CutCounters::dropped);
-  const ShadeCost sc;
-  const double fp = lock * k.march_fp + samples4 * k.ray_fp + splats * k.splat_fp +
-                    terr / 4.0 * sc.terrain_sp_float + sky / 4.0 * sc.sky_sp_float;
+  const ShadeCost& st = shade_terrain_;
+  const ShadeCost& ss = shade_sky_;
+  const double fp = lock * k.march_fp + samples4 * k.ray_fp + splats * k.splat_fp + terr / 4.0 * st.sp_float +
+                    sky / 4.0 * ss.sp_float;
   const double fx = lock * k.march_fx + samples4 * k.ray_fx + splats * k.splat_fx + k.block_fx +
-                    terr / 4.0 * sc.terrain_fixed + sky / 4.0 * sc.sky_fixed;
+                    terr / 4.0 * st.fixed_simple + sky / 4.0 * ss.fixed_simple;
   const double lsops = lock * k.march_ls + samples4 * k.ray_ls + splats * k.splat_ls + k.block_ls +
-                       terr / 4.0 * sc.terrain_load_store + sky / 4.0 * sc.sky_load_store;
-  const double sh = lock * k.march_sh + samples4 * k.ray_sh + splats * k.splat_sh + terr / 4.0 * sc.terrain_shuffle +
-                    sky / 4.0 * sc.sky_shuffle;
-  co_await charge(fp, fx, lsops, sh, k.miss_per_block + groups * k.miss_per_group);
+                       terr / 4.0 * st.load_store + sky / 4.0 * ss.load_store;
+  const double sh = lock * k.march_sh + samples4 * k.ray_sh + splats * k.splat_sh + terr / 4.0 * st.shuffle +
+                    sky / 4.0 * ss.shuffle;
+  const double misses = k.miss_per_block + groups * k.miss_per_group + terr / 4.0 * st.branch_miss +
+                        sky / 4.0 * ss.branch_miss;
+  co_await charge(fp, fx, lsops, sh, misses);
 }
 
 tlm::Co<void> RayKernel::render_frame(std::uint32_t header_ea, std::uint32_t base, std::uint32_t count,

@@ -108,7 +108,7 @@ class RayKernel {
   std::uint32_t flist_cap_ = 0;
   Slot slots_[2];
   RayKernelStats st_;
-  double frac_ = 0;  // instruction fractions carried between charges
+  ShadeCost shade_terrain_, shade_sky_;
 };
 
 }  // namespace rtlm::tre

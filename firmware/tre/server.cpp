@@ -7,7 +7,7 @@
 
 #include <fmt/format.h>
 
-#include "firmware/tre/compress_glue.hpp"
+#include "firmware/tre/codec.hpp"
 
 namespace rtlm::tre {
 
@@ -40,7 +40,11 @@ Layout make_layout(const scenes::TerrainInfo& map, const RenderSettings& rs, int
     p = at;
     at = align(at + l.plan_bytes, 4096);
   }
-  l.stream_bytes = align(compress_stream_capacity(rs.width, rs.height), 4096);
+  // The codec's worst case (every block at its longest record, 4:4:4).
+  l.stream_bytes = align(StreamHeader::kBytes + static_cast<std::uint64_t>(tiles_along(rs.width)) *
+                                                    static_cast<std::uint64_t>(tiles_along(rs.height)) *
+                                                    max_tile_record_bytes(Chroma::Full444),
+                         4096);
   for (auto& s : l.stream_ea) {
     s = at;
     at = align(at + l.stream_bytes, 4096);
@@ -54,7 +58,8 @@ Layout make_layout(const scenes::TerrainInfo& map, const RenderSettings& rs, int
 }
 
 struct TreServer::Compressor {
-  std::unique_ptr<CompressionSpe> spe;
+  std::unique_ptr<CompressKernel> kernel;
+  std::unique_ptr<Client> client;
 };
 
 TreServer::TreServer(ModelContext& ctx, cell::CellSystem& cell, const MapView& map, const Layout& layout,
@@ -81,7 +86,10 @@ TreServer::TreServer(ModelContext& ctx, cell::CellSystem& cell, const MapView& m
         cell.spes_per_chip(), cell.chips()));
   for (cell::Spe* s : ray_)
     kernels_.push_back(std::make_unique<RayKernel>(*s, cfg.kernel, cfg.record_samples ? &samples_ : nullptr));
-  if (comp_) compressor_->spe = std::make_unique<CompressionSpe>(*comp_, cfg.quality);
+  if (comp_) {
+    compressor_->kernel = std::make_unique<CompressKernel>(*comp_, cfg.compress_params, &ctx.stats.child("tre").child("compress"));
+    compressor_->client = std::make_unique<Client>(cfg.frames_dir, !cfg.frames_dir.empty());
+  }
 }
 
 TreServer::~TreServer() = default;
@@ -94,10 +102,7 @@ void TreServer::start(int frames) {
     RayKernel* kp = k.get();
     kp->spe().start("tre_ray_kernel", [kp]() -> tlm::Co<void> { co_await kp->run(); });
   }
-  if (comp_) {
-    CompressionSpe* cp = compressor_->spe.get();
-    comp_->start("tre_compress", [cp]() -> tlm::Co<void> { co_await cp->run(); });
-  }
+  if (comp_) compressor_->kernel->start();
   cell::Ppe& ppe = cell_.ppe(0);
   ppe.spawn("tre_frame_prep", 0, [this]() -> tlm::Co<void> { co_await prep_thread(); });
   ppe.spawn("tre_client_comm", 1, [this]() -> tlm::Co<void> { co_await client_thread(); });
@@ -162,7 +167,7 @@ tlm::Co<void> TreServer::start_compression(int f) {
   job.frame = static_cast<std::uint32_t>(f);
   std::memcpy(cell_.all_memory().data() + layout_.job_ea[slot], &job, sizeof job);
   cell::Ppe& ppe = cell_.ppe(0);
-  co_await ppe.write_in_mbox(*comp_, kCompressCmd);
+  co_await ppe.write_in_mbox(*comp_, kCompressFrame);
   co_await ppe.write_in_mbox(*comp_, static_cast<std::uint32_t>(layout_.job_ea[slot]));
 }
 
@@ -234,7 +239,10 @@ tlm::Co<void> TreServer::delivery_thread() {
     if (timed) co_await tlm::wait(seconds(bytes / cfg_.net_bytes_per_s));
     // The client: decode the stream into the frame (the only way images leave the model).
     const std::uint8_t* s = cell_.all_memory().data() + layout_.stream_ea[static_cast<std::size_t>(f % 3)];
-    images_.push_back(client_decode(std::span<const std::uint8_t>(s, bytes)));
+    DecodedFrame d = compressor_->client->receive(std::span<const std::uint8_t>(s, bytes));
+    if (d.header.frame != static_cast<std::uint32_t>(f))
+      throw std::logic_error(fmt::format("client received frame {} when expecting {}", d.header.frame, f));
+    if (cfg_.keep_images || f == 0) images_.push_back(std::move(d.image));
     r.delivered = ctx_.sim.now();
     delivered_ = f + 1;
     delivered_ev_.notify();

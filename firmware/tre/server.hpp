@@ -23,6 +23,10 @@
 #include <memory>
 #include <vector>
 
+#include <filesystem>
+
+#include "firmware/tre/client.hpp"
+#include "firmware/tre/compress_kernel.hpp"
 #include "firmware/tre/frame_prep.hpp"
 #include "firmware/tre/ray_kernel.hpp"
 #include "models/cell/cell_system.hpp"
@@ -42,6 +46,9 @@ struct ServerConfig {
   double delivery_cycles_per_kb = 4000;  // PPE thread 2: protocol stack per KB sent
   double client_cycles = 40000;     // PPE thread 3: per client message
   bool record_samples = false;      // keep every sample's ray (functional golden checks)
+  CompressKernel::Params compress_params;
+  std::filesystem::path frames_dir;  // where the client writes frame_NNNN.png ("" = nowhere)
+  bool keep_images = false;          // keep every decoded frame in memory (else frame 0 only)
 };
 
 struct Layout {
@@ -80,7 +87,7 @@ class TreServer {
   const std::vector<std::unique_ptr<RayKernel>>& kernels() const { return kernels_; }
   std::vector<cell::Spe*> ray_spe_list() const { return ray_; }
   cell::Spe* compression_spe() const { return comp_; }
-  // Frames as the client decoded them.
+  // Frames as the client decoded them (all with keep_images, else frame 0).
   const std::vector<scenes::Image>& images() const { return images_; }
   std::vector<SampleRecord>& samples() { return samples_; }
   const Layout& layout() const { return layout_; }

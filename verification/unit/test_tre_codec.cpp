@@ -194,7 +194,7 @@ TEST(TreCodecRle, NoiseAtQualityHundredNearsTheWorstCaseAndStillDecodes) {
     EXPECT_LE(n, out.size());
     EXPECT_GT(n, out.size() * 6 / 10);  // nearly every coefficient is non-zero
     const auto s = rtlm::tre::encode_frame(acc, w, h, 0, CodecParams{100, c});
-    EXPECT_EQ(s.size(), rtlm::tre::FrameHeader::kBytes + n);
+    EXPECT_EQ(s.size(), rtlm::tre::StreamHeader::kBytes + n);
     const Image dec = rtlm::tre::decode_stream(s);
     const Image ref = rtlm::tre::normalise_accum(acc, w, h);
     if (c == Chroma::Full444) {
@@ -219,7 +219,7 @@ TEST(TreCodecRle, LargeLevelsUseSixteenBitTokens) {
     }
   const auto s = rtlm::tre::encode_frame(a, w, h, 0, CodecParams{100, Chroma::Full444});
   bool tag1 = false;
-  for (std::size_t i = rtlm::tre::FrameHeader::kBytes + 6; i < s.size(); ++i) tag1 |= (s[i] & 0xC0) == 0x40;
+  for (std::size_t i = rtlm::tre::StreamHeader::kBytes + 6; i < s.size(); ++i) tag1 |= (s[i] & 0xC0) == 0x40;
   EXPECT_TRUE(tag1);
   EXPECT_GT(rtlm::scenes::psnr(rtlm::tre::normalise_accum(a, w, h), rtlm::tre::decode_stream(s)), 40.0);
 }
