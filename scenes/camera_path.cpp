@@ -126,11 +126,21 @@ CameraPose CameraPath::at(double time) const {
 
 CameraPath CameraPath::random_smooth(std::uint64_t seed, const Terrain& terrain,
                                      const RandomPathParams& rp) {
-  const int W = terrain.info.width, H = terrain.info.height;
-  check(W >= 4 && H >= 4 &&
-            terrain.texels.size() == static_cast<std::size_t>(W) * static_cast<std::size_t>(H),
-        fmt::format("terrain is {}x{} with {} texels (need at least 4x4, width*height texels)",
-                    W, H, terrain.texels.size()));
+  check(terrain.texels.size() == static_cast<std::size_t>(terrain.info.width) *
+                                     static_cast<std::size_t>(terrain.info.height),
+        fmt::format("terrain is {}x{} with {} texels (need width*height texels)", terrain.info.width,
+                    terrain.info.height, terrain.texels.size()));
+  return random_smooth(seed, terrain.info, terrain.texels.data(), static_cast<std::size_t>(terrain.info.width), rp);
+}
+
+CameraPath CameraPath::random_smooth(std::uint64_t seed, const TerrainInfo& info, const Texel* texels,
+                                     std::size_t pitch, const RandomPathParams& rp) {
+  const int W = info.width, H = info.height;
+  check(W >= 4 && H >= 4 && texels != nullptr && pitch >= static_cast<std::size_t>(W),
+        fmt::format("terrain is {}x{} (need at least 4x4 texels)", W, H));
+  auto texel_at = [&](int x, int y) {
+    return texels[static_cast<std::size_t>(y) * pitch + static_cast<std::size_t>(x)];
+  };
   auto positive = [](const char* name, double v) {
     check(std::isfinite(v) && v > 0.0, fmt::format("{} = {} must be finite and > 0", name, v));
   };
@@ -206,7 +216,7 @@ CameraPath CameraPath::random_smooth(std::uint64_t seed, const Terrain& terrain,
 
   // Heights: every vertex within `clearance` of the box between neighbouring keys (which holds
   // the monotone spline between them) stays `clearance` below the key.
-  const double per_unit = terrain.info.units_per_height();
+  const double per_unit = info.units_per_height();
   auto highest = [&](const glm::dvec3& a, const glm::dvec3& b) {
     const int ix0 = std::max(0, static_cast<int>(std::floor(std::min(a.x, b.x) - rp.clearance)));
     const int ix1 = std::min(W - 1, static_cast<int>(std::ceil(std::max(a.x, b.x) + rp.clearance)));
@@ -214,7 +224,7 @@ CameraPath CameraPath::random_smooth(std::uint64_t seed, const Terrain& terrain,
     const int iy1 = std::min(H - 1, static_cast<int>(std::ceil(std::max(a.y, b.y) + rp.clearance)));
     std::uint16_t top = 0;
     for (int yy = iy0; yy <= iy1; ++yy)
-      for (int xx = ix0; xx <= ix1; ++xx) top = std::max(top, texel_height(terrain.at(xx, yy)));
+      for (int xx = ix0; xx <= ix1; ++xx) top = std::max(top, texel_height(texel_at(xx, yy)));
     return top * per_unit;
   };
   std::vector<double> z(static_cast<std::size_t>(n), 0.0);

@@ -58,6 +58,9 @@ class CameraPath {
   // out of range or the map is too small for the turn radius and margin.
   static CameraPath random_smooth(std::uint64_t seed, const Terrain& terrain,
                                   const RandomPathParams& params = {});
+  // The same over a map held elsewhere (rows `pitch` texels apart), e.g. simulated memory.
+  static CameraPath random_smooth(std::uint64_t seed, const TerrainInfo& info, const Texel* texels,
+                                  std::size_t pitch, const RandomPathParams& params = {});
 
   // The pose at `time` seconds; times outside [start, end] clamp to the ends.
   // Throws std::invalid_argument for a non-finite time.

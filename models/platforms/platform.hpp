@@ -19,6 +19,12 @@ class Platform {
   virtual ~Platform() = default;
   // The fidelity level actually used (after resolving `auto`).
   virtual Fidelity fidelity() const = 0;
+  // Called once before the run with the number of frames and the output directory (a
+  // platform that streams frames out, or pipelines them, needs both up front).
+  virtual void prepare(int frames, const std::filesystem::path& out_dir) {
+    (void)frames;
+    (void)out_dir;
+  }
   // Runs frame `index` to completion in simulated time.
   virtual tlm::Co<void> frame(int index) = 0;
   // Platform-specific report fields (checksums, utilisation, bytes per link...).
@@ -48,7 +54,7 @@ struct SceneInfo {
 };
 
 const std::vector<PlatformInfo>& platforms();
-const std::vector<SceneInfo>& scenes();
+const std::vector<SceneInfo>& builtin_scenes();
 const PlatformInfo& find_platform(const std::string& name);
 const SceneInfo& find_scene(const std::string& name);  // tlm::ConfigError listing the scenes
 

@@ -111,6 +111,12 @@ int run_scene(const RunOptions& opt) {
       progress.update(fmt::format("{}: frame {}/{}  sim {}", scene->name, current_frame + 1, frames, sim.now().str()));
     return tlm::trace::interrupt_requested();
   });
+  try {
+    platform->prepare(frames, out);
+  } catch (const std::exception& e) {
+    std::cerr << "rtlm: cannot prepare scene '" << scene->name << "': " << e.what() << "\n";
+    return kRunError;
+  }
   sim.spawn("rtlm.frames", [&]() -> tlm::Co<void> {
     for (int f = 0; f < frames; ++f) {
       current_frame = f;
@@ -200,7 +206,7 @@ int list(bool with_params, const std::string& scene_name) {
         std::cout << fmt::format("  {:<20} {} [levels: {}, auto]\n", p.name, p.description, levels);
       }
       std::cout << "\nScenes:\n";
-      for (const auto& s : scenes())
+      for (const auto& s : builtin_scenes())
         std::cout << fmt::format("  {:<20} ({}) {}, {} frame(s) by default\n", s.name, s.platform, s.description,
                                  s.default_frames);
       std::cout << "\nParameters: rtlm list --params [--scene SCENE]\n";

@@ -3,15 +3,16 @@
 #include "models/platforms/cell_platform.hpp"
 #include "models/platforms/example_platform.hpp"
 #include "models/platforms/platform.hpp"
+#include "models/platforms/tre_platform.hpp"
 
 namespace rtlm {
 
 const std::vector<PlatformInfo>& platforms() {
-  static const std::vector<PlatformInfo> list = {example_platform_info(), cell_platform_info()};
+  static const std::vector<PlatformInfo> list = {example_platform_info(), cell_platform_info(), tre_platform_info()};
   return list;
 }
 
-const std::vector<SceneInfo>& scenes() {
+const std::vector<SceneInfo>& builtin_scenes() {
   static const std::vector<SceneInfo> list = {
       {"example", "example", "two generators sharing one memory (the kernel's end-to-end exercise)",
        nlohmann::json::object(), 4},
@@ -25,6 +26,16 @@ const std::vector<SceneInfo>& scenes() {
        {{"cell", {{"traffic", {{"pattern", "ring"}}}}}}, 2},
       {"cell-smp", "cell", "2-way SMP: chip 0's SPEs read chip 1's memory across the BIF",
        {{"cell", {{"chips", 2}, {"traffic", {{"pattern", "far-memory"}, {"bytes", 262144}}}}}}, 2},
+      {"tre-default", "tre", "TRE flythrough: 1024x1024 procedural map, 320x180, 512 map steps, 8 SPEs at 3.2 GHz",
+       nlohmann::json::object(), 12},
+      {"tre-benchmark", "tre",
+       "TRE benchmark settings: 1280x720, 7455x8005 procedural map at 10 m, 2048 map steps to full haze, "
+       "1.33 x (2-8) multisampling",
+       {{"tre",
+         {{"map", {{"width", 7455}, {"height", 8005}, {"spacing_m", 10}}},
+          {"render", {{"width", 1280}, {"height", 720}, {"visibility_steps", 2048}}},
+          {"shade", {{"haze_steps", 2048}}}}}},
+       3},
   };
   return list;
 }
@@ -38,10 +49,10 @@ const PlatformInfo& find_platform(const std::string& name) {
 }
 
 const SceneInfo& find_scene(const std::string& name) {
-  for (const auto& s : scenes())
+  for (const auto& s : builtin_scenes())
     if (s.name == name) return s;
   std::string names;
-  for (const auto& s : scenes()) names += (names.empty() ? "" : ", ") + s.name;
+  for (const auto& s : builtin_scenes()) names += (names.empty() ? "" : ", ") + s.name;
   throw tlm::ConfigError(fmt::format("unknown scene '{}'; built-in scenes: {} (see `rtlm list`)", name, names));
 }
 

@@ -1,0 +1,415 @@
+// The `tre` platform: IBM's Terrain Rendering Engine on the modelled Cell (docs/tre.md).
+// Builds the map (procedural or a heightmap, optionally a cropped window of it) straight into
+// simulated main memory, the Cell system, the TRE server (PPE threads, ray SPEs, compression
+// SPE, client) and the G5 baseline; the report carries the pipeline's throughput and latency,
+// per-stage times, SPE utilisation, DMA, EIB and XDR use, local-store use and the rate
+// relative to the G5.
+#include "models/platforms/tre_platform.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <optional>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "firmware/tre/g5_kernel.hpp"
+#include "firmware/tre/server.hpp"
+#include "models/cell/cell_system.hpp"
+#include "models/g5/g5.hpp"
+#include "scenes/camera_path.hpp"
+#include "scenes/terrain/fractal.hpp"
+#include "scenes/terrain/heightmap.hpp"
+
+namespace rtlm {
+
+namespace {
+
+using tre::MapView;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The value at a dotted path of a stats JSON tree (0 when absent).
+double stat(const nlohmann::json& j, const std::string& path) {
+  const nlohmann::json* cur = &j;
+  std::size_t pos = 0;
+  while (pos <= path.size()) {
+    const std::size_t dot = path.find('.', pos);
+    const std::string key = path.substr(pos, dot == std::string::npos ? std::string::npos : dot - pos);
+    if (!cur->is_object() || !cur->contains(key)) return 0;
+    cur = &(*cur)[key];
+    if (dot == std::string::npos) break;
+    pos = dot + 1;
+  }
+  if (cur->is_number()) return cur->get<double>();
+  if (cur->is_object() && cur->contains("value") && (*cur)["value"].is_number()) return (*cur)["value"].get<double>();
+  return 0;
+}
+
+class TrePlatform final : public Platform {
+ public:
+  TrePlatform(ModelContext& ctx, const PlatformInfo& info, const std::string& fidelity) : ctx_(ctx) {
+    auto& reg = ctx.params;
+    // ---- The map ------------------------------------------------------------------------
+    source_ = reg.get_enum("tre.map.source", "procedural", {"procedural", "heightmap"},
+                           "where the map comes from: the seeded fractal generator or a heightmap file");
+    scenes::Window crop;
+    crop.x = static_cast<int>(reg.get_int("tre.map.crop.x", 0, 0, 1 << 20, "texels", "crop window left (client's map cropping)"));
+    crop.y = static_cast<int>(reg.get_int("tre.map.crop.y", 0, 0, 1 << 20, "texels", "crop window top"));
+    crop.w = static_cast<int>(reg.get_int("tre.map.crop.w", 0, 0, 1 << 20, "texels",
+                                          "crop window width (0 with h = 0: the whole map)"));
+    crop.h = static_cast<int>(reg.get_int("tre.map.crop.h", 0, 0, 1 << 20, "texels", "crop window height"));
+    if ((crop.w == 0) != (crop.h == 0))
+      throw tlm::ConfigError(fmt::format("tre.map.crop: w = {} and h = {}: give both or neither", crop.w, crop.h));
+    if (source_ == "procedural") {
+      fp_.seed = static_cast<std::uint64_t>(reg.get_int("tre.map.seed", 1, 0, std::int64_t{1} << 53, "", "fractal seed"));
+      fp_.width = static_cast<int>(reg.get_int("tre.map.width", 1024, 16, 65536, "texels", "map width"));
+      fp_.height = static_cast<int>(reg.get_int("tre.map.height", 1024, 16, 65536, "texels", "map height"));
+      fp_.spacing_m = reg.get_double("tre.map.spacing_m", 10, 0.01, 1e5, "m",
+                                     "metres between texels (TRE benchmark: a 10 m map)");
+      fp_.relief_m = reg.get_double("tre.map.relief_m", fp_.relief_m, 1, 6500, "m", "lowest to highest possible point");
+      fp_.feature_size_m = reg.get_double("tre.map.feature_m", fp_.feature_size_m, 10, 1e7, "m",
+                                          "wavelength of the largest terrain features");
+      fp_.threads = 2;  // results do not depend on it (scenes/terrain/fractal.hpp)
+      try {
+        info_ = scenes::fractal_info(fp_, crop);
+      } catch (const std::invalid_argument& e) {
+        throw tlm::ConfigError(std::string("tre.map: ") + e.what());
+      }
+    } else {
+      hp_.height_file = reg.get_string("tre.map.file", "", "heightmap image (16-bit greyscale PNG/TIFF) or its JSON sidecar");
+      hp_.colour_file = reg.get_string("tre.map.colour_file", "", "optional colour image of the same size");
+      hp_.spacing_m = reg.get_double("tre.map.spacing_m", 10, 0.01, 1e5, "m", "metres between texels");
+      hp_.height_scale_m = reg.get_double("tre.map.height_scale_m", 0.1, 1e-6, 1e3, "m", "metres per 16-bit height unit");
+      if (hp_.height_file.empty()) throw tlm::ConfigError("tre.map.source = heightmap needs tre.map.file");
+      if (hp_.height_file.size() > 5 && hp_.height_file.substr(hp_.height_file.size() - 5) == ".json") {
+        const std::string colour = hp_.colour_file;
+        hp_ = scenes::read_heightmap_sidecar(hp_.height_file);
+        if (!colour.empty()) hp_.colour_file = colour;
+      }
+      hp_.crop = crop;
+      loaded_ = scenes::load_heightmap(hp_);  // only the crop is read
+      info_ = loaded_.info;
+    }
+    // ---- Rendering ------------------------------------------------------------------------
+    auto& rs = sc_.render;
+    rs.width = static_cast<int>(reg.get_int("tre.render.width", 320, 16, 8192, "pixels", "output width (benchmark: 1280)"));
+    rs.height = static_cast<int>(reg.get_int("tre.render.height", 180, 16, 8192, "pixels", "output height (benchmark: 720)"));
+    rs.fov_y_deg = reg.get_double("tre.render.fov_deg", 45, 5, 150, "deg", "vertical field of view");
+    rs.visibility_steps = reg.get_double("tre.render.visibility_steps", 512, 0, 1e6, "map steps",
+                                         "march limit: map steps to full haze (benchmark: 2048, i.e. 20 km at 10 m)");
+    rs.ms_horizontal = reg.get_double("tre.render.ms_horizontal", 1.33, 1, 8, "cuts/pixel",
+                                      "cut density across the screen (the paper: 1.33 x)");
+    rs.ms_min = reg.get_double("tre.render.ms_min", 2, 0.5, 64, "samples/pixel", "sparsest sampling along a cut (2)");
+    rs.ms_max = reg.get_double("tre.render.ms_max", 8, 0.5, 64, "samples/pixel", "densest sampling along a cut (8)");
+    if (rs.ms_max < rs.ms_min)
+      throw tlm::ConfigError(fmt::format("tre.render.ms_max = {} is below tre.render.ms_min = {}", rs.ms_max, rs.ms_min));
+    sc_.kernel.shade = tre::ShadeParams::declare(reg, "tre.shade");
+    sc_.kernel.terrain = info_;
+    sc_.kernel.code_bytes = static_cast<std::uint32_t>(
+        reg.get_int("tre.spe.code_kb", 30, 1, 256, "KB", "ray kernel code in local store (the paper: 30 KB)") * 1024);
+    sc_.kernel.stack_bytes = static_cast<std::uint32_t>(
+        reg.get_int("tre.spe.stack_kb", 5, 1, 256, "KB", "ray kernel stack (the paper: 5 KB)") * 1024);
+    sc_.kernel.buffer_bytes = static_cast<std::uint32_t>(
+        reg.get_int("tre.spe.buffer_kb", 212, 1, 256, "KB", "ray kernel buffer area (the paper: 212 KB)") * 1024);
+    sc_.prep.per_frame_cycles = reg.get_double("tre.ppe.frame_cycles", sc_.prep.per_frame_cycles, 0, 1e10, "cycles",
+                                               "PPE frame preparation per frame (assumed; calibration fits it)");
+    sc_.prep.per_block_cycles = reg.get_double("tre.ppe.block_cycles", sc_.prep.per_block_cycles, 0, 1e8, "cycles",
+                                               "PPE frame preparation per work block (assumed)");
+    sc_.compress = true;
+    sc_.compress_params = tre::CompressKernel::declare(reg, "tre.compress");
+    sc_.quality = static_cast<std::uint32_t>(reg.get_int("tre.compress.quality", 80, 1, 100, "", "codec quality"));
+    sc_.net_bytes_per_s = reg.get_double("tre.net.bandwidth", 125e6, 1e3, 1e12, "bytes/s",
+                                         "server-to-client link (the paper: gigabit Ethernet)");
+    sc_.record_samples = reg.get_bool("tre.record_samples", false, "keep every sample's ray for `rtlm verify`");
+    sc_.keep_images = reg.get_bool("tre.keep_images", false, "keep every decoded frame in memory (tests)");
+    // ---- Camera -------------------------------------------------------------------------------
+    path_kind_ = reg.get_enum("tre.path.kind", "random", {"random", "keyframes", "fixed"},
+                              "camera: the paper's random smooth path, keyframes from a file, or a fixed pose");
+    fps_ = reg.get_double("tre.path.fps", 30, 0.1, 1000, "frames/s", "flythrough time between frames");
+    rp_.speed = reg.get_double("tre.path.speed", 8, 0.01, 1e5, "map units/s", "random path speed");
+    rp_.clearance = reg.get_double("tre.path.clearance", 25, 0.1, 1e5, "map units", "random path height above terrain");
+    rp_.pitch = reg.get_double("tre.path.pitch_deg", 10, 0, 60, "deg", "random path: how far the camera looks down") * kDeg;
+    rp_.margin = reg.get_double("tre.path.margin", 32, 0, 1e6, "map units", "random path: distance kept from map edges");
+    path_seed_ = static_cast<std::uint64_t>(reg.get_int("tre.path.seed", 7, 0, std::int64_t{1} << 53, "", "random path seed"));
+    keyframes_file_ = reg.get_string("tre.path.keyframes_file", "", "JSON keyframes (tre.path.kind = keyframes)");
+    cam_.eye.x = reg.get_double("tre.camera.x", info_.width / 2.0, -1e9, 1e9, "texels", "fixed camera x");
+    cam_.eye.y = reg.get_double("tre.camera.y", info_.height / 2.0, -1e9, 1e9, "texels", "fixed camera y");
+    altitude_ = reg.get_double("tre.camera.altitude", 40, -1e9, 1e9, "map units", "fixed camera height above the ground");
+    cam_.yaw = reg.get_double("tre.camera.yaw_deg", 30, -1e4, 1e4, "deg", "fixed camera heading from +x towards +y") * kDeg;
+    cam_.pitch = reg.get_double("tre.camera.pitch_deg", -12, -90, 90, "deg", "fixed camera pitch (+ up)") * kDeg;
+    cam_.roll = reg.get_double("tre.camera.roll_deg", 0, -180, 180, "deg", "fixed camera roll") * kDeg;
+    g5_enable_ = reg.get_bool("tre.g5.enable", true, "also run frame 0 on the G5 baseline for relative_rate_vs_g5");
+    g5p_ = g5::G5Params::declare(reg, "g5");
+
+    // ---- The Cell system --------------------------------------------------------------------
+    const int spes = static_cast<int>(reg.get_int("cell.spes", 8, 1, 8, "SPEs per chip", "SPEs in use on each chip (CBE: 8 per chip)"));
+    const int chips = static_cast<int>(reg.get_int("cell.chips", 1, 1, 2, "chips",
+                                                   "Cell chips; 2 = the 2-way SMP over the BIF (TRE paper's dual-Cell blade)"));
+    fid_ = require_level(info, fidelity, Fidelity::Lt);
+    const int ray = std::max(1, spes * chips - 1);
+    layout_ = tre::make_layout(info_, rs, ray);
+    const std::uint64_t per_chip = (layout_.total + static_cast<std::uint64_t>(chips) - 1) / static_cast<std::uint64_t>(chips);
+    const std::uint64_t mem_default = std::max<std::uint64_t>((per_chip + (1u << 20) - 1) & ~std::uint64_t{(1u << 20) - 1}, 1u << 20);
+    if (mem_default > (std::uint64_t{1} << 32))
+      throw tlm::ConfigError(fmt::format("the map and frame buffers need {} MB, more than the 4 GiB per chip the model "
+                                         "addresses; crop the map (tre.map.crop.*)", layout_.total >> 20));
+    cell_ = std::make_unique<cell::CellSystem>(ctx, fid_, mem_default);
+    if (cell_->memory_bytes() * static_cast<std::uint64_t>(cell_->chips()) < layout_.total)
+      throw tlm::ConfigError(fmt::format("cell.memory = {} bytes per chip is too small: the TRE needs {} bytes (map {} "
+                                         "bytes plus frame buffers)",
+                                         cell_->memory_bytes(), layout_.total,
+                                         layout_.map_pitch * static_cast<std::uint64_t>(info_.height) * 4u));
+    load_map();
+    map_ = MapView(info_, reinterpret_cast<const scenes::Texel*>(cell_->all_memory().data() + layout_.map_ea),
+                   layout_.map_pitch);
+  }
+
+  Fidelity fidelity() const override { return fid_; }
+
+  void prepare(int frames, const std::filesystem::path& out) override {
+    frames_ = frames;
+    make_path();
+    sc_.frames_dir = out;
+    server_ = std::make_unique<tre::TreServer>(ctx_, *cell_, map_, layout_, sc_, [this](int f) { return pose(f); });
+    // Check every frame's view before any simulated time passes (a clear error up front).
+    for (int f = 0; f < frames; ++f) {
+      const tre::View v(pose(f), sc_.render.width, sc_.render.height, sc_.render.fov_y_deg * kDeg);
+      (void)tre::plan_frame(v, sc_.render, map_, 1, f, sc_.prep);
+    }
+    server_->start(frames);
+  }
+
+  tlm::Co<void> frame(int index) override {
+    while (server_->delivered() < index + 1) co_await server_->delivered_event();
+    if (index == frames_ - 1 && g5_enable_) run_g5();
+  }
+
+  nlohmann::json summary() const override {
+    nlohmann::json j;
+    const auto& recs = server_->records();
+    const double hz = static_cast<double>(cell_->core_hz());
+    j["clock_hz"] = cell_->core_hz();
+    j["chips"] = cell_->chips();
+    j["ray_spes"] = server_->ray_spes();
+    j["compression_spe"] = server_->compression_spe() ? server_->compression_spe()->name() : "";
+    j["map"] = {{"width", info_.width},
+                {"height", info_.height},
+                {"spacing_m", info_.spacing_m},
+                {"source", info_.source},
+                {"crop", {info_.crop.x, info_.crop.y, info_.crop.w, info_.crop.h}},
+                {"bytes", layout_.map_pitch * static_cast<std::uint64_t>(info_.height) * 4u}};
+    j["render"] = {{"width", sc_.render.width},
+                   {"height", sc_.render.height},
+                   {"visibility_steps", sc_.render.visibility_steps},
+                   {"multisampling", fmt::format("{} x ({}-{} dynamic)", sc_.render.ms_horizontal, sc_.render.ms_min,
+                                                 sc_.render.ms_max)}};
+    // Pipeline: throughput from the steady-state delivery interval, latency per frame.
+    std::vector<double> lat, prep, render, comp, deliver;
+    for (const auto& r : recs) {
+      if (r.delivered == tlm::Time::zero() && fid_ != Fidelity::Functional) continue;
+      lat.push_back((r.delivered - r.prep_begin).to_seconds());
+      prep.push_back((r.prep_end - r.prep_begin).to_seconds());
+      render.push_back((r.render_end - r.render_begin).to_seconds());
+      comp.push_back((r.compress_end - r.render_end).to_seconds());
+      deliver.push_back((r.delivered - r.compress_end).to_seconds());
+    }
+    const int n = static_cast<int>(lat.size());
+    double interval = 0;
+    if (n >= 2) interval = (recs[static_cast<std::size_t>(n - 1)].delivered - recs[0].delivered).to_seconds() / (n - 1);
+    else if (n == 1) interval = lat[0];
+    j["pipeline"] = {{"frames", n},
+                     {"throughput_fps", interval > 0 ? nlohmann::json(1.0 / interval) : nlohmann::json(nullptr)},
+                     {"frame_interval_s", interval},
+                     {"latency_s_median", median(lat)},
+                     {"stage_s_median",
+                      {{"prep", median(prep)}, {"render", median(render)}, {"compress", median(comp)},
+                       {"deliver", median(deliver)}}},
+                     {"holes_frame0", recs.empty() ? 0 : recs[0].holes},
+                     {"blocks_frame0", recs.empty() ? 0 : recs[0].blocks},
+                     {"stream_bytes_frame0", recs.empty() ? 0 : recs[0].stream_bytes}};
+    // Ray SPEs.
+    const double sim_s = ctx_.sim.now().to_seconds();
+    nlohmann::json spes = nlohmann::json::array();
+    std::uint64_t instr = 0, cycles = 0, foot = 0, accum = 0, elems = 0, samples = 0;
+    tre::CutCounters cuts;
+    std::uint32_t peak = 0;
+    for (const auto& k : server_->kernels()) {
+      const auto& st = k->stats();
+      const auto& spe = const_cast<tre::RayKernel&>(*k).spe();
+      const double busy = spe.cycles() / hz;
+      spes.push_back({{"spe", spe.name()},
+                      {"utilisation", sim_s > 0 ? busy / sim_s : 0.0},
+                      {"cycles", spe.cycles()},
+                      {"instructions", st.instructions},
+                      {"blocks", st.cuts.blocks}});
+      instr += st.instructions;
+      cycles += spe.cycles();
+      foot += st.footprint_bytes;
+      accum += st.accum_bytes;
+      elems += st.list_elements;
+      cuts += st.cuts;
+      peak = std::max(peak, st.peak_buffer_bytes);
+    }
+    samples = cuts.terrain + cuts.sky;
+    j["spe"] = spes;
+    j["ray_kernel"] = {{"cpi", instr ? static_cast<double>(cycles) / static_cast<double>(instr) : 0.0},
+                       {"cpi_published", {0.70, 0.80}},
+                       {"instructions", instr},
+                       {"samples", samples},
+                       {"samples_per_pixel",
+                        n ? static_cast<double>(samples) / n / (sc_.render.width * sc_.render.height) : 0.0},
+                       {"terrain_samples", cuts.terrain},
+                       {"sky_samples", cuts.sky},
+                       {"lockstep_iterations", cuts.lockstep},
+                       {"dropped_samples", cuts.dropped}};
+    const auto& ls_spe = const_cast<tre::RayKernel&>(*server_->kernels().front()).spe();
+    const cell::LsUsage u = ls_spe.ls_usage();
+    j["local_store"] = {{"code_bytes", u.code},
+                        {"stack_bytes", u.stack},
+                        {"buffer_bytes", u.buffer},
+                        {"buffer_peak_frame_bytes", peak},
+                        {"published_kb", {{"code", 30}, {"buffers", 212}, {"stack", 5}}}};
+    const nlohmann::json stats = ctx_.stats.to_json();
+    double xdr_bytes = 0, ring_util = 0;
+    int rings = 0;
+    for (int c = 0; c < cell_->chips(); ++c) {
+      for (int ch = 0; ch < 2; ++ch) xdr_bytes += stat(stats, fmt::format("cell.chip{}.xdr.channel{}.bytes", c, ch));
+      for (int r = 0; r < 4; ++r, ++rings) ring_util += stat(stats, fmt::format("cell.chip{}.eib.ring{}.utilisation", c, r));
+    }
+    j["dma"] = {{"footprint_bytes", foot}, {"accumulation_bytes_each_way", accum}, {"list_elements", elems}};
+    j["xdr"] = {{"bytes", xdr_bytes},
+                {"utilisation", sim_s > 0 ? xdr_bytes / (sim_s * 25.6e9 * cell_->chips()) : 0.0},
+                {"peak_bytes_per_s_per_chip", 25.6e9}};
+    j["eib"] = {{"ring_utilisation_mean", rings ? ring_util / rings : 0.0}};
+    if (g5_) {
+      j["g5"] = *g5_;
+      const double g5_s = (*g5_)["frame_s"].get<double>();
+      j["relative_rate_vs_g5"] = interval > 0 ? nlohmann::json(g5_s / interval) : nlohmann::json(nullptr);
+    } else {
+      j["relative_rate_vs_g5"] = nullptr;
+    }
+    j["published_relative_rate"] = {{"g5", 1}, {"cell_2.4GHz_UP", 36}, {"cell_3.2GHz_UP", 50}};
+    return j;
+  }
+
+  std::vector<std::string> write_outputs(const std::filesystem::path& dir) override {
+    std::vector<std::string> out;
+    (void)dir;
+    for (int f = 0; f < server_->delivered(); ++f) out.push_back(tre::Client::frame_file_name(static_cast<std::uint32_t>(f)));
+    return out;
+  }
+
+  tre::TreServer& server() { return *server_; }
+  const MapView& map() const { return map_; }
+  const tre::ServerConfig& config() const { return sc_; }
+  scenes::CameraPose pose(int f) const {
+    if (path_kind_ == "fixed") return cam_;
+    return path_.at(path_.start() + f / fps_);
+  }
+
+ private:
+  void load_map() {
+    std::uint8_t* base = cell_->all_memory().data() + layout_.map_ea;
+    auto* texels = reinterpret_cast<scenes::Texel*>(base);
+    const std::size_t w = static_cast<std::size_t>(info_.width), pitch = layout_.map_pitch;
+    if (source_ == "procedural") {
+      scenes::generate_fractal(fp_, info_.crop, texels);  // rows w apart
+    } else {
+      std::memcpy(texels, loaded_.texels.data(), loaded_.bytes());
+      loaded_ = scenes::Terrain{};
+    }
+    if (pitch != w)  // spread the rows to the 16-byte pitch, last row first
+      for (std::size_t y = static_cast<std::size_t>(info_.height); y-- > 0;)
+        std::memmove(texels + y * pitch, texels + y * w, w * 4u);
+  }
+
+  void make_path() {
+    if (path_kind_ == "fixed") {
+      if (cam_.eye.x >= 0 && cam_.eye.y >= 0 && cam_.eye.x <= info_.width - 1 && cam_.eye.y <= info_.height - 1)
+        cam_.eye.z = tre::surface_height(map_, cam_.eye.x, cam_.eye.y) + altitude_;
+      else
+        cam_.eye.z = altitude_;
+      return;
+    }
+    if (path_kind_ == "keyframes") {
+      if (keyframes_file_.empty()) throw tlm::ConfigError("tre.path.kind = keyframes needs tre.path.keyframes_file");
+      std::ifstream f(keyframes_file_);
+      if (!f) throw tlm::ConfigError(fmt::format("tre.path.keyframes_file: cannot open '{}'", keyframes_file_));
+      nlohmann::json j;
+      try {
+        f >> j;
+      } catch (const std::exception& e) {
+        throw tlm::ConfigError(fmt::format("{}: not JSON: {}", keyframes_file_, e.what()));
+      }
+      path_ = scenes::CameraPath::from_keyframes(scenes::parse_keyframes(j, keyframes_file_));
+      return;
+    }
+    rp_.duration_s = std::max(2.0, (frames_ + 2) / fps_);
+    rp_.max_pitch = std::max(rp_.max_pitch, rp_.pitch);
+    path_ = scenes::CameraPath::random_smooth(path_seed_, info_, map_.texels, map_.pitch, rp_);
+  }
+
+  void run_g5() {
+    g5::G5Core core(g5p_);
+    const tre::View v(pose(0), sc_.render.width, sc_.render.height, sc_.render.fov_y_deg * kDeg);
+    const tre::G5Frame g = tre::run_g5_frame(v, sc_.render, map_, sc_.kernel.shade, sc_.kernel.mix, sc_.prep, core);
+    g5_ = nlohmann::json{{"frame_s", g.seconds},
+                         {"fps", g.seconds > 0 ? 1.0 / g.seconds : 0.0},
+                         {"instructions", g.instructions},
+                         {"stall_cycles", g.stall_cycles},
+                         {"l1_misses", g.l1_misses},
+                         {"l2_misses", g.l2_misses},
+                         {"accesses", g.accesses},
+                         {"clock_hz", g5p_.clock_hz}};
+  }
+
+  ModelContext& ctx_;
+  Fidelity fid_ = Fidelity::Lt;
+  std::string source_;
+  scenes::FractalParams fp_;
+  scenes::HeightmapParams hp_;
+  scenes::Terrain loaded_;
+  scenes::TerrainInfo info_;
+  tre::ServerConfig sc_;
+  tre::Layout layout_;
+  std::unique_ptr<cell::CellSystem> cell_;
+  MapView map_;
+  std::unique_ptr<tre::TreServer> server_;
+  std::string path_kind_, keyframes_file_;
+  double fps_ = 30, altitude_ = 40;
+  int frames_ = 1;
+  std::uint64_t path_seed_ = 7;
+  scenes::RandomPathParams rp_;
+  scenes::CameraPath path_ = scenes::CameraPath::from_keyframes(
+      {scenes::Keyframe{0.0, scenes::CameraPose{}}, scenes::Keyframe{1.0, scenes::CameraPose{}}});
+  scenes::CameraPose cam_;
+  bool g5_enable_ = true;
+  g5::G5Params g5p_;
+  std::optional<nlohmann::json> g5_;
+};
+
+}  // namespace
+
+PlatformInfo tre_platform_info() {
+  PlatformInfo info;
+  info.name = "tre";
+  info.description = "IBM's Terrain Rendering Engine on the Cell model (PPE prep, SPE ray kernels, compression SPE, client)";
+  info.levels = {Fidelity::Functional, Fidelity::Lt, Fidelity::At};
+  info.build = [levels = info.levels](ModelContext& ctx, const std::string& fidelity) {
+    const PlatformInfo self{"tre", "", levels, {}};
+    return std::unique_ptr<Platform>(new TrePlatform(ctx, self, fidelity));
+  };
+  return info;
+}
+
+}  // namespace rtlm
