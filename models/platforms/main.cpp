@@ -47,6 +47,20 @@ int main(int argc, char** argv) {
   bool quiet = false;
   run->add_flag("--quiet,-q", quiet, "no progress line");
 
+  rtlm::RunOptions vopt;
+  vopt.fidelity = "functional";
+  vopt.frames = 1;
+  auto* ver = app.add_subcommand("verify", "golden check of a scene: every sample against Embree, images against a "
+                                           "reference renderer; writes DIR/verify.json, exits 1 below the goal");
+  ver->add_option("scene", vopt.scene, "built-in scene (tre-*)")->required();
+  ver->add_option("--out,-o", vopt.out_dir, "output directory (default out/SCENE)");
+  ver->add_option("--fidelity", vopt.fidelity, "model detail (results do not depend on it): functional, lt, at")
+      ->check(CLI::IsMember({"functional", "lt", "at"}))
+      ->default_str("functional");
+  ver->add_option("--frames", vopt.frames, "frames to render and check (default 1)")->check(CLI::PositiveNumber);
+  ver->add_option("--config,-c", vopt.config_file, "JSON parameter file")->check(CLI::ExistingFile);
+  ver->add_option("--set", vopt.sets, "override a parameter (repeatable)");
+
   bool params = false;
   std::string list_scene;
   auto* lst = app.add_subcommand("list", "list platforms and scenes, or parameters with --params");
@@ -63,6 +77,11 @@ int main(int argc, char** argv) {
     opt.traces = split_commas(traces);
     opt.progress = !quiet && isatty(2);
     return rtlm::run_scene(opt);
+  }
+  if (*ver) {
+    vopt.verify = true;
+    vopt.progress = isatty(2);
+    return rtlm::run_scene(vopt);
   }
   if (*lst) return rtlm::list(params, list_scene);
   return rtlm::kUsageError;

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "models/common/context.hpp"
+#include "tlm/config.hpp"
 
 namespace rtlm {
 
@@ -29,6 +30,16 @@ class Platform {
   virtual tlm::Co<void> frame(int index) = 0;
   // Platform-specific report fields (checksums, utilisation, bytes per link...).
   virtual nlohmann::json summary() const { return nlohmann::json::object(); }
+  // Golden checks (`rtlm verify`): called before prepare() to make the run record what the
+  // check needs; verify() then compares against the golden reference, writes its files into
+  // `dir` and returns the result (with a boolean "pass"). Platforms without one say so.
+  virtual void enable_verification() {
+    throw tlm::ConfigError("this platform has no golden check (rtlm verify supports the tre scenes)");
+  }
+  virtual nlohmann::json verify(const std::filesystem::path& dir) {
+    (void)dir;
+    return nlohmann::json::object();
+  }
   // Writes images or other artefacts into `dir`; returns the file names written.
   virtual std::vector<std::string> write_outputs(const std::filesystem::path& dir) {
     (void)dir;

@@ -112,6 +112,7 @@ int run_scene(const RunOptions& opt) {
     return tlm::trace::interrupt_requested();
   });
   try {
+    if (opt.verify) platform->enable_verification();
     platform->prepare(frames, out);
   } catch (const std::exception& e) {
     std::cerr << "rtlm: cannot prepare scene '" << scene->name << "': " << e.what() << "\n";
@@ -187,6 +188,21 @@ int run_scene(const RunOptions& opt) {
     std::cerr << "rtlm: interrupted at " << sim.now().str() << " after " << done << " of " << frames
               << " frames; partial results in " << out.string() << "\n";
     return kRunError;
+  }
+  if (opt.verify) {
+    nlohmann::json v;
+    try {
+      v = platform->verify(out);
+      write_json(out / "verify.json", v);
+    } catch (const std::exception& e) {
+      std::cerr << "rtlm: verification of '" << scene->name << "' failed to run: " << e.what() << "\n";
+      return kRunError;
+    }
+    const bool pass = v.value("pass", false);
+    std::cerr << fmt::format("rtlm: verify '{}': {} of {} samples agree with Embree ({:.4f} %), {}; {}\n", scene->name,
+                             v.value("agree", 0), v.value("rays", 0), 100.0 * v.value("agreement", 0.0),
+                             pass ? "PASS" : "FAIL", (out / "verify.json").string());
+    return pass ? kOk : kRunError;
   }
   std::cerr << fmt::format("rtlm: {} frames of '{}' at {} in {:.3f} s host: {:.6g} s simulated per frame "
                            "({:.4g} fps); outputs in {}\n",

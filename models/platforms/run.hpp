@@ -18,6 +18,7 @@ struct RunOptions {
   std::string trace_filter;
   bool stats_text = false;
   bool progress = false;
+  bool verify = false;  // `rtlm verify`: record, run, then the platform's golden check
 };
 
 // Exit codes of the rtlm command.

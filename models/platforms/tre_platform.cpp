@@ -21,7 +21,13 @@
 #include "models/g5/g5.hpp"
 #include "scenes/camera_path.hpp"
 #include "scenes/terrain/fractal.hpp"
+#include "scenes/image_io.hpp"
 #include "scenes/terrain/heightmap.hpp"
+#include "verification/golden/embree_device.hpp"
+#include "verification/golden/tre_embree.hpp"
+#include "verification/golden/tre_reference.hpp"
+#include "verification/golden/tre_verify.hpp"
+#include "firmware/tre/codec.hpp"
 
 namespace rtlm {
 
@@ -181,6 +187,11 @@ class TrePlatform final : public Platform {
     make_path();
     sc_.frames_dir = out;
     server_ = std::make_unique<tre::TreServer>(ctx_, *cell_, map_, layout_, sc_, [this](int f) { return pose(f); });
+    if (verifying_)
+      server_->on_rendered = [this](int f, const tre::AccumPixel* a) {
+        if (f == 0)
+          accum0_.assign(a, a + static_cast<std::size_t>(sc_.render.width) * static_cast<std::size_t>(sc_.render.height));
+      };
     // Check every frame's view before any simulated time passes (a clear error up front).
     for (int f = 0; f < frames; ++f) {
       const tre::View v(pose(f), sc_.render.width, sc_.render.height, sc_.render.fov_y_deg * kDeg);
@@ -302,6 +313,50 @@ class TrePlatform final : public Platform {
     return j;
   }
 
+  void enable_verification() override {
+    verifying_ = true;
+    sc_.record_samples = true;
+    sc_.keep_images = true;
+  }
+
+  nlohmann::json verify(const std::filesystem::path& dir) override {
+    // A host copy of the map with contiguous rows (Embree's vertex grid, the reference renderer).
+    scenes::Terrain t;
+    t.info = info_;
+    t.texels.resize(static_cast<std::size_t>(info_.width) * static_cast<std::size_t>(info_.height));
+    for (int y = 0; y < info_.height; ++y)
+      std::memcpy(t.texels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(info_.width),
+                  map_.texels + static_cast<std::size_t>(y) * map_.pitch, static_cast<std::size_t>(info_.width) * 4u);
+    golden::EmbreeDevice dev;
+    golden::EmbreeHeightfield hf(dev, t.info, t.texels.data());
+    golden::VerifyOptions o;
+    const auto& samples = server_->samples();
+    const golden::VerifyResult r = golden::verify_samples(hf, samples, o);
+    nlohmann::json j = golden::to_json(r);
+    j["goal_agreement"] = 0.999;
+    j["frames"] = server_->delivered();
+    // Images: the kernel's frame 0 before compression, the client's decoded frame 0, and the
+    // plain reference renderer (one ray per pixel through Embree, the same shader).
+    const tre::View v(pose(0), sc_.render.width, sc_.render.height, sc_.render.fov_y_deg * kDeg);
+    const scenes::Image kernel = tre::normalise_accum(accum0_, sc_.render.width, sc_.render.height);
+    const scenes::Image reference =
+        golden::render_reference(hf, t, v, sc_.kernel.shade, static_cast<float>(sc_.render.visibility_steps));
+    scenes::write_png(dir / "uncompressed.png", kernel);
+    scenes::write_png(dir / "reference.png", reference);
+    const scenes::TilePsnr worst = scenes::worst_tile(kernel, reference);
+    j["image_vs_reference"] = {{"psnr_db", scenes::psnr(kernel, reference)},
+                               {"worst_tile", {{"x", worst.x}, {"y", worst.y}, {"psnr_db", worst.psnr}}}};
+    if (!server_->images().empty()) {
+      const scenes::Image& decoded = server_->images().front();
+      const scenes::TilePsnr wc = scenes::worst_tile(decoded, kernel);
+      j["compressed_vs_uncompressed"] = {{"psnr_db", scenes::psnr(decoded, kernel)},
+                                         {"worst_tile", {{"x", wc.x}, {"y", wc.y}, {"psnr_db", wc.psnr}}},
+                                         {"stream_bytes", server_->records()[0].stream_bytes}};
+    }
+    j["pass"] = r.agreement >= 0.999;
+    return j;
+  }
+
   std::vector<std::string> write_outputs(const std::filesystem::path& dir) override {
     std::vector<std::string> out;
     (void)dir;
@@ -396,6 +451,8 @@ class TrePlatform final : public Platform {
   bool g5_enable_ = true;
   g5::G5Params g5p_;
   std::optional<nlohmann::json> g5_;
+  bool verifying_ = false;
+  std::vector<tre::AccumPixel> accum0_;
 };
 
 }  // namespace
