@@ -114,6 +114,9 @@ int run_scene(const RunOptions& opt) {
   try {
     if (opt.verify) platform->enable_verification();
     platform->prepare(frames, out);
+  } catch (const tlm::ConfigError& e) {
+    std::cerr << "rtlm: configuration error: " << e.what() << "\n";
+    return kUsageError;
   } catch (const std::exception& e) {
     std::cerr << "rtlm: cannot prepare scene '" << scene->name << "': " << e.what() << "\n";
     return kRunError;

@@ -195,7 +195,11 @@ class TrePlatform final : public Platform {
     // Check every frame's view before any simulated time passes (a clear error up front).
     for (int f = 0; f < frames; ++f) {
       const tre::View v(pose(f), sc_.render.width, sc_.render.height, sc_.render.fov_y_deg * kDeg);
-      (void)tre::plan_frame(v, sc_.render, map_, 1, f, sc_.prep);
+      try {
+        (void)tre::plan_frame(v, sc_.render, map_, 1, f, sc_.prep);
+      } catch (const tre::ViewError& e) {
+        throw tlm::ConfigError(fmt::format("frame {}: view rejected: {}", f, e.what()));
+      }
     }
     server_->start(frames);
   }
