@@ -184,7 +184,13 @@ class TrePlatform final : public Platform {
 
   void prepare(int frames, const std::filesystem::path& out) override {
     frames_ = frames;
-    make_path();
+    try {
+      make_path();
+    } catch (const tlm::ConfigError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw tlm::ConfigError(fmt::format("tre.path: {}", e.what()));
+    }
     sc_.frames_dir = out;
     server_ = std::make_unique<tre::TreServer>(ctx_, *cell_, map_, layout_, sc_, [this](int f) { return pose(f); });
     if (verifying_)

@@ -1,0 +1,131 @@
+// The tre platform through `rtlm run`: determinism (same inputs, the same frames and report,
+// bit for bit), the same images at every fidelity, the report's fields, and parameter errors.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path scratch(const std::string& name) {
+  const fs::path d = fs::path(RTLM_BINARY_DIR) / "test-scratch" / ("tre-cli-" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+int rtlm(const std::string& args, const fs::path& dir, std::string* err = nullptr) {
+  const fs::path e = dir / "stderr.txt";
+  const std::string cmd = std::string(RTLM_BINARY_DIR) + "/rtlm " + args + " 2>" + e.string() + " >/dev/null";
+  const int st = std::system(cmd.c_str());
+  if (err) *err = slurp(e);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+const std::string kSmall =
+    " --set tre.render.width=128 --set tre.render.height=72 --set tre.map.width=256 --set tre.map.height=256"
+    " --set tre.render.visibility_steps=200 --set tre.shade.haze_steps=200 --set tre.path.margin=40"
+    " --set tre.path.clearance=15 --set tre.path.speed=5";
+
+nlohmann::json report(const fs::path& d) { return nlohmann::json::parse(slurp(d / "report.json")); }
+
+TEST(TreCli, RunsAreBitForBitRepeatable) {
+  const fs::path a = scratch("det-a"), b = scratch("det-b");
+  std::string err;
+  ASSERT_EQ(rtlm("run tre-default --frames 3 --fidelity lt --out " + a.string() + kSmall, a, &err), 0) << err;
+  ASSERT_EQ(rtlm("run tre-default --frames 3 --fidelity lt --out " + b.string() + kSmall, b, &err), 0) << err;
+  for (int f = 0; f < 3; ++f) {
+    const std::string name = "frame_000" + std::to_string(f) + ".png";
+    ASSERT_TRUE(fs::exists(a / name));
+    EXPECT_EQ(slurp(a / name), slurp(b / name)) << name;
+  }
+  const auto ra = report(a), rb = report(b);
+  EXPECT_EQ(ra["sim_time_s"], rb["sim_time_s"]);
+  EXPECT_EQ(ra["frame_times_s"], rb["frame_times_s"]);
+  EXPECT_EQ(ra["summary"]["pipeline"], rb["summary"]["pipeline"]);
+  EXPECT_EQ(ra["summary"]["spe"], rb["summary"]["spe"]);
+  EXPECT_EQ(slurp(a / "stats.json"), slurp(b / "stats.json"));
+  // The frames differ from one another (the camera moves).
+  EXPECT_NE(slurp(a / "frame_0000.png"), slurp(a / "frame_0002.png"));
+}
+
+TEST(TreCli, EveryFidelityRendersTheSameFrames) {
+  const fs::path fn = scratch("fid-functional"), lt = scratch("fid-lt"), at = scratch("fid-at");
+  std::string err;
+  ASSERT_EQ(rtlm("run tre-default --frames 2 --fidelity functional --out " + fn.string() + kSmall, fn, &err), 0) << err;
+  ASSERT_EQ(rtlm("run tre-default --frames 2 --fidelity lt --out " + lt.string() + kSmall, lt, &err), 0) << err;
+  ASSERT_EQ(rtlm("run tre-default --frames 2 --fidelity at --out " + at.string() + kSmall, at, &err), 0) << err;
+  for (const char* f : {"frame_0000.png", "frame_0001.png"}) {
+    EXPECT_EQ(slurp(fn / f), slurp(lt / f)) << f;
+    EXPECT_EQ(slurp(fn / f), slurp(at / f)) << f;
+  }
+  const auto rf = report(fn), rl = report(lt), ra = report(at);
+  EXPECT_TRUE(rf["fps"].is_null());  // functional: no time
+  EXPECT_TRUE(rf["summary"]["relative_rate_vs_g5"].is_null());
+  const double fps_lt = rl["summary"]["pipeline"]["throughput_fps"].get<double>();
+  const double fps_at = ra["summary"]["pipeline"]["throughput_fps"].get<double>();
+  EXPECT_GT(fps_lt, 0);
+  EXPECT_NEAR(fps_at / fps_lt, 1.0, 0.1) << "lt and at disagree by more than 10 % on an unloaded ring";
+  // The report carries what the issue lists.
+  const auto& s = rl["summary"];
+  for (const char* k : {"pipeline", "spe", "ray_kernel", "local_store", "dma", "xdr", "eib", "relative_rate_vs_g5", "g5"})
+    EXPECT_TRUE(s.contains(k)) << k;
+  EXPECT_EQ(s["spe"].size(), 7u);  // 8 SPEs, one compresses
+  EXPECT_GT(s["relative_rate_vs_g5"].get<double>(), 1.0);
+  const double cpi = s["ray_kernel"]["cpi"].get<double>();
+  EXPECT_GT(cpi, 0.6);
+  EXPECT_LT(cpi, 0.9);
+  EXPECT_EQ(s["local_store"]["code_bytes"].get<int>(), 30 * 1024);
+  EXPECT_EQ(s["local_store"]["stack_bytes"].get<int>(), 5 * 1024);
+  EXPECT_GT(s["pipeline"]["latency_s_median"].get<double>(), s["pipeline"]["frame_interval_s"].get<double>())
+      << "a three-stage pipeline's latency exceeds its frame interval";
+  EXPECT_EQ(s["pipeline"]["holes_frame0"].get<int>(), 0);
+}
+
+TEST(TreCli, CroppedMapLoadsOnlyTheWindow) {
+  const fs::path d = scratch("crop");
+  std::string err;
+  ASSERT_EQ(rtlm("run tre-default --frames 1 --fidelity functional --out " + d.string() + kSmall +
+                     " --set tre.map.crop.x=32 --set tre.map.crop.y=48 --set tre.map.crop.w=160 --set tre.map.crop.h=128"
+                     " --set tre.path.kind=fixed",
+                 d, &err),
+            0)
+      << err;
+  const auto m = report(d)["summary"]["map"];
+  EXPECT_EQ(m["width"].get<int>(), 160);
+  EXPECT_EQ(m["height"].get<int>(), 128);
+  EXPECT_EQ(m["bytes"].get<int>(), 160 * 128 * 4);
+}
+
+TEST(TreCli, BadParametersAreNamed) {
+  const fs::path d = scratch("bad");
+  std::string err;
+  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + " --set tre.render.ms_max=1 --set tre.render.ms_min=4", d, &err), 2);
+  EXPECT_NE(err.find("ms_max"), std::string::npos) << err;
+  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + " --set tre.map.crop.w=100", d, &err), 2);
+  EXPECT_NE(err.find("tre.map.crop"), std::string::npos) << err;
+  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + kSmall + " --set tre.path.speed=500", d, &err), 2);
+  EXPECT_NE(err.find("tre.path"), std::string::npos) << err;
+  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + " --set cell.spes=1", d, &err), 2);
+  EXPECT_NE(err.find("ray-kernel SPE"), std::string::npos) << err;
+  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + " --set tre.map.source=heightmap --set tre.map.file=/nonexistent.png",
+                 d, &err),
+            1);
+  EXPECT_NE(err.find("nonexistent.png"), std::string::npos) << err;
+}
+
+}  // namespace
