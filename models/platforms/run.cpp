@@ -131,13 +131,16 @@ int run_scene(const RunOptions& opt) {
     }
   });
   std::string error;
+  auto run_start = std::chrono::steady_clock::now();
   try {
     sim.run();
   } catch (const std::exception& e) {
     error = e.what();
   }
   progress.finish();
-  const double host_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - host_start).count();
+  const auto host_end = std::chrono::steady_clock::now();
+  const double host_s = std::chrono::duration<double>(host_end - host_start).count();
+  const double host_run_s = std::chrono::duration<double>(host_end - run_start).count();
   if (vcd) vcd->close(sim.now());
   if (perfetto) perfetto->close();
 
@@ -159,6 +162,10 @@ int run_scene(const RunOptions& opt) {
   report["frame_times_s"] = ft;
   report["host_time_s"] = host_s;
   report["host_s_per_frame"] = done ? host_s / done : 0.0;
+  // Building the platform (maps, meshes) apart from simulating the frames.
+  report["host_build_s"] = host_s - host_run_s;
+  report["host_run_s"] = host_run_s;
+  report["host_run_s_per_frame"] = done ? host_run_s / done : 0.0;
   report["interrupted"] = sim.interrupted();
   if (!error.empty()) report["error"] = error;
   report["summary"] = platform->summary();

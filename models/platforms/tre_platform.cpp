@@ -164,8 +164,22 @@ class TrePlatform final : public Platform {
     fid_ = require_level(info, fidelity, Fidelity::Lt);
     const int ray = std::max(1, spes * chips - 1);
     layout_ = tre::make_layout(info_, rs, ray);
-    const std::uint64_t per_chip = (layout_.total + static_cast<std::uint64_t>(chips) - 1) / static_cast<std::uint64_t>(chips);
-    const std::uint64_t mem_default = std::max<std::uint64_t>((per_chip + (1u << 20) - 1) & ~std::uint64_t{(1u << 20) - 1}, 1u << 20);
+    // 2-way SMP: chip 0's memory ends on a boundary no DMA element straddles (a map row, or the
+    // start of an accumulation buffer, plan, stream or job area), the first such boundary past
+    // half the data; chip 1 holds the rest. So the map is split by rows across the chips.
+    std::uint64_t mem_default = std::max<std::uint64_t>(layout_.total, 1u << 20);
+    if (chips > 1) {
+      const std::uint64_t want = std::max<std::uint64_t>((layout_.total + 1) / 2, 1u << 20);
+      std::vector<std::uint64_t> cuts;
+      const std::uint64_t row = layout_.map_pitch * 4u;
+      const std::uint64_t first_row = (want + row - 1) / row;
+      if (first_row <= static_cast<std::uint64_t>(info_.height)) cuts.push_back(first_row * row);
+      for (std::uint64_t c : {layout_.accum_ea[0], layout_.accum_ea[1], layout_.plan_ea[0], layout_.plan_ea[1],
+                              layout_.plan_ea[2], layout_.stream_ea[0], layout_.stream_ea[1], layout_.stream_ea[2],
+                              layout_.job_ea[0], layout_.total})
+        if (c >= want) cuts.push_back(c);
+      mem_default = *std::min_element(cuts.begin(), cuts.end());
+    }
     if (mem_default > (std::uint64_t{1} << 32))
       throw tlm::ConfigError(fmt::format("the map and frame buffers need {} MB, more than the 4 GiB per chip the model "
                                          "addresses; crop the map (tre.map.crop.*)", layout_.total >> 20));
