@@ -52,6 +52,10 @@ def main():
                 "tre.path.speed=5"]
     rows = []
     tmp = tempfile.mkdtemp(prefix="bench-tre-")
+    # The process's resident size before any scene: the shared libraries (OpenImageIO pulls in
+    # OpenCV, GL, DICOM, ...: ~130 MB on Debian 12). Memory is quoted with and without it.
+    p = subprocess.run(["/usr/bin/time", "-f", "%M", a.rtlm, "--version"], capture_output=True, text=True)
+    base_kb = int(p.stderr.strip().splitlines()[-1])
 
     def median_of(fidelity, sets, key):
         vals, reps = [], []
@@ -69,8 +73,9 @@ def main():
         map_bytes = rep["summary"]["map"]["bytes"]
         rows.append({"benchmark": "host_speed", "metric": f"host_s_per_frame_{fid}", "value": host, "unit": "s",
                      "published": None, "build_s": rep["host_build_s"]})
-        rows.append({"benchmark": "memory", "metric": f"peak_rss_over_map_{fid}", "value": rss * 1024 / map_bytes,
-                     "unit": "x raw map", "published": None, "peak_rss_mb": rss / 1024, "map_mb": map_bytes / 2**20})
+        rows.append({"benchmark": "memory", "metric": f"rss_above_baseline_over_map_{fid}",
+                     "value": (rss - base_kb) * 1024 / map_bytes, "unit": "x raw map", "published": None,
+                     "peak_rss_mb": rss / 1024, "baseline_rss_mb": base_kb / 1024, "map_mb": map_bytes / 2**20})
     rows.append({"benchmark": "host_speed", "metric": "lt_over_functional", "value": speed["lt"] / speed["functional"],
                  "unit": "ratio", "published": None, "goal": 1.5})
     rows.append({"benchmark": "host_speed", "metric": "at_over_functional", "value": speed["at"] / speed["functional"],
