@@ -161,6 +161,9 @@ ShadeParams ShadeParams::declare(tlm::ParamRegistry& reg, const std::string& pre
                           "contrast of cloud edges; assumed");
   p.cloud_shadow = dbl("cloud_shadow", d.cloud_shadow, 0, 1, "",
                        "fraction of sunlight a full cloud takes from the ground; assumed");
+  p.cloud_visibility = dbl("cloud_visibility", d.cloud_visibility, 1, 1e7, "map steps",
+                           "distance at which clouds have faded into the sky (haze law; 4x the "
+                           "benchmark's haze_steps, as haze thins with height); assumed");
   p.cloud_color = declare_rgb(reg, prefix + ".cloud_color", d.cloud_color, "cloud colour; assumed");
   p.seed = static_cast<std::uint32_t>(reg.get_int(prefix + ".seed", d.seed, 0, 0xffffffffLL, "",
                                                   "noise seed for bumps and clouds"));
@@ -201,6 +204,7 @@ void ShadeParams::check() const {
   check_range("cloud_coverage", cloud_coverage, 0, 1);
   check_range("cloud_sharpness", cloud_sharpness, 0.01, 1000);
   check_range("cloud_shadow", cloud_shadow, 0, 1);
+  check_range("cloud_visibility", cloud_visibility, 1, 1e7);
 }
 
 glm::vec3 ShadeParams::sun_dir() const {
@@ -261,10 +265,15 @@ float cloud_density(const ShadeParams& p, float x, float y) {
   return saturate((n * 0.5f + 0.5f + p.cloud_coverage - 1.0f) * p.cloud_sharpness);
 }
 
-float haze_fraction(const ShadeParams& p, float t) {
-  const float s = saturate(t / p.haze_steps);
-  return 1.0f - std::pow(1.0f - s, p.haze_exponent);
+namespace {
+// The non-linear fade of haze: 0 at the eye, exactly 1 from `steps` on.
+float fade_fraction(float t, float steps, float exponent) {
+  const float s = saturate(t / steps);
+  return 1.0f - std::pow(1.0f - s, exponent);
 }
+}  // namespace
+
+float haze_fraction(const ShadeParams& p, float t) { return fade_fraction(t, p.haze_steps, p.haze_exponent); }
 
 float fog_fraction(const ShadeParams& p, glm::vec3 eye, glm::vec3 dir, float t) {
   if (p.fog_density <= 0.0f || !(t > 0.0f)) return 0.0f;
@@ -335,11 +344,11 @@ Rgb shade_window(const ShadeParams& p, const ShadeWindow& w, const ShadeInput& i
   // 7. Ground fog along the ray.
   col = mix(col, p.fog_color, fog_fraction(p, in.eye, in.dir, in.t));
 
-  // 8. Clouds between the eye and the hit (the eye above the layer), hazed at their distance.
+  // 8. Clouds between the eye and the hit (the eye above the layer), faded at their distance.
   if (p.cloud_coverage > 0.0f && p.cloud_octaves > 0 && in.eye.z > p.cloud_height) {
     float s;
     const float c = cloud_crossing(p, in.eye, in.dir, in.t, &s);
-    col = mix(col, p.cloud_color, c * (1.0f - haze_fraction(p, s)));
+    col = mix(col, p.cloud_color, c * (1.0f - fade_fraction(s, p.cloud_visibility, p.haze_exponent)));
   }
 
   // 6. Haze: exactly the haze colour from haze_steps on.
@@ -357,12 +366,16 @@ Rgb shade_sky(const ShadeParams& p, glm::vec3 eye, glm::vec3 dir) {
   const float ca = glm::dot(dir, L);
   const float halo = p.halo_strength * std::pow(saturate(ca), p.halo_exponent);
   col = {col.r + halo * p.sun_color.r, col.g + halo * p.sun_color.g, col.b + halo * p.sun_color.b};
-  if (ca >= std::cos(p.sun_disc_deg * (kPi / 180.0f))) col = p.sun_color;
-  // 8. Clouds where the ray crosses the layer within the visibility, hazed at their distance.
+  // The disc adds the sun's colour on top of sky and halo (saturating, the brightest thing in view).
+  if (ca >= std::cos(p.sun_disc_deg * (kPi / 180.0f)))
+    col = {col.r + p.sun_color.r, col.g + p.sun_color.g, col.b + p.sun_color.b};
+  // 8. Clouds where the ray crosses the layer, fading into the sky with distance by the haze
+  //    law over cloud_visibility (haze is thickest near the ground: a ray up to the clouds
+  //    sees farther than one along the ground).
   if (p.cloud_coverage > 0.0f && p.cloud_octaves > 0) {
     float s;
-    const float c = cloud_crossing(p, eye, dir, p.haze_steps, &s);
-    col = mix(col, p.cloud_color, c * (1.0f - haze_fraction(p, s)));
+    const float c = cloud_crossing(p, eye, dir, p.cloud_visibility, &s);
+    col = mix(col, p.cloud_color, c * (1.0f - fade_fraction(s, p.cloud_visibility, p.haze_exponent)));
   }
   return {saturate(col.r), saturate(col.g), saturate(col.b)};
 }
@@ -463,10 +476,10 @@ ShadeCost shade_terrain_cost(const ShadeParams& p, bool eye_above_clouds) {
 }
 
 ShadeCost shade_sky_cost(const ShadeParams& p) {
-  // saturate(dir.z), pow, 3 mixes; the sun dot (3), saturate, pow, fm, 3 fma; disc compare and
-  // 3 selects; the final 3 saturates.
+  // saturate(dir.z), pow, 3 mixes; the sun dot (3), saturate, pow, fm, 3 fma; the disc: compare,
+  // 3 fa, 3 selb; the final 3 saturates.
   ShadeCost c = kSaturate + kPow + 3.0 * kMix + C(3, 0) + kSaturate + kPow + C(1, 0) + C(3, 0) + C(1, 0) +
-                3.0 * C(0, 1) + 3.0 * kSaturate;
+                C(3, 0) + 3.0 * C(0, 1) + 3.0 * kSaturate;
   if (p.cloud_coverage > 0.0f && p.cloud_octaves > 0)
     c = c + cloud_cost(p) + haze_cost() + C(2, 0) + 3.0 * kMix;  // c * (1 - haze): fs + fm
   return c;

@@ -46,9 +46,9 @@ struct ShadeParams {
   Rgb sun_color{1.0f, 0.95f, 0.85f};
   // Sky.
   Rgb sky_zenith{0.22f, 0.42f, 0.80f};
-  float sky_exponent = 0.45f;       // sky = mix(haze, zenith, dir.z ^ sky_exponent)
+  float sky_exponent = 1.0f;        // sky = mix(haze, zenith, dir.z ^ sky_exponent)
   float sun_disc_deg = 0.8f;        // angular radius of the drawn sun disc
-  float halo_strength = 0.5f;
+  float halo_strength = 0.35f;
   float halo_exponent = 48.0f;      // halo = strength * cos(angle to sun) ^ exponent
   // Bump mapping.
   float bump_amplitude = 0.08f;     // map units
@@ -72,6 +72,7 @@ struct ShadeParams {
   float cloud_coverage = 0.45f;     // 0: clear sky, 1: overcast
   float cloud_sharpness = 4.0f;
   float cloud_shadow = 0.5f;        // fraction of sunlight a full cloud takes away
+  float cloud_visibility = 8192.0f; // map steps at which clouds have faded into the sky
   Rgb cloud_color{0.96f, 0.96f, 0.98f};
   std::uint32_t seed = 1;           // noise seed (bumps and clouds)
 

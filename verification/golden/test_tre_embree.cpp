@@ -522,16 +522,18 @@ TEST(TreShader, SunIsVisibleInTheSky) {
   p.cloud_coverage = 0.0f;  // no cloud in front of it
   const glm::vec3 eye{0, 0, 10}, L = p.sun_dir();
   const tre::Rgb sun = tre::shade_sky(p, eye, L);
-  EXPECT_FLOAT_EQ(sun.r, p.sun_color.r);
-  EXPECT_FLOAT_EQ(sun.g, p.sun_color.g);
-  EXPECT_FLOAT_EQ(sun.b, p.sun_color.b);
+  // The disc adds the sun's colour to the sky: at least the sun's colour in every channel.
+  EXPECT_GE(sun.r, p.sun_color.r);
+  EXPECT_GE(sun.g, p.sun_color.g);
+  EXPECT_GE(sun.b, p.sun_color.b);
   // The halo: brighter near the sun than 30 degrees away at the same elevation, which is
   // brighter than the sky opposite.
   const auto at = [&](float az_deg) {
     const float az = (p.sun_azimuth_deg + az_deg) * 3.14159265f / 180.0f, el = p.sun_elevation_deg * 3.14159265f / 180.0f;
     return luminance(tre::shade_sky(p, eye, {std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)}));
   };
-  EXPECT_GT(luminance(sun), at(3.0f));
+  EXPECT_GT(luminance(sun), at(3.0f) + 0.05f);
+  EXPECT_GT(luminance(sun), at(-1.2f) + 0.05f);  // just outside the disc (0.8 degrees)
   EXPECT_GT(at(3.0f), at(30.0f));
   EXPECT_GT(at(30.0f) + 1e-6f, at(180.0f));
   // Below the horizon: the haze colour (where full-haze terrain meets it).
