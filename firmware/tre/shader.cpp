@@ -160,7 +160,8 @@ ShadeParams ShadeParams::declare(tlm::ParamRegistry& reg, const std::string& pre
   p.cloud_sharpness = dbl("cloud_sharpness", d.cloud_sharpness, 0.01, 1000, "",
                           "contrast of cloud edges; assumed");
   p.cloud_shadow = dbl("cloud_shadow", d.cloud_shadow, 0, 1, "",
-                       "fraction of sunlight a full cloud takes from the ground; assumed");
+                       "fraction of sunlight a full cloud takes from the ground; 0 (off): the paper "
+                       "lists clouds, not their shadows, and a shadow doubles the terrain shading cost");
   p.cloud_visibility = dbl("cloud_visibility", d.cloud_visibility, 1, 1e7, "map steps",
                            "distance at which clouds have faded into the sky (haze law; 4x the "
                            "benchmark's haze_steps, as haze thins with height); assumed");

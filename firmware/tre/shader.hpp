@@ -16,7 +16,7 @@
 //   7. non-linear ground fog: density falling exponentially with height, integrated
 //      analytically along the ray;
 //   8. resolution-independent clouds: fBm of gradient noise (several octaves) evaluated per
-//      sample where the ray crosses a cloud layer; clouds also shadow the ground.
+//      sample where the ray crosses a cloud layer; optionally they also shadow the ground.
 // Formulas, parameters and the operation counts: docs/tre-golden.md.
 #include <algorithm>
 #include <cmath>
@@ -71,7 +71,7 @@ struct ShadeParams {
   float cloud_gain = 0.5f;
   float cloud_coverage = 0.45f;     // 0: clear sky, 1: overcast
   float cloud_sharpness = 4.0f;
-  float cloud_shadow = 0.5f;        // fraction of sunlight a full cloud takes away
+  float cloud_shadow = 0.0f;        // fraction of sunlight a full cloud takes away (0: off)
   float cloud_visibility = 8192.0f; // map steps at which clouds have faded into the sky
   Rgb cloud_color{0.96f, 0.96f, 0.98f};
   std::uint32_t seed = 1;           // noise seed (bumps and clouds)

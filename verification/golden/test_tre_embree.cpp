@@ -606,9 +606,10 @@ TEST(TreShader, CloudsFromNoiseOctaves) {
   int differ = 0;
   for (int i = 0; i < 100; ++i) differ += tre::cloud_density(one, i * 91.0f, 3.0f) != tre::cloud_density(other, i * 91.0f, 3.0f);
   EXPECT_GT(differ, 90);
-  // Cloud shadow: a sample under an overcast sky gets less sun.
+  // Cloud shadow (when enabled): a sample under an overcast sky gets less sun.
   tre::ShadeParams shadowless = overcast;
-  shadowless.cloud_shadow = 0.0f;
+  overcast.cloud_shadow = 0.5f;
+  ASSERT_EQ(shadowless.cloud_shadow, 0.0f);  // off by default
   EXPECT_LT(luminance(shade_plane(overcast, -0.5f, 0.0f)), luminance(shade_plane(shadowless, -0.5f, 0.0f)));
 }
 
@@ -663,8 +664,14 @@ TEST(TreShader, ParametersAreDeclaredAndChecked) {
   }
 }
 
+tre::ShadeParams more_noshadow(tre::ShadeParams p) {
+  p.cloud_octaves += 3;  // clouds the terrain does not evaluate cost it nothing
+  return p;
+}
+
 TEST(TreShader, CostsFollowTheArithmetic) {
   tre::ShadeParams p;
+  p.cloud_shadow = 0.5f;  // the terrain evaluates the clouds too
   const tre::ShadeCost base = tre::shade_terrain_cost(p), sky = tre::shade_sky_cost(p);
   EXPECT_GT(base.sp_float, 100.0);
   EXPECT_GT(base.fixed_simple, 10.0);
@@ -685,6 +692,10 @@ TEST(TreShader, CostsFollowTheArithmetic) {
   clear.cloud_coverage = 0.0f;
   EXPECT_LT(tre::shade_sky_cost(clear).total(), sky.total() - 5.0 * per_octave);
   EXPECT_GT(tre::shade_terrain_cost(p, true).total(), base.total() + 5.0 * per_octave);
+  tre::ShadeParams noshadow = p;
+  noshadow.cloud_shadow = 0.0f;
+  EXPECT_LT(tre::shade_terrain_cost(noshadow).total(), base.total() - 5.0 * per_octave);
+  EXPECT_EQ(tre::shade_terrain_cost(noshadow).total(), tre::shade_terrain_cost(more_noshadow(noshadow)).total());
   std::printf("shade cost per 4 samples: terrain F %.0f X %.0f L %.0f S %.0f (total %.0f); sky total %.0f\n",
               base.sp_float, base.fixed_simple, base.load_store, base.shuffle, base.total(), sky.total());
 }
