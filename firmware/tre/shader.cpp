@@ -443,7 +443,8 @@ ShadeCost cloud_cost(const ShadeParams& p) {
   return C(1, 0) + C(2, 1) + kDivide + kSelect + C(2, 0) + oct * (C(2, 1) + kNoiseValue + C(1, 0)) + C(4, 0) +
          kSaturate;
 }
-ShadeCost haze_cost() { return kDivide + kSaturate + C(1, 0) + kPow + C(1, 0); }
+// t * (1 / steps) (a per-frame constant), saturate, 1 - s, pow, 1 - pow.
+ShadeCost haze_cost() { return C(1, 0) + kSaturate + C(1, 0) + kPow + C(1, 0); }
 }  // namespace
 
 ShadeCost shade_terrain_cost(const ShadeParams& p, bool eye_above_clouds) {
@@ -455,12 +456,12 @@ ShadeCost shade_terrain_cost(const ShadeParams& p, bool eye_above_clouds) {
   // The hit cell: 2 floors, 2 clamps; 16 heights (and, csflt, fm); 4 colours x 3 channels
   // (shift, and, csflt, fm); the 4 central-difference spacings (sub, csflt, reciprocal, select).
   c = c + 2.0 * kFloor + 2.0 * kSaturate + 16.0 * C(2, 1) + 12.0 * C(2, 2) + 4.0 * (C(1, 1) + kRecip + kSelect);
-  // shade_window: fractions (2 fs + 2 saturate); 8 central differences (fs + fm); 2 x 3 lerps;
+  // shade_window: fractions (2 csflt, 2 fs, 2 saturate); 8 central differences (fs + fm); 2 x 3 lerps;
   // bump fade (fm, fs, saturate), amplitude (fm), coordinates (2 fm), the seed is a constant;
   // noise with gradient; 2 fma; normalise (3 for the dot, rsqrt, 3 fm; the negations fold
   // into fnms); 9 lerps for the texture; the sun dot (3) and max and scale (fm);
   // lighting: 3 x (fm + fma) with the ambient terms per-frame constants.
-  c = c + C(2, 0) + 2.0 * kSaturate + C(16, 0) + 6.0 * kLerp + C(2, 0) + kSaturate + C(1, 0) + C(2, 0) + kNoiseGrad +
+  c = c + C(4, 0) + 2.0 * kSaturate + C(16, 0) + 6.0 * kLerp + C(2, 0) + kSaturate + C(1, 0) + C(2, 0) + kNoiseGrad +
       C(2, 0) + C(3, 0) + kRsqrt + C(3, 0) + 9.0 * kLerp + C(3, 0) + kMinMax + C(1, 0) + C(6, 0);
   if (p.cloud_shadow > 0.0f && p.cloud_coverage > 0.0f && p.cloud_octaves > 0)
     c = c + cloud_cost(p) + C(2, 0);  // 1 - shadow * c (fnms), sun *= (fm)
