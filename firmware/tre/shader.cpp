@@ -14,11 +14,19 @@ constexpr float kPi = 3.14159265358979f;
 constexpr float kSqrt1_2 = 0.70710678f;
 constexpr float kSqrt2 = 1.41421356f;
 
-float saturate(float v) { return std::min(1.0f, std::max(0.0f, v)); }
+float saturate(float v) {
+  return std::min(1.0f, std::max(0.0f, v));
+}
 // a*(1-t) + b*t rather than a + t*(b-a): exactly b at t = 1 (full haze is exactly the haze colour).
-float mix(float a, float b, float t) { return a * (1.0f - t) + b * t; }
-Rgb mix(Rgb a, Rgb b, float t) { return {mix(a.r, b.r, t), mix(a.g, b.g, t), mix(a.b, b.b, t)}; }
-float lerp(float a, float b, float t) { return a + t * (b - a); }
+float mix(float a, float b, float t) {
+  return a * (1.0f - t) + b * t;
+}
+Rgb mix(Rgb a, Rgb b, float t) {
+  return {mix(a.r, b.r, t), mix(a.g, b.g, t), mix(a.b, b.b, t)};
+}
+float lerp(float a, float b, float t) {
+  return a + t * (b - a);
+}
 
 // Integer hash of a lattice corner: odd 32-bit multipliers (any odd constants with well-mixed
 // bits serve; these are arbitrary, fixed for determinism) combined by xor, then one
@@ -59,8 +67,8 @@ Lattice lattice(float x, float y, std::uint32_t seed) {
   const auto yi = static_cast<std::uint32_t>(static_cast<std::int32_t>(y0));
   const std::uint32_t a = xi * kHashX, a1 = a + kHashX;
   const std::uint32_t c = yi * kHashY, c1 = c + kHashY;
-  const std::uint32_t h[4] = {corner_hash(a, c, seed), corner_hash(a1, c, seed), corner_hash(a, c1, seed),
-                              corner_hash(a1, c1, seed)};
+  const std::uint32_t h[4] = {corner_hash(a, c, seed), corner_hash(a1, c, seed),
+                              corner_hash(a, c1, seed), corner_hash(a1, c1, seed)};
   for (int k = 0; k < 4; ++k) {
     l.gx[k] = kGradX[h[k]];
     l.gy[k] = kGradY[h[k]];
@@ -69,8 +77,12 @@ Lattice lattice(float x, float y, std::uint32_t seed) {
 }
 
 // Quintic fade 6t^5 - 15t^4 + 10t^3 (Perlin 2002, "Improving noise") and its derivative.
-float fade(float t) { return t * t * t * (t * (t * 6.0f - 15.0f) + 10.0f); }
-float dfade(float t) { return 30.0f * t * t * (t * (t - 2.0f) + 1.0f); }
+float fade(float t) {
+  return t * t * t * (t * (t * 6.0f - 15.0f) + 10.0f);
+}
+float dfade(float t) {
+  return 30.0f * t * t * (t * (t - 2.0f) + 1.0f);
+}
 
 // The ray eye + s*dir crosses the cloud layer at s in (0, smax]: the density there, else 0.
 // `s_out` receives the crossing distance (smax when there is none).
@@ -86,7 +98,8 @@ float cloud_crossing(const ShadeParams& p, glm::vec3 eye, glm::vec3 dir, float s
 
 void check_range(const char* name, double v, double lo, double hi) {
   if (!(v >= lo && v <= hi))
-    throw std::invalid_argument(fmt::format("tre.shade.{} = {} is out of range [{}, {}]", name, v, lo, hi));
+    throw std::invalid_argument(
+        fmt::format("tre.shade.{} = {} is out of range [{}, {}]", name, v, lo, hi));
 }
 
 }  // namespace
@@ -107,7 +120,8 @@ Rgb declare_rgb(tlm::ParamRegistry& reg, const std::string& name, Rgb d, const s
 ShadeParams ShadeParams::declare(tlm::ParamRegistry& reg, const std::string& prefix) {
   const ShadeParams d;
   ShadeParams p;
-  const auto dbl = [&](const char* name, float def, double lo, double hi, const char* unit, const std::string& desc) {
+  const auto dbl = [&](const char* name, float def, double lo, double hi, const char* unit,
+                       const std::string& desc) {
     return static_cast<float>(reg.get_double(prefix + "." + name, def, lo, hi, unit, desc));
   };
   // The paper gives the feature list and the benchmark's haze distance; every other default is
@@ -116,52 +130,66 @@ ShadeParams ShadeParams::declare(tlm::ParamRegistry& reg, const std::string& pre
                           "sun compass heading from +x (east) towards +y (south); assumed");
   p.sun_elevation_deg = dbl("sun_elevation_deg", d.sun_elevation_deg, -90, 90, "deg",
                             "sun elevation above the horizon (the client's 'sun angle'); assumed");
-  p.sun_intensity = dbl("sun_intensity", d.sun_intensity, 0, 10, "", "diffuse light scale; assumed");
+  p.sun_intensity =
+      dbl("sun_intensity", d.sun_intensity, 0, 10, "", "diffuse light scale; assumed");
   p.ambient = dbl("ambient", d.ambient, 0, 10, "", "ambient light scale (sky colour); assumed");
   p.sun_color = declare_rgb(reg, prefix + ".sun_color", d.sun_color, "sun colour; assumed");
-  p.sky_zenith = declare_rgb(reg, prefix + ".sky_zenith", d.sky_zenith, "sky colour at the zenith; assumed");
+  p.sky_zenith =
+      declare_rgb(reg, prefix + ".sky_zenith", d.sky_zenith, "sky colour at the zenith; assumed");
   p.sky_exponent = dbl("sky_exponent", d.sky_exponent, 0.01, 100, "",
                        "sky = mix(haze colour, zenith colour, dir.z^exponent); assumed");
-  p.sun_disc_deg = dbl("sun_disc_deg", d.sun_disc_deg, 0, 45, "deg",
-                       "angular radius of the drawn sun (the real sun's is 0.27 deg; enlarged to be "
-                       "visible at 720p); assumed");
-  p.halo_strength = dbl("halo_strength", d.halo_strength, 0, 10, "", "sun halo brightness; assumed");
-  p.halo_exponent = dbl("halo_exponent", d.halo_exponent, 1, 1e5, "",
-                        "halo = strength * cos(angle to sun)^exponent (narrower when larger); assumed");
-  p.bump_amplitude = dbl("bump_amplitude", d.bump_amplitude, 0, 100, "map units",
-                         "height of the procedural bump field (Blinn 1978 normal perturbation); assumed");
-  p.bump_frequency = dbl("bump_frequency", d.bump_frequency, 1e-4, 100, "1/map step",
-                         "bump noise cycles per map step (above the texel rate: sub-texel detail); assumed");
-  p.bump_fade_steps = dbl("bump_fade_steps", d.bump_fade_steps, 1, 1e6, "map steps",
-                          "distance at which bumps have faded out (limits their aliasing); assumed");
-  p.haze_color = declare_rgb(reg, prefix + ".haze_color", d.haze_color, "haze (and horizon) colour; assumed");
+  p.sun_disc_deg =
+      dbl("sun_disc_deg", d.sun_disc_deg, 0, 45, "deg",
+          "angular radius of the drawn sun (the real sun's is 0.27 deg; enlarged to be "
+          "visible at 720p); assumed");
+  p.halo_strength =
+      dbl("halo_strength", d.halo_strength, 0, 10, "", "sun halo brightness; assumed");
+  p.halo_exponent =
+      dbl("halo_exponent", d.halo_exponent, 1, 1e5, "",
+          "halo = strength * cos(angle to sun)^exponent (narrower when larger); assumed");
+  p.bump_amplitude =
+      dbl("bump_amplitude", d.bump_amplitude, 0, 100, "map units",
+          "height of the procedural bump field (Blinn 1978 normal perturbation); assumed");
+  p.bump_frequency =
+      dbl("bump_frequency", d.bump_frequency, 1e-4, 100, "1/map step",
+          "bump noise cycles per map step (above the texel rate: sub-texel detail); assumed");
+  p.bump_fade_steps =
+      dbl("bump_fade_steps", d.bump_fade_steps, 1, 1e6, "map steps",
+          "distance at which bumps have faded out (limits their aliasing); assumed");
+  p.haze_color =
+      declare_rgb(reg, prefix + ".haze_color", d.haze_color, "haze (and horizon) colour; assumed");
   p.haze_steps = dbl("haze_steps", d.haze_steps, 1, 1e7, "map steps",
                      "map steps to full haze (Minor et al. 2005 benchmark: 2048 = 20 km at 10 m)");
-  p.haze_exponent = dbl("haze_exponent", d.haze_exponent, 0.1, 100, "",
-                        "haze = 1 - (1 - t/haze_steps)^exponent: non-linear, full at haze_steps; assumed");
+  p.haze_exponent =
+      dbl("haze_exponent", d.haze_exponent, 0.1, 100, "",
+          "haze = 1 - (1 - t/haze_steps)^exponent: non-linear, full at haze_steps; assumed");
   p.fog_color = declare_rgb(reg, prefix + ".fog_color", d.fog_color, "ground fog colour; assumed");
   p.fog_density = dbl("fog_density", d.fog_density, 0, 100, "1/map step",
                       "ground-fog extinction per map step at fog_base (0: no fog); assumed");
-  p.fog_base = dbl("fog_base", d.fog_base, -1e6, 1e6, "map units", "height of fog_density; assumed");
+  p.fog_base =
+      dbl("fog_base", d.fog_base, -1e6, 1e6, "map units", "height of fog_density; assumed");
   p.fog_falloff = dbl("fog_falloff", d.fog_falloff, 1e-3, 1e6, "map units",
                       "fog scale height: density * exp(-(z - fog_base) / falloff); assumed");
   p.cloud_height = dbl("cloud_height", d.cloud_height, -1e6, 1e6, "map units",
                        "height of the cloud layer (3.5 km at 10 m map steps); assumed");
   p.cloud_scale = dbl("cloud_scale", d.cloud_scale, 1, 1e7, "map units",
                       "size of the first (largest) cloud octave; assumed");
-  p.cloud_octaves = static_cast<int>(reg.get_int(prefix + ".cloud_octaves", d.cloud_octaves, 0, 12, "",
-                                                 "octaves of Perlin noise in the clouds (0: none; the paper: "
-                                                 "'multiple'); assumed"));
+  p.cloud_octaves =
+      static_cast<int>(reg.get_int(prefix + ".cloud_octaves", d.cloud_octaves, 0, 12, "",
+                                   "octaves of Perlin noise in the clouds (0: none; the paper: "
+                                   "'multiple'); assumed"));
   p.cloud_lacunarity = dbl("cloud_lacunarity", d.cloud_lacunarity, 1, 8, "",
                            "frequency ratio between octaves (Perlin's usual 2); assumed");
-  p.cloud_gain = dbl("cloud_gain", d.cloud_gain, 0, 1, "", "amplitude ratio between octaves (usual 0.5); assumed");
+  p.cloud_gain = dbl("cloud_gain", d.cloud_gain, 0, 1, "",
+                     "amplitude ratio between octaves (usual 0.5); assumed");
   p.cloud_coverage = dbl("cloud_coverage", d.cloud_coverage, 0, 1, "",
                          "fraction of sky covered (0: clear, 1: overcast); assumed");
-  p.cloud_sharpness = dbl("cloud_sharpness", d.cloud_sharpness, 0.01, 1000, "",
-                          "contrast of cloud edges; assumed");
-  p.cloud_shadow = dbl("cloud_shadow", d.cloud_shadow, 0, 1, "",
-                       "fraction of sunlight a full cloud takes from the ground; 0 (off): the paper "
-                       "lists clouds, not their shadows, and a shadow doubles the terrain shading cost");
+  p.cloud_sharpness =
+      dbl("cloud_sharpness", d.cloud_sharpness, 0.01, 1000, "", "contrast of cloud edges; assumed");
+  p.cloud_shadow =
+      dbl("cloud_shadow", d.cloud_shadow, 0, 1, "",
+          "fraction of sunlight a full cloud takes from the ground; 0 (off): the paper "
+          "lists clouds, not their shadows, and a shadow doubles the terrain shading cost");
   p.cloud_visibility = dbl("cloud_visibility", d.cloud_visibility, 1, 1e7, "map steps",
                            "distance at which clouds have faded into the sky (haze law; 4x the "
                            "benchmark's haze_steps, as haze thins with height); assumed");
@@ -178,9 +206,10 @@ void ShadeParams::check() const {
   check_range("sun_elevation_deg", sun_elevation_deg, -90, 90);
   check_range("sun_intensity", sun_intensity, 0, 10);
   check_range("ambient", ambient, 0, 10);
-  for (const auto& [name, c] : {std::pair{"sun_color", sun_color}, std::pair{"sky_zenith", sky_zenith},
-                                std::pair{"haze_color", haze_color}, std::pair{"fog_color", fog_color},
-                                std::pair{"cloud_color", cloud_color}}) {
+  for (const auto& [name, c] :
+       {std::pair{"sun_color", sun_color}, std::pair{"sky_zenith", sky_zenith},
+        std::pair{"haze_color", haze_color}, std::pair{"fog_color", fog_color},
+        std::pair{"cloud_color", cloud_color}}) {
     check_range(fmt::format("{}.r", name).c_str(), c.r, 0, 1);
     check_range(fmt::format("{}.g", name).c_str(), c.g, 0, 1);
     check_range(fmt::format("{}.b", name).c_str(), c.b, 0, 1);
@@ -243,8 +272,10 @@ Noise2 gradient_noise_grad(float x, float y, std::uint32_t seed) {
   r.v = kSqrt2 * (n00 + u * k1 + v * k2 + uv * k3);
   // d/dx of the bilinear blend of the corner dot products: the blend of the gradients' x
   // components plus the fade's derivative times the blend's difference across x.
-  const float ax = l.gx[1] - l.gx[0], bx = l.gx[2] - l.gx[0], cx = l.gx[0] - l.gx[1] - l.gx[2] + l.gx[3];
-  const float ay = l.gy[1] - l.gy[0], by = l.gy[2] - l.gy[0], cy = l.gy[0] - l.gy[1] - l.gy[2] + l.gy[3];
+  const float ax = l.gx[1] - l.gx[0], bx = l.gx[2] - l.gx[0],
+              cx = l.gx[0] - l.gx[1] - l.gx[2] + l.gx[3];
+  const float ay = l.gy[1] - l.gy[0], by = l.gy[2] - l.gy[0],
+              cy = l.gy[0] - l.gy[1] - l.gy[2] + l.gy[3];
   r.dx = kSqrt2 * (l.gx[0] + u * ax + v * bx + uv * cx + du * (k1 + v * k3));
   r.dy = kSqrt2 * (l.gy[0] + u * ay + v * by + uv * cy + dv * (k2 + u * k3));
   return r;
@@ -256,7 +287,8 @@ float cloud_density(const ShadeParams& p, float x, float y) {
   for (int k = 0; k < p.cloud_octaves; ++k) {
     // A per-octave offset keeps the octaves' lattice zeros from lining up at the origin.
     const float o = static_cast<float>(k) * 0.371f;
-    sum += amp * gradient_noise(x * freq + o, y * freq - o, p.seed + static_cast<std::uint32_t>(k + 1) * kOctaveSeed);
+    sum += amp * gradient_noise(x * freq + o, y * freq - o,
+                                p.seed + static_cast<std::uint32_t>(k + 1) * kOctaveSeed);
     norm += amp;
     amp *= p.cloud_gain;
     freq *= p.cloud_lacunarity;
@@ -274,7 +306,9 @@ float fade_fraction(float t, float steps, float exponent) {
 }
 }  // namespace
 
-float haze_fraction(const ShadeParams& p, float t) { return fade_fraction(t, p.haze_steps, p.haze_exponent); }
+float haze_fraction(const ShadeParams& p, float t) {
+  return fade_fraction(t, p.haze_steps, p.haze_exponent);
+}
 
 float fog_fraction(const ShadeParams& p, glm::vec3 eye, glm::vec3 dir, float t) {
   if (p.fog_density <= 0.0f || !(t > 0.0f)) return 0.0f;
@@ -318,7 +352,8 @@ Rgb shade_window(const ShadeParams& p, const ShadeWindow& w, const ShadeInput& i
   //    gradient, fading out with distance.
   const float fade_b = saturate(1.0f - in.t / p.bump_fade_steps);
   const float bamp = p.bump_amplitude * p.bump_frequency * fade_b;
-  const Noise2 nb = gradient_noise_grad(in.hit.x * p.bump_frequency, in.hit.y * p.bump_frequency, p.seed ^ kBumpSeed);
+  const Noise2 nb = gradient_noise_grad(in.hit.x * p.bump_frequency, in.hit.y * p.bump_frequency,
+                                        p.seed ^ kBumpSeed);
   sx += bamp * nb.dx;
   sy += bamp * nb.dy;
   const glm::vec3 n = glm::normalize(glm::vec3(-sx, -sy, 1.0f));
@@ -326,7 +361,8 @@ Rgb shade_window(const ShadeParams& p, const ShadeWindow& w, const ShadeInput& i
   // 2. Texture: bilinear over the 2x2 colours.
   float albedo[3];
   for (int c = 0; c < 3; ++c)
-    albedo[c] = lerp(lerp(w.rgb[0][0][c], w.rgb[0][1][c], fx), lerp(w.rgb[1][0][c], w.rgb[1][1][c], fx), fy);
+    albedo[c] = lerp(lerp(w.rgb[0][0][c], w.rgb[0][1][c], fx),
+                     lerp(w.rgb[1][0][c], w.rgb[1][1][c], fx), fy);
 
   // 4. Diffuse + ambient; clouds between the hit and the sun take away cloud_shadow of the sun.
   const glm::vec3 L = p.sun_dir();
@@ -349,7 +385,8 @@ Rgb shade_window(const ShadeParams& p, const ShadeWindow& w, const ShadeInput& i
   if (p.cloud_coverage > 0.0f && p.cloud_octaves > 0 && in.eye.z > p.cloud_height) {
     float s;
     const float c = cloud_crossing(p, in.eye, in.dir, in.t, &s);
-    col = mix(col, p.cloud_color, c * (1.0f - fade_fraction(s, p.cloud_visibility, p.haze_exponent)));
+    col =
+        mix(col, p.cloud_color, c * (1.0f - fade_fraction(s, p.cloud_visibility, p.haze_exponent)));
   }
 
   // 6. Haze: exactly the haze colour from haze_steps on.
@@ -367,7 +404,8 @@ Rgb shade_sky(const ShadeParams& p, glm::vec3 eye, glm::vec3 dir) {
   const float ca = glm::dot(dir, L);
   const float halo = p.halo_strength * std::pow(saturate(ca), p.halo_exponent);
   col = {col.r + halo * p.sun_color.r, col.g + halo * p.sun_color.g, col.b + halo * p.sun_color.b};
-  // The disc adds the sun's colour on top of sky and halo (saturating, the brightest thing in view).
+  // The disc adds the sun's colour on top of sky and halo (saturating, the brightest thing in
+  // view).
   if (ca >= std::cos(p.sun_disc_deg * (kPi / 180.0f)))
     col = {col.r + p.sun_color.r, col.g + p.sun_color.g, col.b + p.sun_color.b};
   // 8. Clouds where the ray crosses the layer, fading into the sky with distance by the haze
@@ -376,7 +414,8 @@ Rgb shade_sky(const ShadeParams& p, glm::vec3 eye, glm::vec3 dir) {
   if (p.cloud_coverage > 0.0f && p.cloud_octaves > 0) {
     float s;
     const float c = cloud_crossing(p, eye, dir, p.cloud_visibility, &s);
-    col = mix(col, p.cloud_color, c * (1.0f - fade_fraction(s, p.cloud_visibility, p.haze_exponent)));
+    col =
+        mix(col, p.cloud_color, c * (1.0f - fade_fraction(s, p.cloud_visibility, p.haze_exponent)));
   }
   return {saturate(col.r), saturate(col.g), saturate(col.b)};
 }
@@ -401,10 +440,12 @@ Rgb shade_sky(const ShadeParams& p, glm::vec3 eye, glm::vec3 dir) {
 // per-sample conditions are computed both ways and selected.
 
 namespace {
-constexpr ShadeCost C(double f, double x, double l = 0, double s = 0) { return {f, x, l, s, 0}; }
+constexpr ShadeCost C(double f, double x, double l = 0, double s = 0) {
+  return {f, x, l, s, 0};
+}
 constexpr ShadeCost operator+(ShadeCost a, ShadeCost b) {
-  return {a.sp_float + b.sp_float, a.fixed_simple + b.fixed_simple, a.load_store + b.load_store, a.shuffle + b.shuffle,
-          a.branch_miss + b.branch_miss};
+  return {a.sp_float + b.sp_float, a.fixed_simple + b.fixed_simple, a.load_store + b.load_store,
+          a.shuffle + b.shuffle, a.branch_miss + b.branch_miss};
 }
 constexpr ShadeCost operator*(double k, ShadeCost a) {
   return {k * a.sp_float, k * a.fixed_simple, k * a.load_store, k * a.shuffle, k * a.branch_miss};
@@ -440,11 +481,13 @@ ShadeCost cloud_cost(const ShadeParams& p) {
   // the noise, an fma for the sum (amplitudes and frequencies are per-frame constants);
   // the normalisation (fm), the coverage map (fma, fa, fm) and the saturate.
   const double oct = p.cloud_octaves;
-  return C(1, 0) + C(2, 1) + kDivide + kSelect + C(2, 0) + oct * (C(2, 1) + kNoiseValue + C(1, 0)) + C(4, 0) +
-         kSaturate;
+  return C(1, 0) + C(2, 1) + kDivide + kSelect + C(2, 0) + oct * (C(2, 1) + kNoiseValue + C(1, 0)) +
+         C(4, 0) + kSaturate;
 }
 // t * (1 / steps) (a per-frame constant), saturate, 1 - s, pow, 1 - pow.
-ShadeCost haze_cost() { return C(1, 0) + kSaturate + C(1, 0) + kPow + C(1, 0); }
+ShadeCost haze_cost() {
+  return C(1, 0) + kSaturate + C(1, 0) + kPow + C(1, 0);
+}
 }  // namespace
 
 ShadeCost shade_terrain_cost(const ShadeParams& p, bool eye_above_clouds) {
@@ -455,20 +498,23 @@ ShadeCost shade_terrain_cost(const ShadeParams& p, bool eye_above_clouds) {
   ShadeCost c = 4.0 * C(1, 5) + 16.0 * C(0, 0, 2, 2) + C(0, 0, 0, 4 * 8);
   // The hit cell: 2 floors, 2 clamps; 16 heights (and, csflt, fm); 4 colours x 3 channels
   // (shift, and, csflt, fm); the 4 central-difference spacings (sub, csflt, reciprocal, select).
-  c = c + 2.0 * kFloor + 2.0 * kSaturate + 16.0 * C(2, 1) + 12.0 * C(2, 2) + 4.0 * (C(1, 1) + kRecip + kSelect);
-  // shade_window: fractions (2 csflt, 2 fs, 2 saturate); 8 central differences (fs + fm); 2 x 3 lerps;
-  // bump fade (fm, fs, saturate), amplitude (fm), coordinates (2 fm), the seed is a constant;
-  // noise with gradient; 2 fma; normalise (3 for the dot, rsqrt, 3 fm; the negations fold
+  c = c + 2.0 * kFloor + 2.0 * kSaturate + 16.0 * C(2, 1) + 12.0 * C(2, 2) +
+      4.0 * (C(1, 1) + kRecip + kSelect);
+  // shade_window: fractions (2 csflt, 2 fs, 2 saturate); 8 central differences (fs + fm); 2 x 3
+  // lerps; bump fade (fm, fs, saturate), amplitude (fm), coordinates (2 fm), the seed is a
+  // constant; noise with gradient; 2 fma; normalise (3 for the dot, rsqrt, 3 fm; the negations fold
   // into fnms); 9 lerps for the texture; the sun dot (3) and max and scale (fm);
   // lighting: 3 x (fm + fma) with the ambient terms per-frame constants.
-  c = c + C(4, 0) + 2.0 * kSaturate + C(16, 0) + 6.0 * kLerp + C(2, 0) + kSaturate + C(1, 0) + C(2, 0) + kNoiseGrad +
-      C(2, 0) + C(3, 0) + kRsqrt + C(3, 0) + 9.0 * kLerp + C(3, 0) + kMinMax + C(1, 0) + C(6, 0);
+  c = c + C(4, 0) + 2.0 * kSaturate + C(16, 0) + 6.0 * kLerp + C(2, 0) + kSaturate + C(1, 0) +
+      C(2, 0) + kNoiseGrad + C(2, 0) + C(3, 0) + kRsqrt + C(3, 0) + 9.0 * kLerp + C(3, 0) +
+      kMinMax + C(1, 0) + C(6, 0);
   if (p.cloud_shadow > 0.0f && p.cloud_coverage > 0.0f && p.cloud_octaves > 0)
     c = c + cloud_cost(p) + C(2, 0);  // 1 - shadow * c (fnms), sun *= (fm)
   if (p.fog_density > 0.0f) {
     // 1/H is a per-frame constant, e0 too (the eye is); k (2 fm), |k| test (select), e1 (clamp +
     // exp), (1 - e1)/k (fs + divide), the series (fnms), the select, depth (2 fm), 1 - exp(-depth).
-    c = c + C(2, 0) + kSelect + kSaturate + kExp + C(1, 0) + kDivide + C(1, 0) + kSelect + C(2, 0) + kExp + C(1, 0);
+    c = c + C(2, 0) + kSelect + kSaturate + kExp + C(1, 0) + kDivide + C(1, 0) + kSelect + C(2, 0) +
+        kExp + C(1, 0);
   }
   c = c + 3.0 * kMix;  // the fog mix
   if (eye_above_clouds && p.cloud_coverage > 0.0f && p.cloud_octaves > 0)
@@ -480,8 +526,8 @@ ShadeCost shade_terrain_cost(const ShadeParams& p, bool eye_above_clouds) {
 ShadeCost shade_sky_cost(const ShadeParams& p) {
   // saturate(dir.z), pow, 3 mixes; the sun dot (3), saturate, pow, fm, 3 fma; the disc: compare,
   // 3 fa, 3 selb; the final 3 saturates.
-  ShadeCost c = kSaturate + kPow + 3.0 * kMix + C(3, 0) + kSaturate + kPow + C(1, 0) + C(3, 0) + C(1, 0) +
-                C(3, 0) + 3.0 * C(0, 1) + 3.0 * kSaturate;
+  ShadeCost c = kSaturate + kPow + 3.0 * kMix + C(3, 0) + kSaturate + kPow + C(1, 0) + C(3, 0) +
+                C(1, 0) + C(3, 0) + 3.0 * C(0, 1) + 3.0 * kSaturate;
   if (p.cloud_coverage > 0.0f && p.cloud_octaves > 0)
     c = c + cloud_cost(p) + haze_cost() + C(2, 0) + 3.0 * kMix;  // c * (1 - haze): fs + fm
   return c;

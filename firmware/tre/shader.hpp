@@ -46,35 +46,35 @@ struct ShadeParams {
   Rgb sun_color{1.0f, 0.95f, 0.85f};
   // Sky.
   Rgb sky_zenith{0.22f, 0.42f, 0.80f};
-  float sky_exponent = 1.0f;        // sky = mix(haze, zenith, dir.z ^ sky_exponent)
-  float sun_disc_deg = 0.8f;        // angular radius of the drawn sun disc
+  float sky_exponent = 1.0f;  // sky = mix(haze, zenith, dir.z ^ sky_exponent)
+  float sun_disc_deg = 0.8f;  // angular radius of the drawn sun disc
   float halo_strength = 0.35f;
-  float halo_exponent = 48.0f;      // halo = strength * cos(angle to sun) ^ exponent
+  float halo_exponent = 48.0f;  // halo = strength * cos(angle to sun) ^ exponent
   // Bump mapping.
-  float bump_amplitude = 0.08f;     // map units
-  float bump_frequency = 1.7f;      // noise cycles per map step
-  float bump_fade_steps = 400.0f;   // bumps fade out linearly to zero at this distance
+  float bump_amplitude = 0.08f;    // map units
+  float bump_frequency = 1.7f;     // noise cycles per map step
+  float bump_fade_steps = 400.0f;  // bumps fade out linearly to zero at this distance
   // Haze.
   Rgb haze_color{0.72f, 0.78f, 0.86f};
-  float haze_steps = 2048.0f;       // map steps to full haze
-  float haze_exponent = 2.0f;       // haze = 1 - (1 - t / haze_steps) ^ exponent
+  float haze_steps = 2048.0f;  // map steps to full haze
+  float haze_exponent = 2.0f;  // haze = 1 - (1 - t / haze_steps) ^ exponent
   // Ground fog.
   Rgb fog_color{0.82f, 0.84f, 0.86f};
-  float fog_density = 0.004f;       // extinction per map step at fog_base
-  float fog_base = 0.0f;            // map units
-  float fog_falloff = 8.0f;         // scale height (map units): density * exp(-(z - base) / falloff)
+  float fog_density = 0.004f;  // extinction per map step at fog_base
+  float fog_base = 0.0f;       // map units
+  float fog_falloff = 8.0f;    // scale height (map units): density * exp(-(z - base) / falloff)
   // Clouds.
-  float cloud_height = 350.0f;      // layer height, map units
-  float cloud_scale = 600.0f;       // map units per cycle of the first octave
+  float cloud_height = 350.0f;  // layer height, map units
+  float cloud_scale = 600.0f;   // map units per cycle of the first octave
   int cloud_octaves = 5;
   float cloud_lacunarity = 2.0f;
   float cloud_gain = 0.5f;
-  float cloud_coverage = 0.45f;     // 0: clear sky, 1: overcast
+  float cloud_coverage = 0.45f;  // 0: clear sky, 1: overcast
   float cloud_sharpness = 4.0f;
-  float cloud_shadow = 0.0f;        // fraction of sunlight a full cloud takes away (0: off)
-  float cloud_visibility = 8192.0f; // map steps at which clouds have faded into the sky
+  float cloud_shadow = 0.0f;         // fraction of sunlight a full cloud takes away (0: off)
+  float cloud_visibility = 8192.0f;  // map steps at which clouds have faded into the sky
   Rgb cloud_color{0.96f, 0.96f, 0.98f};
-  std::uint32_t seed = 1;           // noise seed (bumps and clouds)
+  std::uint32_t seed = 1;  // noise seed (bumps and clouds)
 
   // Declares every field under `prefix` with unit, range and source; returns the values.
   static ShadeParams declare(tlm::ParamRegistry& reg, const std::string& prefix = "tre.shade");
@@ -131,7 +131,8 @@ Rgb shade_terrain(const ShadeParams& p, const scenes::TerrainInfo& info, const F
     for (int i = 0; i < 4; ++i) {
       const scenes::Texel t = fetch(xs[i], ys[j]);
       w.h[j][i] = static_cast<float>(scenes::texel_height(t)) * unit;
-      if (i >= 1 && i <= 2 && j >= 1 && j <= 2) scenes::unpack565(scenes::texel_color(t), w.rgb[j - 1][i - 1]);
+      if (i >= 1 && i <= 2 && j >= 1 && j <= 2)
+        scenes::unpack565(scenes::texel_color(t), w.rgb[j - 1][i - 1]);
     }
   }
   for (int k = 0; k < 2; ++k) {

@@ -18,12 +18,14 @@ struct BruteHit {
 };
 
 // The nearest hit with 0 <= t <= tmax of org + t * dir; heights in map units.
-inline std::optional<BruteHit> intersect_bruteforce(const scenes::TerrainInfo& info, const scenes::Texel* texels,
-                                                    glm::dvec3 org, glm::dvec3 dir, double tmax) {
+inline std::optional<BruteHit> intersect_bruteforce(const scenes::TerrainInfo& info,
+                                                    const scenes::Texel* texels, glm::dvec3 org,
+                                                    glm::dvec3 dir, double tmax) {
   const double unit = info.units_per_height();
   const auto vtx = [&](int x, int y) {
-    const scenes::Texel t = texels[static_cast<std::size_t>(y) * static_cast<std::size_t>(info.width) +
-                                   static_cast<std::size_t>(x)];
+    const scenes::Texel t =
+        texels[static_cast<std::size_t>(y) * static_cast<std::size_t>(info.width) +
+               static_cast<std::size_t>(x)];
     // Heights as Embree gets them (float), so both see the same vertices.
     const float h = static_cast<float>(scenes::texel_height(t)) * static_cast<float>(unit);
     return glm::dvec3(x, y, static_cast<double>(h));
@@ -47,9 +49,12 @@ inline std::optional<BruteHit> intersect_bruteforce(const scenes::TerrainInfo& i
   std::optional<BruteHit> best;
   for (int y = 0; y + 1 < info.height; ++y) {
     for (int x = 0; x + 1 < info.width; ++x) {
-      const glm::dvec3 v00 = vtx(x, y), v10 = vtx(x + 1, y), v01 = vtx(x, y + 1), v11 = vtx(x + 1, y + 1);
-      if (auto t = tri_hit(v00, v10, v01); t && (!best || *t < best->t)) best = BruteHit{*t, x, y, 0};
-      if (auto t = tri_hit(v10, v11, v01); t && (!best || *t < best->t)) best = BruteHit{*t, x, y, 1};
+      const glm::dvec3 v00 = vtx(x, y), v10 = vtx(x + 1, y), v01 = vtx(x, y + 1),
+                       v11 = vtx(x + 1, y + 1);
+      if (auto t = tri_hit(v00, v10, v01); t && (!best || *t < best->t))
+        best = BruteHit{*t, x, y, 0};
+      if (auto t = tri_hit(v10, v11, v01); t && (!best || *t < best->t))
+        best = BruteHit{*t, x, y, 1};
     }
   }
   return best;

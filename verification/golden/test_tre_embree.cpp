@@ -43,8 +43,10 @@ Terrain make_terrain(int w, int h, const std::function<double(int, int)>& f) {
       const double v = std::clamp(f(x, y), 0.0, 65535.0);
       const auto hv = static_cast<std::uint16_t>(std::lround(v));
       const float g = static_cast<float>(v / 65535.0);
-      t.texels[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)] =
-          scenes::make_texel(hv, scenes::pack565(0.3f + 0.5f * g, 0.6f - 0.3f * g, 0.2f + 0.2f * g));
+      t.texels[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
+               static_cast<std::size_t>(x)] =
+          scenes::make_texel(hv,
+                             scenes::pack565(0.3f + 0.5f * g, 0.6f - 0.3f * g, 0.2f + 0.2f * g));
     }
   }
   return t;
@@ -53,20 +55,23 @@ Terrain make_terrain(int w, int h, const std::function<double(int, int)>& f) {
 // Smooth random hills plus per-texel roughness.
 Terrain random_terrain(int w, int h, std::uint32_t seed, double rough_units = 300.0) {
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> ph(0.0, 6.283185307179586), rough(-rough_units, rough_units);
+  std::uniform_real_distribution<double> ph(0.0, 6.283185307179586),
+      rough(-rough_units, rough_units);
   const double p1 = ph(rng), p2 = ph(rng), p3 = ph(rng);
   std::vector<double> noise(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
   for (auto& n : noise) n = rough(rng);
   return make_terrain(w, h, [&](int x, int y) {
-    return 1500.0 + 700.0 * std::sin(0.31 * x + p1) * std::cos(0.23 * y + p2) + 400.0 * std::sin(0.11 * (x + y) + p3) +
-           noise[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)];
+    return 1500.0 + 700.0 * std::sin(0.31 * x + p1) * std::cos(0.23 * y + p2) +
+           400.0 * std::sin(0.11 * (x + y) + p3) +
+           noise[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
+                 static_cast<std::size_t>(x)];
   });
 }
 
 // The surface height the convention gives inside cell (cx, cy) at cell-local (fx, fy).
 double convention_height(const Terrain& t, int cx, int cy, double fx, double fy) {
-  const double h00 = t.height_units(cx, cy), h10 = t.height_units(cx + 1, cy), h01 = t.height_units(cx, cy + 1),
-               h11 = t.height_units(cx + 1, cy + 1);
+  const double h00 = t.height_units(cx, cy), h10 = t.height_units(cx + 1, cy),
+               h01 = t.height_units(cx, cy + 1), h11 = t.height_units(cx + 1, cy + 1);
   if (fx + fy <= 1.0) return h00 + fx * (h10 - h00) + fy * (h01 - h00);
   return h11 + (1.0 - fx) * (h01 - h11) + (1.0 - fy) * (h10 - h11);
 }
@@ -103,7 +108,8 @@ TEST(TreEmbree, DiagonalRunsFromXPlus1YToXYPlus1) {
     for (int b = 0; b <= 20; ++b) {
       const double fx = 0.025 + 0.0475 * a, fy = 0.025 + 0.0475 * b;
       if (std::fabs(fx + fy - 1.0) < 1e-3) continue;  // on the diagonal either triangle is right
-      const auto hit = hf.intersect({static_cast<float>(fx), static_cast<float>(fy), 100.0f}, {0, 0, -1}, 1000.0f);
+      const auto hit = hf.intersect({static_cast<float>(fx), static_cast<float>(fy), 100.0f},
+                                    {0, 0, -1}, 1000.0f);
       ASSERT_TRUE(hit) << fx << " " << fy;
       EXPECT_NEAR(100.0 - hit->t, convention_height(t, 0, 0, fx, fy), 2e-4) << fx << " " << fy;
       EXPECT_EQ(hit->cell_x, 0);
@@ -145,7 +151,8 @@ TEST(TreEmbree, GridTilesMapPrimIdAndUvToCells) {
       const int cx = static_cast<int>(x), cy = static_cast<int>(y);
       const double fx = x - cx, fy = y - cy;
       if (std::min({fx, fy, 1 - fx, 1 - fy, std::fabs(fx + fy - 1)}) < 1e-3) continue;
-      const auto hit = hf.intersect({static_cast<float>(x), static_cast<float>(y), 200.0f}, {0, 0, -1}, 1000.0f);
+      const auto hit =
+          hf.intersect({static_cast<float>(x), static_cast<float>(y), 200.0f}, {0, 0, -1}, 1000.0f);
       ASSERT_TRUE(hit);
       EXPECT_EQ(hit->cell_x, cx) << "tile " << tile;
       EXPECT_EQ(hit->cell_y, cy) << "tile " << tile;
@@ -195,7 +202,8 @@ TEST(TreEmbree, AgreesWithBruteForceOnRandomRays) {
       const RandomRays rr = random_rays(t, 700, seed * 10 + static_cast<std::uint32_t>(tile));
       for (std::size_t k = 0; k < rr.org.size(); ++k) {
         const auto e = hf.intersect(rr.org[k], rr.dir[k], 80.0f);
-        const auto b = intersect_bruteforce(t.info, t.texels.data(), glm::dvec3(rr.org[k]), glm::dvec3(rr.dir[k]), 80.0);
+        const auto b = intersect_bruteforce(t.info, t.texels.data(), glm::dvec3(rr.org[k]),
+                                            glm::dvec3(rr.dir[k]), 80.0);
         ++rays;
         if (e.has_value() == b.has_value()) ++hit_agree;
         if (e && b) {
@@ -212,8 +220,9 @@ TEST(TreEmbree, AgreesWithBruteForceOnRandomRays) {
   EXPECT_GE(static_cast<double>(hit_agree) / rays, 0.999) << hit_agree << "/" << rays;
   EXPECT_GE(static_cast<double>(cell_agree) / hits, 0.999) << cell_agree << "/" << hits;
   EXPECT_LT(max_dt, 1e-3);  // float Embree against double brute force, t up to 80 map units
-  std::printf("embree vs brute force: %d rays, %d hits, hit/miss agree %d, same cell %d, max |dt| %.3g\n", rays, hits,
-              hit_agree, cell_agree, max_dt);
+  std::printf(
+      "embree vs brute force: %d rays, %d hits, hit/miss agree %d, same cell %d, max |dt| %.3g\n",
+      rays, hits, hit_agree, cell_agree, max_dt);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -227,8 +236,10 @@ TEST(TreVerify, BruteForceRecordsAgree) {
   const float limit = 60.0f;
   std::vector<tre::SampleRecord> recs;
   for (std::size_t k = 0; k < rr.org.size(); ++k) {
-    const auto b = intersect_bruteforce(t.info, t.texels.data(), glm::dvec3(rr.org[k]), glm::dvec3(rr.dir[k]), limit);
-    recs.push_back(b ? make_record(rr.org[k], rr.dir[k], static_cast<float>(b->t), b->cell_x, b->cell_y, b->tri)
+    const auto b = intersect_bruteforce(t.info, t.texels.data(), glm::dvec3(rr.org[k]),
+                                        glm::dvec3(rr.dir[k]), limit);
+    recs.push_back(b ? make_record(rr.org[k], rr.dir[k], static_cast<float>(b->t), b->cell_x,
+                                   b->cell_y, b->tri)
                      : make_record(rr.org[k], rr.dir[k], limit, 0, 0, -1));
   }
   VerifyOptions opt;
@@ -252,13 +263,14 @@ TEST(TreVerify, BruteForceRecordsAgree) {
   for (const char* key : {"rays", "agree", "agreement", "disagreements", "t_error", "examples"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["rays"].get<std::size_t>(), recs.size());
-  std::printf("verify (brute-force records): agreement %.6f, max |dt| %.3g, p99 %.3g\n", r.agreement,
-              r.t_error.max_abs, r.t_error.p99_abs);
+  std::printf("verify (brute-force records): agreement %.6f, max |dt| %.3g, p99 %.3g\n",
+              r.agreement, r.t_error.max_abs, r.t_error.p99_abs);
 }
 
 // Steep rays over a gentle terrain: |n.d| is large, so no perturbation reads as grazing.
 struct SteepCase {
-  Terrain t = make_terrain(64, 64, [](int x, int y) { return 1500.0 + 300.0 * std::sin(0.1 * x) * std::cos(0.13 * y); });
+  Terrain t = make_terrain(
+      64, 64, [](int x, int y) { return 1500.0 + 300.0 * std::sin(0.1 * x) * std::cos(0.13 * y); });
   std::vector<glm::vec3> org, dir;
   std::vector<EmbreeHeightfield::Hit> hit;
 };
@@ -274,7 +286,8 @@ TEST(TreVerify, PerturbedRecordsAreClassified) {
     const glm::vec3 o{ux(rng), ux(rng), 60.0f};
     const glm::vec3 d = glm::normalize(glm::vec3(0.6f * std::cos(a), 0.6f * std::sin(a), -0.8f));
     const auto h = hf.intersect(o, d, 1000.0f);
-    if (!h || h->u < 0.2f || h->u > 0.8f || h->v < 0.2f || h->v > 0.8f) continue;  // away from edges
+    if (!h || h->u < 0.2f || h->u > 0.8f || h->v < 0.2f || h->v > 0.8f)
+      continue;  // away from edges
     sc.org.push_back(o);
     sc.dir.push_back(d);
     sc.hit.push_back(*h);
@@ -314,16 +327,19 @@ TEST(TreVerify, PerturbedRecordsAreClassified) {
   only(run([&](std::size_t k) {
          const auto& h = sc.hit[k];
          const glm::vec3 p = sc.org[k] + (h.t + 8.0f) * sc.dir[k];
-         return make_record(sc.org[k], sc.dir[k], h.t + 8.0f, static_cast<int>(p.x), static_cast<int>(p.y), 0);
+         return make_record(sc.org[k], sc.dir[k], h.t + 8.0f, static_cast<int>(p.x),
+                            static_cast<int>(p.y), 0);
        }),
        "overshoot");
   // A miss where Embree hits mid-range: also the kernel stepping over the surface.
-  only(run([&](std::size_t k) { return make_record(sc.org[k], sc.dir[k], limit, 0, 0, -1); }), "overshoot");
+  only(run([&](std::size_t k) { return make_record(sc.org[k], sc.dir[k], limit, 0, 0, -1); }),
+       "overshoot");
   // A hit in mid-air, half-way: the kernel's surface is not Embree's.
   only(run([&](std::size_t k) {
          const auto& h = sc.hit[k];
          const glm::vec3 p = sc.org[k] + (0.5f * h.t) * sc.dir[k];
-         return make_record(sc.org[k], sc.dir[k], 0.5f * h.t, static_cast<int>(p.x), static_cast<int>(p.y), 1);
+         return make_record(sc.org[k], sc.dir[k], 0.5f * h.t, static_cast<int>(p.x),
+                            static_cast<int>(p.y), 1);
        }),
        "phantom");
   // A miss whose limit ends a hair behind Embree's hit.
@@ -333,7 +349,8 @@ TEST(TreVerify, PerturbedRecordsAreClassified) {
       recs.push_back(make_record(sc.org[k], sc.dir[k], sc.hit[k].t * 1.0002f, 0, 0, -1));
     only(verify_samples(hf, recs, opt), "near_limit");
   }
-  const auto j = to_json(run([&](std::size_t k) { return make_record(sc.org[k], sc.dir[k], limit, 0, 0, -1); }));
+  const auto j = to_json(
+      run([&](std::size_t k) { return make_record(sc.org[k], sc.dir[k], limit, 0, 0, -1); }));
   ASSERT_EQ(j["examples"].size(), static_cast<std::size_t>(opt.max_examples));
   EXPECT_EQ(j["examples"][0]["class"], "overshoot");
   EXPECT_TRUE(j["examples"][0]["kernel"].is_null());
@@ -364,11 +381,12 @@ TEST(TreVerify, SilhouetteAndGrazing) {
   const glm::vec3 shallow{2.0f, 4.3f, 10.405f};
   EXPECT_FALSE(hf.intersect(shallow, ds, opt.march_limit));
   std::vector<tre::SampleRecord> recs{
-      make_record(over, d, t_ridge, 9, 4, 1),                    // kernel caught the ridge Embree cleared
-      make_record(under, d, 18.0f * std::sqrt(2.0f), 20, 4, 0),  // kernel cleared the ridge Embree caught
-      make_record(under, d, 20.0f, 0, 0, -1),                    // ... with nothing else within 20
-      make_record(shallow, ds, 8.0f, 9, 4, 1),                   // kernel caught a ridge, Embree nothing
-      make_record(under, d, opt.march_limit, 0, 0, -1),          // cleared the ridge, missed the ground
+      make_record(over, d, t_ridge, 9, 4, 1),  // kernel caught the ridge Embree cleared
+      make_record(under, d, 18.0f * std::sqrt(2.0f), 20, 4,
+                  0),                                    // kernel cleared the ridge Embree caught
+      make_record(under, d, 20.0f, 0, 0, -1),            // ... with nothing else within 20
+      make_record(shallow, ds, 8.0f, 9, 4, 1),           // kernel caught a ridge, Embree nothing
+      make_record(under, d, opt.march_limit, 0, 0, -1),  // cleared the ridge, missed the ground
   };
   // A ray at 0.57 degrees to the flat ground, hitting at x = 11; the kernel claims x = 16.
   const glm::vec3 g = glm::normalize(glm::vec3(1.0f, 0.0f, -0.01f));
@@ -410,12 +428,16 @@ TEST(TreShader, FetchStaysInTheWindowIncludingMapEdges) {
     std::vector<glm::vec3> hits;
     const float fw = static_cast<float>(w), fh = static_cast<float>(h);
     for (float x : {-3.0f, -0.001f, 0.0f, 0.5f, 1.0f, fw - 1.5f, fw - 1.0f, fw - 0.999f, fw + 5.0f})
-      for (float y : {-7.0f, 0.0f, 0.25f, fh - 2.0f, fh - 1.0f, fh + 0.5f}) hits.push_back({x, y, 5.0f});
+      for (float y : {-7.0f, 0.0f, 0.25f, fh - 2.0f, fh - 1.0f, fh + 0.5f})
+        hits.push_back({x, y, 5.0f});
     hits.push_back({std::numeric_limits<float>::quiet_NaN(), 1.0f, 5.0f});
-    hits.push_back({std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(), 5.0f});
+    hits.push_back(
+        {std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(), 5.0f});
     for (const glm::vec3& hit : hits) {
-      const int cx = std::isfinite(hit.x) ? std::clamp(static_cast<int>(std::floor(hit.x)), 0, w - 1) : 0;
-      const int cy = std::isfinite(hit.y) ? std::clamp(static_cast<int>(std::floor(hit.y)), 0, h - 1) : 0;
+      const int cx =
+          std::isfinite(hit.x) ? std::clamp(static_cast<int>(std::floor(hit.x)), 0, w - 1) : 0;
+      const int cy =
+          std::isfinite(hit.y) ? std::clamp(static_cast<int>(std::floor(hit.y)), 0, h - 1) : 0;
       std::set<std::pair<int, int>> seen;
       int calls = 0;
       const auto fetch = [&](int x, int y) {
@@ -443,14 +465,18 @@ TEST(TreShader, FetchStaysInTheWindowIncludingMapEdges) {
 
 // A plane z = a*x + b*y (map units) of one colour, shaded at its centre.
 tre::Rgb shade_plane(const tre::ShadeParams& p, float a, float b, float t_dist = 10.0f) {
-  const Terrain t = make_terrain(16, 16, [&](int x, int y) { return 20000.0 + 100.0 * (a * (x - 8) + b * (y - 8)); });
+  const Terrain t = make_terrain(
+      16, 16, [&](int x, int y) { return 20000.0 + 100.0 * (a * (x - 8) + b * (y - 8)); });
   const glm::vec3 hit{8.3f, 8.6f, static_cast<float>(t.height_units(8, 8))};
   const glm::vec3 dir = glm::normalize(glm::vec3(0.6f, 0.0f, -0.8f));
   const glm::vec3 eye = hit - t_dist * dir;
-  return tre::shade_terrain(p, t.info, [&](int x, int y) { return t.at(x, y); }, {eye, dir, t_dist, hit});
+  return tre::shade_terrain(p, t.info, [&](int x, int y) { return t.at(x, y); },
+                            {eye, dir, t_dist, hit});
 }
 
-float luminance(tre::Rgb c) { return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b; }
+float luminance(tre::Rgb c) {
+  return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * c.b;
+}
 
 TEST(TreShader, SlopeFacingTheSunIsBrighter) {
   tre::ShadeParams p;
@@ -458,7 +484,8 @@ TEST(TreShader, SlopeFacingTheSunIsBrighter) {
   p.sun_elevation_deg = 30.0f;
   p.fog_density = 0.0f;
   // Rising towards +x faces west (away from the sun); falling towards +x faces east.
-  const float facing = luminance(shade_plane(p, -0.8f, 0.0f)), away = luminance(shade_plane(p, 0.8f, 0.0f));
+  const float facing = luminance(shade_plane(p, -0.8f, 0.0f)),
+              away = luminance(shade_plane(p, 0.8f, 0.0f));
   const float flat = luminance(shade_plane(p, 0.0f, 0.0f));
   EXPECT_GT(facing, flat);
   EXPECT_GT(flat, away);
@@ -529,8 +556,10 @@ TEST(TreShader, SunIsVisibleInTheSky) {
   // The halo: brighter near the sun than 30 degrees away at the same elevation, which is
   // brighter than the sky opposite.
   const auto at = [&](float az_deg) {
-    const float az = (p.sun_azimuth_deg + az_deg) * 3.14159265f / 180.0f, el = p.sun_elevation_deg * 3.14159265f / 180.0f;
-    return luminance(tre::shade_sky(p, eye, {std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)}));
+    const float az = (p.sun_azimuth_deg + az_deg) * 3.14159265f / 180.0f,
+                el = p.sun_elevation_deg * 3.14159265f / 180.0f;
+    return luminance(tre::shade_sky(
+        p, eye, {std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)}));
   };
   EXPECT_GT(luminance(sun), at(3.0f) + 0.05f);
   EXPECT_GT(luminance(sun), at(-1.2f) + 0.05f);  // just outside the disc (0.8 degrees)
@@ -550,8 +579,12 @@ TEST(TreShader, CloudsFromNoiseOctaves) {
       const tre::Noise2 n = tre::gradient_noise_grad(x, y, 5);
       const float e = 1e-3f;
       EXPECT_NEAR(n.v, tre::gradient_noise(x, y, 5), 1e-6f);
-      EXPECT_NEAR(n.dx, (tre::gradient_noise(x + e, y, 5) - tre::gradient_noise(x - e, y, 5)) / (2 * e), 2e-2f);
-      EXPECT_NEAR(n.dy, (tre::gradient_noise(x, y + e, 5) - tre::gradient_noise(x, y - e, 5)) / (2 * e), 2e-2f);
+      EXPECT_NEAR(n.dx,
+                  (tre::gradient_noise(x + e, y, 5) - tre::gradient_noise(x - e, y, 5)) / (2 * e),
+                  2e-2f);
+      EXPECT_NEAR(n.dy,
+                  (tre::gradient_noise(x, y + e, 5) - tre::gradient_noise(x, y - e, 5)) / (2 * e),
+                  2e-2f);
       EXPECT_LE(std::fabs(n.v), 1.0f);
     }
   }
@@ -583,13 +616,17 @@ TEST(TreShader, CloudsFromNoiseOctaves) {
         float freq = 1.0f / q.cloud_scale;
         for (int k = 0; k < octaves; ++k) {
           const float o = static_cast<float>(k) * 0.371f;
-          sum += amp * tre::gradient_noise(x * freq + o, y * freq - o, q.seed + static_cast<std::uint32_t>(k + 1) * 0x9e3779b9u);
+          sum +=
+              amp * tre::gradient_noise(x * freq + o, y * freq - o,
+                                        q.seed + static_cast<std::uint32_t>(k + 1) * 0x9e3779b9u);
           norm += amp;
           amp *= q.cloud_gain;
           freq *= q.cloud_lacunarity;
         }
-        const double want = std::clamp((sum / norm * 0.5 + 0.5 + q.cloud_coverage - 1.0) * q.cloud_sharpness, 0.0, 1.0);
-        EXPECT_NEAR(tre::cloud_density(q, x, y), want, 1e-5) << octaves << " octaves at " << x << "," << y;
+        const double want = std::clamp(
+            (sum / norm * 0.5 + 0.5 + q.cloud_coverage - 1.0) * q.cloud_sharpness, 0.0, 1.0);
+        EXPECT_NEAR(tre::cloud_density(q, x, y), want, 1e-5)
+            << octaves << " octaves at " << x << "," << y;
       }
     }
   }
@@ -598,19 +635,23 @@ TEST(TreShader, CloudsFromNoiseOctaves) {
   clear.cloud_coverage = 0.0f;
   overcast.cloud_coverage = 1.0f;
   const glm::vec3 eye{100, 100, 10}, up = glm::normalize(glm::vec3(0.3f, 0.2f, 1.0f));
-  EXPECT_GT(std::fabs(tre::shade_sky(clear, eye, up).b - tre::shade_sky(overcast, eye, up).b), 0.1f);
+  EXPECT_GT(std::fabs(tre::shade_sky(clear, eye, up).b - tre::shade_sky(overcast, eye, up).b),
+            0.1f);
   tre::ShadeParams one = p, other = p;
   one.cloud_coverage = other.cloud_coverage = 1.0f;
   one.cloud_sharpness = other.cloud_sharpness = 0.5f;  // never saturates: every point differs
   other.seed = 2;
   int differ = 0;
-  for (int i = 0; i < 100; ++i) differ += tre::cloud_density(one, i * 91.0f, 3.0f) != tre::cloud_density(other, i * 91.0f, 3.0f);
+  for (int i = 0; i < 100; ++i)
+    differ +=
+        tre::cloud_density(one, i * 91.0f, 3.0f) != tre::cloud_density(other, i * 91.0f, 3.0f);
   EXPECT_GT(differ, 90);
   // Cloud shadow (when enabled): a sample under an overcast sky gets less sun.
   tre::ShadeParams shadowless = overcast;
   overcast.cloud_shadow = 0.5f;
   ASSERT_EQ(shadowless.cloud_shadow, 0.0f);  // off by default
-  EXPECT_LT(luminance(shade_plane(overcast, -0.5f, 0.0f)), luminance(shade_plane(shadowless, -0.5f, 0.0f)));
+  EXPECT_LT(luminance(shade_plane(overcast, -0.5f, 0.0f)),
+            luminance(shade_plane(shadowless, -0.5f, 0.0f)));
 }
 
 TEST(TreShader, DeterministicBitForBit) {
@@ -623,7 +664,8 @@ TEST(TreShader, DeterministicBitForBit) {
     const glm::vec3 hit{u(rng), u(rng), 12.0f}, eye{-5.0f, -5.0f, 40.0f};
     const glm::vec3 dir = glm::normalize(hit - eye);
     const tre::ShadeInput in{eye, dir, glm::length(hit - eye), hit};
-    const tre::Rgb a = tre::shade_terrain(p, t.info, fetch, in), b = tre::shade_terrain(p, t.info, fetch, in);
+    const tre::Rgb a = tre::shade_terrain(p, t.info, fetch, in),
+                   b = tre::shade_terrain(p, t.info, fetch, in);
     EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0);
     const tre::Rgb s1 = tre::shade_sky(p, eye, -dir), s2 = tre::shade_sky(p, eye, -dir);
     EXPECT_EQ(std::memcmp(&s1, &s2, sizeof s1), 0);
@@ -695,9 +737,12 @@ TEST(TreShader, CostsFollowTheArithmetic) {
   tre::ShadeParams noshadow = p;
   noshadow.cloud_shadow = 0.0f;
   EXPECT_LT(tre::shade_terrain_cost(noshadow).total(), base.total() - 5.0 * per_octave);
-  EXPECT_EQ(tre::shade_terrain_cost(noshadow).total(), tre::shade_terrain_cost(more_noshadow(noshadow)).total());
-  std::printf("shade cost per 4 samples: terrain F %.0f X %.0f L %.0f S %.0f (total %.0f); sky total %.0f\n",
-              base.sp_float, base.fixed_simple, base.load_store, base.shuffle, base.total(), sky.total());
+  EXPECT_EQ(tre::shade_terrain_cost(noshadow).total(),
+            tre::shade_terrain_cost(more_noshadow(noshadow)).total());
+  std::printf(
+      "shade cost per 4 samples: terrain F %.0f X %.0f L %.0f S %.0f (total %.0f); sky total "
+      "%.0f\n",
+      base.sp_float, base.fixed_simple, base.load_store, base.shuffle, base.total(), sky.total());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -723,10 +768,12 @@ TEST(TreReference, RendersSkyAndTerrainWithTheSameShader) {
     for (int i = 0; i < img.width; ++i) {
       const glm::vec3 eye(view.eye()), dir(view.pixel_ray(i, j));
       const auto hit = hf.intersect(eye, dir, limit);
-      const tre::Rgb want = hit ? tre::shade_terrain(p, t.info, [&](int x, int y) { return t.at(x, y); },
-                                                     {eye, dir, hit->t, eye + hit->t * dir})
-                                : tre::shade_sky(p, eye, dir);
-      const float* px = &img.rgb[(static_cast<std::size_t>(j) * 48 + static_cast<std::size_t>(i)) * 3];
+      const tre::Rgb want =
+          hit ? tre::shade_terrain(p, t.info, [&](int x, int y) { return t.at(x, y); },
+                                   {eye, dir, hit->t, eye + hit->t * dir})
+              : tre::shade_sky(p, eye, dir);
+      const float* px =
+          &img.rgb[(static_cast<std::size_t>(j) * 48 + static_cast<std::size_t>(i)) * 3];
       EXPECT_EQ(px[0], want.r);
       EXPECT_EQ(px[1], want.g);
       EXPECT_EQ(px[2], want.b);

@@ -33,8 +33,8 @@ class EmbreeHeightfield {
   // Copies the heights into Embree's vertex buffer (12 bytes per texel) and builds the BVH.
   // std::invalid_argument for a map smaller than 2x2 texels, no texels, or tile_cells outside
   // [1, 32766].
-  EmbreeHeightfield(const EmbreeDevice& dev, const scenes::TerrainInfo& info, const scenes::Texel* texels,
-                    int tile_cells = kDefaultTileCells);
+  EmbreeHeightfield(const EmbreeDevice& dev, const scenes::TerrainInfo& info,
+                    const scenes::Texel* texels, int tile_cells = kDefaultTileCells);
   ~EmbreeHeightfield();
   EmbreeHeightfield(const EmbreeHeightfield&) = delete;
   EmbreeHeightfield& operator=(const EmbreeHeightfield&) = delete;

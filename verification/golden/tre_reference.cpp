@@ -7,18 +7,23 @@
 
 namespace rtlm::golden {
 
-scenes::Image render_reference(const EmbreeHeightfield& hf, const scenes::Terrain& terrain, const tre::View& view,
-                               const tre::ShadeParams& params, float march_limit) {
+scenes::Image render_reference(const EmbreeHeightfield& hf, const scenes::Terrain& terrain,
+                               const tre::View& view, const tre::ShadeParams& params,
+                               float march_limit) {
   if (terrain.info.width != hf.info().width || terrain.info.height != hf.info().height ||
-      terrain.texels.size() != static_cast<std::size_t>(terrain.info.width) * static_cast<std::size_t>(terrain.info.height))
-    throw std::invalid_argument(fmt::format("render_reference: the terrain is {}x{} ({} texels) but the height "
-                                            "field was built from a {}x{} map",
-                                            terrain.info.width, terrain.info.height, terrain.texels.size(),
-                                            hf.info().width, hf.info().height));
+      terrain.texels.size() != static_cast<std::size_t>(terrain.info.width) *
+                                   static_cast<std::size_t>(terrain.info.height))
+    throw std::invalid_argument(
+        fmt::format("render_reference: the terrain is {}x{} ({} texels) but the height "
+                    "field was built from a {}x{} map",
+                    terrain.info.width, terrain.info.height, terrain.texels.size(), hf.info().width,
+                    hf.info().height));
   if (!(march_limit > 0.0f))
-    throw std::invalid_argument(fmt::format("render_reference: march_limit = {} must be > 0", march_limit));
+    throw std::invalid_argument(
+        fmt::format("render_reference: march_limit = {} must be > 0", march_limit));
   if (view.width() <= 0 || view.height() <= 0)
-    throw std::invalid_argument(fmt::format("render_reference: the view is {}x{} pixels", view.width(), view.height()));
+    throw std::invalid_argument(
+        fmt::format("render_reference: the view is {}x{} pixels", view.width(), view.height()));
   params.check();
 
   scenes::Image img;
@@ -32,11 +37,14 @@ scenes::Image render_reference(const EmbreeHeightfield& hf, const scenes::Terrai
       const glm::vec3 dir(view.pixel_ray(i, j));
       tre::Rgb c;
       if (const auto hit = hf.intersect(eye, dir, march_limit)) {
-        c = tre::shade_terrain(params, terrain.info, fetch, tre::ShadeInput{eye, dir, hit->t, eye + hit->t * dir});
+        c = tre::shade_terrain(params, terrain.info, fetch,
+                               tre::ShadeInput{eye, dir, hit->t, eye + hit->t * dir});
       } else {
         c = tre::shade_sky(params, eye, dir);
       }
-      float* px = &img.rgb[(static_cast<std::size_t>(j) * static_cast<std::size_t>(img.width) + static_cast<std::size_t>(i)) * 3];
+      float* px = &img.rgb[(static_cast<std::size_t>(j) * static_cast<std::size_t>(img.width) +
+                            static_cast<std::size_t>(i)) *
+                           3];
       px[0] = c.r;
       px[1] = c.g;
       px[2] = c.b;

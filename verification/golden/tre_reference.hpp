@@ -13,7 +13,8 @@ namespace rtlm::golden {
 // Renders view.width() x view.height() pixels; rays that hit nothing within march_limit (map
 // units along the unit direction) get shade_sky. std::invalid_argument when the terrain is not
 // the one `hf` was built from (different size), march_limit is not > 0, or params fail check().
-scenes::Image render_reference(const EmbreeHeightfield& hf, const scenes::Terrain& terrain, const tre::View& view,
-                               const tre::ShadeParams& params, float march_limit);
+scenes::Image render_reference(const EmbreeHeightfield& hf, const scenes::Terrain& terrain,
+                               const tre::View& view, const tre::ShadeParams& params,
+                               float march_limit);
 
 }  // namespace rtlm::golden

@@ -12,26 +12,32 @@ namespace rtlm::golden {
 
 namespace {
 
-bool cells_touch(int ax, int ay, int bx, int by) { return std::abs(ax - bx) <= 1 && std::abs(ay - by) <= 1; }
+bool cells_touch(int ax, int ay, int bx, int by) {
+  return std::abs(ax - bx) <= 1 && std::abs(ay - by) <= 1;
+}
 
 bool valid_cell(const EmbreeHeightfield& hf, int cx, int cy, int tri) {
-  return cx >= 0 && cy >= 0 && cx < hf.info().width - 1 && cy < hf.info().height - 1 && (tri == 0 || tri == 1);
+  return cx >= 0 && cy >= 0 && cx < hf.info().width - 1 && cy < hf.info().height - 1 &&
+         (tri == 0 || tri == 1);
 }
 
 struct Sample {
   glm::vec3 org, dir;
 };
 
-std::string classify(const EmbreeHeightfield& hf, const VerifyOptions& opt, const tre::SampleRecord& k,
-                     const Sample& s, const std::optional<EmbreeHeightfield::Hit>& e, float limit) {
+std::string classify(const EmbreeHeightfield& hf, const VerifyOptions& opt,
+                     const tre::SampleRecord& k, const Sample& s,
+                     const std::optional<EmbreeHeightfield::Hit>& e, float limit) {
   const bool kh = k.tri >= 0;
-  const float near_lim = std::isfinite(limit) ? limit * (1.0f - opt.limit_eps) : std::numeric_limits<float>::infinity();
+  const float near_lim = std::isfinite(limit) ? limit * (1.0f - opt.limit_eps)
+                                              : std::numeric_limits<float>::infinity();
   const glm::vec3 down{0.0f, 0.0f, opt.silhouette_eps};
   const auto grazing = [&](glm::vec3 n) { return std::fabs(glm::dot(n, s.dir)) < opt.grazing_cos; };
   const bool kcell = kh && valid_cell(hf, k.cell_x, k.cell_y, k.tri);
 
   if (kh && e) {
-    if (cells_touch(k.cell_x, k.cell_y, e->cell_x, e->cell_y) && std::fabs(k.t - e->t) <= opt.neighbour_eps)
+    if (cells_touch(k.cell_x, k.cell_y, e->cell_x, e->cell_y) &&
+        std::fabs(k.t - e->t) <= opt.neighbour_eps)
       return "neighbour_cell";
     if (k.t >= near_lim || e->t >= near_lim) return "near_limit";
     if (k.t < e->t) {
@@ -43,7 +49,8 @@ std::string classify(const EmbreeHeightfield& hf, const VerifyOptions& opt, cons
       const auto hi = hf.intersect(s.org + down, s.dir, limit);
       if (!hi || cells_touch(hi->cell_x, hi->cell_y, k.cell_x, k.cell_y)) return "silhouette";
     }
-    if (grazing(e->normal) || (kcell && grazing(hf.triangle_normal(k.cell_x, k.cell_y, k.tri)))) return "grazing";
+    if (grazing(e->normal) || (kcell && grazing(hf.triangle_normal(k.cell_x, k.cell_y, k.tri))))
+      return "grazing";
     return k.t > e->t ? "overshoot" : "phantom";
   }
   if (kh) {  // Embree misses
@@ -76,7 +83,10 @@ nlohmann::json hit_json(const tre::SampleRecord& k) {
 
 nlohmann::json hit_json(const std::optional<EmbreeHeightfield::Hit>& e) {
   if (!e) return nullptr;
-  return {{"t", e->t}, {"cell", {e->cell_x, e->cell_y}}, {"tri", e->tri}, {"uv", {e->u, e->v}},
+  return {{"t", e->t},
+          {"cell", {e->cell_x, e->cell_y}},
+          {"tri", e->tri},
+          {"uv", {e->u, e->v}},
           {"normal", {e->normal.x, e->normal.y, e->normal.z}}};
 }
 
@@ -90,16 +100,19 @@ VerifyResult verify_samples(const EmbreeHeightfield& hf, std::span<const tre::Sa
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const tre::SampleRecord& k = samples[i];
     const Sample s{{k.org[0], k.org[1], k.org[2]}, {k.dir[0], k.dir[1], k.dir[2]}};
-    const bool finite = std::isfinite(s.org.x) && std::isfinite(s.org.y) && std::isfinite(s.org.z) &&
-                        std::isfinite(s.dir.x) && std::isfinite(s.dir.y) && std::isfinite(s.dir.z);
+    const bool finite = std::isfinite(s.org.x) && std::isfinite(s.org.y) &&
+                        std::isfinite(s.org.z) && std::isfinite(s.dir.x) &&
+                        std::isfinite(s.dir.y) && std::isfinite(s.dir.z);
     if (!finite || std::fabs(glm::length(s.dir) - 1.0f) > 1e-3f)
       throw std::invalid_argument(fmt::format(
           "verify_samples: sample {} has a non-finite ray or a direction that is not unit length "
           "(org {} {} {}, dir {} {} {})",
           i, k.org[0], k.org[1], k.org[2], k.dir[0], k.dir[1], k.dir[2]));
-    if (std::isnan(k.t) || k.t < 0.0f || (k.tri >= 0 && !std::isfinite(k.t)) || k.tri > 1 || k.tri < -1)
+    if (std::isnan(k.t) || k.t < 0.0f || (k.tri >= 0 && !std::isfinite(k.t)) || k.tri > 1 ||
+        k.tri < -1)
       throw std::invalid_argument(
-          fmt::format("verify_samples: sample {} has t = {} and tri = {} (t >= 0, finite for a hit; tri -1, 0 or 1)",
+          fmt::format("verify_samples: sample {} has t = {} and tri = {} (t >= 0, finite for a "
+                      "hit; tri -1, 0 or 1)",
                       i, k.t, static_cast<int>(k.tri)));
     const float limit = k.tri < 0 ? k.t : opt.march_limit;
     const auto e = hf.intersect(s.org, s.dir, limit);
@@ -121,7 +134,8 @@ VerifyResult verify_samples(const EmbreeHeightfield& hf, std::span<const tre::Sa
     }
     const std::string cls = classify(hf, opt, k, s, e, limit);
     ++r.disagreements[cls];
-    if (static_cast<int>(r.examples.size()) < opt.max_examples) r.examples.push_back({i, cls, k, e, limit});
+    if (static_cast<int>(r.examples.size()) < opt.max_examples)
+      r.examples.push_back({i, cls, k, e, limit});
   }
   r.agreement = r.rays ? static_cast<double>(r.agree) / static_cast<double>(r.rays) : 1.0;
   std::sort(abs_err.begin(), abs_err.end());
@@ -148,10 +162,13 @@ nlohmann::json to_json(const VerifyResult& r) {
   j["same_triangle"] = r.tri_agree;
   j["disagreements"] = nlohmann::json::object();
   for (const auto& [k, v] : r.disagreements) j["disagreements"][k] = v;
-  j["t_error"] = {{"count", r.t_error.count},
-                  {"abs", {{"max", r.t_error.max_abs}, {"median", r.t_error.median_abs}, {"p99", r.t_error.p99_abs}}},
-                  {"rel", {{"max", r.t_error.max_rel}, {"median", r.t_error.median_rel}, {"p99", r.t_error.p99_rel}}},
-                  {"unit", "map units; rel = |t_kernel - t_embree| / t_embree; nearest-rank percentiles"}};
+  j["t_error"] = {
+      {"count", r.t_error.count},
+      {"abs",
+       {{"max", r.t_error.max_abs}, {"median", r.t_error.median_abs}, {"p99", r.t_error.p99_abs}}},
+      {"rel",
+       {{"max", r.t_error.max_rel}, {"median", r.t_error.median_rel}, {"p99", r.t_error.p99_rel}}},
+      {"unit", "map units; rel = |t_kernel - t_embree| / t_embree; nearest-rank percentiles"}};
   j["examples"] = nlohmann::json::array();
   for (const auto& ex : r.examples) {
     j["examples"].push_back({{"index", ex.index},

@@ -68,11 +68,11 @@ struct TErrorStats {
 
 struct VerifyResult {
   std::size_t rays = 0;
-  std::size_t agree = 0;      // both miss, or both hit the same cell
-  double agreement = 1.0;     // agree / rays (1 for no rays)
+  std::size_t agree = 0;   // both miss, or both hit the same cell
+  double agreement = 1.0;  // agree / rays (1 for no rays)
   std::size_t both_miss = 0;
-  std::size_t both_hit = 0;   // same cell
-  std::size_t tri_agree = 0;  // same cell and same triangle
+  std::size_t both_hit = 0;                          // same cell
+  std::size_t tri_agree = 0;                         // same cell and same triangle
   std::map<std::string, std::size_t> disagreements;  // every class, zero counts included
   TErrorStats t_error;                               // over the agreeing hits
   std::vector<VerifyExample> examples;
