@@ -21,6 +21,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 
 #include <glm/vec3.hpp>
@@ -113,6 +114,8 @@ Rgb shade_window(const ShadeParams& p, const ShadeWindow& w, const ShadeInput& i
 template <class Fetch>
 Rgb shade_terrain(const ShadeParams& p, const scenes::TerrainInfo& info, const Fetch& fetch,
                   const ShadeInput& in) {
+  if (info.width < 1 || info.height < 1)
+    throw std::invalid_argument("shade_terrain: the map has no texels (width or height < 1)");
   ShadeWindow w;
   const int wmax = info.width - 1, hmax = info.height - 1;
   // A NaN hit is clamped like any other (std::clamp on a NaN-derived int is not defined, so

@@ -463,6 +463,13 @@ TEST(TreShader, FetchStaysInTheWindowIncludingMapEdges) {
   }
 }
 
+TEST(TreShader, RejectsAnEmptyMap) {
+  scenes::TerrainInfo info;  // 0 x 0
+  EXPECT_THROW(tre::shade_terrain(tre::ShadeParams{}, info, [](int, int) { return Texel{0}; },
+                                  {{0, 0, 1}, {0, 0, -1}, 1.0f, {0, 0, 0}}),
+               std::invalid_argument);
+}
+
 // A plane z = a*x + b*y (map units) of one colour, shaded at its centre.
 tre::Rgb shade_plane(const tre::ShadeParams& p, float a, float b, float t_dist = 10.0f) {
   const Terrain t = make_terrain(
