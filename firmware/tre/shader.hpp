@@ -16,11 +16,12 @@
 //   7. non-linear ground fog: density falling exponentially with height, integrated
 //      analytically along the ray;
 //   8. resolution-independent clouds: fBm of gradient noise (several octaves) evaluated per
-//      sample where the ray crosses a cloud layer; clouds also shadow the ground.
+//      sample where the ray crosses a cloud layer; optionally they also shadow the ground.
 // Formulas, parameters and the operation counts: docs/tre-golden.md.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 
 #include <glm/vec3.hpp>
@@ -46,34 +47,35 @@ struct ShadeParams {
   Rgb sun_color{1.0f, 0.95f, 0.85f};
   // Sky.
   Rgb sky_zenith{0.22f, 0.42f, 0.80f};
-  float sky_exponent = 0.45f;       // sky = mix(haze, zenith, dir.z ^ sky_exponent)
-  float sun_disc_deg = 0.8f;        // angular radius of the drawn sun disc
-  float halo_strength = 0.5f;
-  float halo_exponent = 48.0f;      // halo = strength * cos(angle to sun) ^ exponent
+  float sky_exponent = 1.0f;  // sky = mix(haze, zenith, dir.z ^ sky_exponent)
+  float sun_disc_deg = 0.8f;  // angular radius of the drawn sun disc
+  float halo_strength = 0.35f;
+  float halo_exponent = 48.0f;  // halo = strength * cos(angle to sun) ^ exponent
   // Bump mapping.
-  float bump_amplitude = 0.08f;     // map units
-  float bump_frequency = 1.7f;      // noise cycles per map step
-  float bump_fade_steps = 400.0f;   // bumps fade out linearly to zero at this distance
+  float bump_amplitude = 0.08f;    // map units
+  float bump_frequency = 1.7f;     // noise cycles per map step
+  float bump_fade_steps = 400.0f;  // bumps fade out linearly to zero at this distance
   // Haze.
   Rgb haze_color{0.72f, 0.78f, 0.86f};
-  float haze_steps = 2048.0f;       // map steps to full haze
-  float haze_exponent = 2.0f;       // haze = 1 - (1 - t / haze_steps) ^ exponent
+  float haze_steps = 2048.0f;  // map steps to full haze
+  float haze_exponent = 2.0f;  // haze = 1 - (1 - t / haze_steps) ^ exponent
   // Ground fog.
   Rgb fog_color{0.82f, 0.84f, 0.86f};
-  float fog_density = 0.004f;       // extinction per map step at fog_base
-  float fog_base = 0.0f;            // map units
-  float fog_falloff = 8.0f;         // scale height (map units): density * exp(-(z - base) / falloff)
+  float fog_density = 0.004f;  // extinction per map step at fog_base
+  float fog_base = 0.0f;       // map units
+  float fog_falloff = 8.0f;    // scale height (map units): density * exp(-(z - base) / falloff)
   // Clouds.
-  float cloud_height = 350.0f;      // layer height, map units
-  float cloud_scale = 600.0f;       // map units per cycle of the first octave
+  float cloud_height = 350.0f;  // layer height, map units
+  float cloud_scale = 600.0f;   // map units per cycle of the first octave
   int cloud_octaves = 5;
   float cloud_lacunarity = 2.0f;
   float cloud_gain = 0.5f;
-  float cloud_coverage = 0.45f;     // 0: clear sky, 1: overcast
+  float cloud_coverage = 0.45f;  // 0: clear sky, 1: overcast
   float cloud_sharpness = 4.0f;
-  float cloud_shadow = 0.5f;        // fraction of sunlight a full cloud takes away
+  float cloud_shadow = 0.0f;         // fraction of sunlight a full cloud takes away (0: off)
+  float cloud_visibility = 8192.0f;  // map steps at which clouds have faded into the sky
   Rgb cloud_color{0.96f, 0.96f, 0.98f};
-  std::uint32_t seed = 1;           // noise seed (bumps and clouds)
+  std::uint32_t seed = 1;  // noise seed (bumps and clouds)
 
   // Declares every field under `prefix` with unit, range and source; returns the values.
   static ShadeParams declare(tlm::ParamRegistry& reg, const std::string& prefix = "tre.shade");
@@ -112,6 +114,8 @@ Rgb shade_window(const ShadeParams& p, const ShadeWindow& w, const ShadeInput& i
 template <class Fetch>
 Rgb shade_terrain(const ShadeParams& p, const scenes::TerrainInfo& info, const Fetch& fetch,
                   const ShadeInput& in) {
+  if (info.width < 1 || info.height < 1)
+    throw std::invalid_argument("shade_terrain: the map has no texels (width or height < 1)");
   ShadeWindow w;
   const int wmax = info.width - 1, hmax = info.height - 1;
   // A NaN hit is clamped like any other (std::clamp on a NaN-derived int is not defined, so
@@ -130,7 +134,8 @@ Rgb shade_terrain(const ShadeParams& p, const scenes::TerrainInfo& info, const F
     for (int i = 0; i < 4; ++i) {
       const scenes::Texel t = fetch(xs[i], ys[j]);
       w.h[j][i] = static_cast<float>(scenes::texel_height(t)) * unit;
-      if (i >= 1 && i <= 2 && j >= 1 && j <= 2) scenes::unpack565(scenes::texel_color(t), w.rgb[j - 1][i - 1]);
+      if (i >= 1 && i <= 2 && j >= 1 && j <= 2)
+        scenes::unpack565(scenes::texel_color(t), w.rgb[j - 1][i - 1]);
     }
   }
   for (int k = 0; k < 2; ++k) {
