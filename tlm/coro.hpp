@@ -18,6 +18,10 @@ struct PromiseBase {
   Process* process = nullptr;
   std::coroutine_handle<> continuation;
   std::exception_ptr exception;
+  // The awaiting coroutine started this one from its await_suspend and is still inside it:
+  // finishing now returns there instead of resuming the continuation (see Co::await_suspend).
+  bool started_inline = false;
+  bool completed = false;
 
   std::suspend_always initial_suspend() noexcept { return {}; }
   void unhandled_exception() noexcept { exception = std::current_exception(); }
@@ -32,6 +36,8 @@ struct FinalAwaiter {
   template <class P>
   std::coroutine_handle<> await_suspend(std::coroutine_handle<P> h) noexcept {
     auto& pr = h.promise();
+    pr.completed = true;
+    if (pr.started_inline) return std::noop_coroutine();  // back into Co::await_suspend
     if (pr.continuation) return pr.continuation;
     on_process_body_done(pr.process);
     return std::noop_coroutine();
@@ -83,11 +89,22 @@ class [[nodiscard]] Co {
   ~Co() { destroy(); }
 
   bool await_ready() const noexcept { return false; }
+  // Runs the child right here. A child that finishes without suspending returns false, so the
+  // parent continues on the same stack frame and the stack unwinds; only a child that really
+  // suspends leaves the parent suspended, to be resumed by symmetric transfer when it ends.
+  // (Symmetric transfer alone would nest one host frame per completed co_await unless the
+  // compiler turns it into a tail call, which GCC does not do under sanitizers: a long
+  // functional-level loop, where nothing suspends, then overflows the stack.)
   template <class P>
-  std::coroutine_handle<> await_suspend(std::coroutine_handle<P> parent) noexcept {
-    h_.promise().process = parent.promise().process;
-    h_.promise().continuation = parent;
-    return h_;
+  bool await_suspend(std::coroutine_handle<P> parent) {
+    auto& pr = h_.promise();
+    pr.process = parent.promise().process;
+    pr.continuation = parent;
+    pr.started_inline = true;
+    h_.resume();
+    if (pr.completed) return false;
+    pr.started_inline = false;
+    return true;
   }
   T await_resume() {
     if (h_.promise().exception) std::rethrow_exception(h_.promise().exception);

@@ -322,3 +322,24 @@ TEST(Scheduler, WaitCyclesAlignsToClockEdges) {
   sim.run();
   EXPECT_EQ(cycles, std::vector<std::uint64_t>{4});
 }
+
+namespace {
+tlm::Co<int> finishes_at_once(int i) { co_return i + 1; }
+}  // namespace
+
+// A long loop of co_awaits that never suspend (a functional-level firmware loop) runs in
+// constant stack: each completed child returns into the awaiting frame instead of nesting.
+TEST(Coroutines, MillionsOfSynchronousAwaitsDoNotGrowTheStack) {
+  tlm::Simulation sim("deep");
+  long sum = 0;
+  sim.spawn("loop", [&]() -> tlm::Co<void> {
+    for (int i = 0; i < 3'000'000; ++i) sum += co_await finishes_at_once(i % 7);
+    co_await tlm::wait(tlm::Time::ns(1));  // and a real suspension still works afterwards
+    sum += co_await finishes_at_once(0);
+  });
+  sim.run();
+  long want = 0;
+  for (int i = 0; i < 3'000'000; ++i) want += i % 7 + 1;
+  EXPECT_EQ(sum, want + 1);
+  EXPECT_EQ(sim.now(), tlm::Time::ns(1));
+}
