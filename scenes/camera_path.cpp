@@ -176,15 +176,17 @@ CameraPath CameraPath::random_smooth(std::uint64_t seed, const Terrain& terrain,
   double x = x0 + radius + rng.uniform() * (x1 - x0 - 2.0 * radius);
   double y = y0 + radius + rng.uniform() * (y1 - y0 - 2.0 * radius);
   double heading = rng.uniform() * 2.0 * std::numbers::pi;
-  double rate = 0.0;
+  double rate = 0.0, target = rng.symmetric() * rp.max_turn_rate;
   for (int i = 0; i < n; ++i) {
     keys[static_cast<std::size_t>(i)].time = i * dt;
     keys[static_cast<std::size_t>(i)].pose.eye = {x, y, 0.0};
     keys[static_cast<std::size_t>(i)].pose.yaw = heading;
     if (i == n - 1) break;
-    // The turn rate wanders (a first-order random process: its change per key is bounded), or
-    // steers towards the centre when the point `lookahead` ahead would leave the box.
-    double want = rate + 0.5 * (rng.symmetric() * rp.max_turn_rate - rate);
+    // The turn rate relaxes towards a target that is redrawn now and then (on average every
+    // 6 s), so the path meanders in long curves; or it steers towards the centre when the point
+    // `lookahead` ahead would leave the box.
+    if (rng.uniform() < dt / 6.0) target = rng.symmetric() * rp.max_turn_rate;
+    double want = rate + std::min(1.0, dt / 2.0) * (target - rate);
     const double ax = x + lookahead * std::cos(heading), ay = y + lookahead * std::sin(heading);
     if (!inside(ax, ay, 0.0)) {
       const double to_centre = std::atan2(cy - y, cx - x);
