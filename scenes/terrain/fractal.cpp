@@ -168,7 +168,7 @@ struct Shape {
       if (i == kVariationOctave || (i == p.octaves - 1 && i < kVariationOctave)) variation = n;
       double s = 1.0 - std::fabs(n);
       s *= s * weight;
-      weight = std::clamp(2.0 * s, 0.0, 1.0);
+      weight = std::min(2.0 * s, 1.0);  // s >= 0; min, not clamp: no branch
       sum += s * amp;
       amp *= p.gain;
       next_octave(px, py, p.lacunarity);
