@@ -372,7 +372,9 @@ std::uint16_t terrain_colour(double height_m, double slope, double water_level_m
   if (w.water) {
     c = lerp(kShallow, kDeep, w.depth);
   } else {
-    Rgb veg = lerp(kForest, kMeadow, std::clamp(w.alpine + 0.25 * v, 0.0, 1.0));
+    // Forest on gentle ground, drier meadow tones on steeper and higher ground.
+    const double dry = 0.45 * smoothstep(0.15, 0.55, slope);
+    Rgb veg = lerp(kForest, kMeadow, std::clamp(w.alpine + dry + 0.25 * v, 0.0, 1.0));
     veg = {veg.r * (1.0 + 0.12 * v), veg.g * (1.0 + 0.08 * v), veg.b};
     const Rgb rock{kRock.r + 0.05 * v, kRock.g + 0.04 * v, kRock.b + 0.03 * v};
     c = lerp(veg, rock, w.rock);
@@ -380,6 +382,16 @@ std::uint16_t terrain_colour(double height_m, double slope, double water_level_m
     c = lerp(c, kSnow, w.snow);
   }
   return pack565(static_cast<float>(c.r), static_cast<float>(c.g), static_cast<float>(c.b));
+}
+
+double palette_variation(double x_m, double y_m) {
+  constexpr std::uint64_t kKey = 0x7E55E11A7EDull;  // any fixed key
+  double x = x_m / 800.0, y = y_m / 800.0, sum = 0.0, amp = 1.0;
+  for (int i = 0; i < 3; ++i, amp *= 0.5) {
+    sum += amp * noise(mix64(kKey + static_cast<std::uint64_t>(i)), x, y);
+    next_octave(x, y, 2.0);
+  }
+  return std::clamp(sum / 1.75, -1.0, 1.0);
 }
 
 double fractal_height_m(const FractalParams& p, int x, int y) {

@@ -73,4 +73,8 @@ Cover terrain_cover(double height_m, double slope, double water_level_m, double 
 std::uint16_t terrain_colour(double height_m, double slope, double water_level_m,
                              double snow_line_m, double variation = 0.0);
 
+// A smooth noise in [-1, 1] of the map position in metres (three octaves, ~800 m and finer):
+// the palette's `variation` for maps that do not bring their own (loaded heightmaps).
+double palette_variation(double x_m, double y_m);
+
 }  // namespace rtlm::scenes

@@ -164,7 +164,7 @@ Terrain load_heightmap(const HeightmapParams& p) {
         const double gx = (u_at(xr, y) - u_at(xl, y)) * p.height_scale_m / ((xr - xl) * p.spacing_m);
         const double gy = (u_at(x, yd) - u_at(x, yu)) * p.height_scale_m / ((yd - yu) * p.spacing_m);
         colour = terrain_colour(h * p.height_scale_m, std::sqrt(gx * gx + gy * gy), p.water_level_m,
-                                p.snow_line_m);
+                                p.snow_line_m, palette_variation(x * p.spacing_m, y * p.spacing_m));
       }
       t.texels[k] = make_texel(h, colour);
     }

@@ -14,7 +14,8 @@
 // Colour: the first three channels of the colour image (RGB or RGBA, any pixel type; OpenImageIO
 // normalises integers to [0, 1]) packed to 5/6/5 with pack565, values taken as they are (no
 // colour-space conversion). Without a colour image the palette of scenes/terrain/fractal.hpp
-// colours each texel from its height and slope (central differences of the loaded heights).
+// colours each texel from its height and slope (central differences of the loaded heights),
+// its tones varied by palette_variation() of the texel's position in the source map.
 //
 // Cropping: only the rows of the crop window (plus one row either side for the slopes) are read,
 // a few rows at a time, and only the window's columns are kept, so a crop of a large map costs

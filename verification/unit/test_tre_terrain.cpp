@@ -398,7 +398,7 @@ TEST_F(TreHeightmap, WithoutColourThePaletteColours) {
   const Terrain t = load_heightmap(p);
   const double slope = 1.0 / 10.0;  // 1 m per 10 m texel
   for (int x = 1; x < 63; ++x)
-    EXPECT_EQ(texel_color(t.at(x, 3)), terrain_colour(x, slope, 20, kInf)) << x;
+    EXPECT_EQ(texel_color(t.at(x, 3)), terrain_colour(x, slope, 20, kInf, palette_variation(x * 10.0, 30.0))) << x;
   EXPECT_EQ(terrain_cover(5, slope, 20, kInf), Cover::water);
   EXPECT_EQ(terrain_cover(60, slope, 20, kInf), Cover::vegetation);
 }
