@@ -21,7 +21,9 @@ std::array<double, kChannels> channels(const CameraPose& p) {
   return {p.eye.x, p.eye.y, p.eye.z, p.yaw, p.pitch, p.roll};
 }
 
-double sign(double v) { return static_cast<double>((v > 0.0) - (v < 0.0)); }
+double sign(double v) {
+  return static_cast<double>((v > 0.0) - (v < 0.0));
+}
 
 // splitmix64 (Steele, Lea, Flood 2014): a small, seedable, portable generator.
 struct Rng {
@@ -33,7 +35,7 @@ struct Rng {
     return z ^ (z >> 31);
   }
   double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
-  double symmetric() { return 2.0 * uniform() - 1.0; }                          // [-1, 1)
+  double symmetric() { return 2.0 * uniform() - 1.0; }                        // [-1, 1)
 };
 
 void check(bool ok, const std::string& what) {
@@ -89,8 +91,7 @@ CameraPath CameraPath::from_keyframes(std::vector<Keyframe> keys, Interpolation 
         const double h0 = keys[i].time - keys[i - 1].time, h1 = keys[i + 1].time - keys[i].time;
         const double s0 = slope(i - 1), s1 = slope(i);
         const double par = (s0 * h1 + s1 * h0) / (h0 + h1);
-        t = (sign(s0) + sign(s1)) *
-            std::min({std::fabs(s0), std::fabs(s1), 0.5 * std::fabs(par)});
+        t = (sign(s0) + sign(s1)) * std::min({std::fabs(s0), std::fabs(s1), 0.5 * std::fabs(par)});
       }
       m[i * kChannels + ck] = t;
     }
@@ -129,8 +130,8 @@ CameraPath CameraPath::random_smooth(std::uint64_t seed, const Terrain& terrain,
   const int W = terrain.info.width, H = terrain.info.height;
   check(W >= 4 && H >= 4 &&
             terrain.texels.size() == static_cast<std::size_t>(W) * static_cast<std::size_t>(H),
-        fmt::format("terrain is {}x{} with {} texels (need at least 4x4, width*height texels)",
-                    W, H, terrain.texels.size()));
+        fmt::format("terrain is {}x{} with {} texels (need at least 4x4, width*height texels)", W,
+                    H, terrain.texels.size()));
   auto positive = [](const char* name, double v) {
     check(std::isfinite(v) && v > 0.0, fmt::format("{} = {} must be finite and > 0", name, v));
   };
@@ -147,8 +148,9 @@ CameraPath CameraPath::random_smooth(std::uint64_t seed, const Terrain& terrain,
         fmt::format("max_pitch = {} rad is outside [0, 0.5]", rp.max_pitch));
   check(std::isfinite(rp.pitch) && rp.pitch >= 0.0 && rp.pitch <= rp.max_pitch,
         fmt::format("pitch = {} rad is outside [0, max_pitch = {}]", rp.pitch, rp.max_pitch));
-  check(rp.key_interval_s <= rp.duration_s,
-        fmt::format("key_interval_s = {} exceeds duration_s = {}", rp.key_interval_s, rp.duration_s));
+  check(
+      rp.key_interval_s <= rp.duration_s,
+      fmt::format("key_interval_s = {} exceeds duration_s = {}", rp.key_interval_s, rp.duration_s));
   check(rp.max_turn_rate * rp.key_interval_s <= 0.5,
         fmt::format("max_turn_rate * key_interval_s = {} rad exceeds 0.5 rad per key (not smooth)",
                     rp.max_turn_rate * rp.key_interval_s));
@@ -243,8 +245,8 @@ CameraPath CameraPath::random_smooth(std::uint64_t seed, const Terrain& terrain,
 
 std::vector<Keyframe> parse_keyframes(const nlohmann::json& j, const std::string& where) {
   if (!j.is_array())
-    throw tlm::ConfigError(fmt::format("{}: keyframes must be an array of objects, got {}", where,
-                                       j.type_name()));
+    throw tlm::ConfigError(
+        fmt::format("{}: keyframes must be an array of objects, got {}", where, j.type_name()));
   if (j.size() < 2)
     throw tlm::ConfigError(fmt::format("{}: needs at least 2 keyframes, got {}", where, j.size()));
   static const char* const kKeys[] = {"t", "x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg"};
@@ -252,23 +254,27 @@ std::vector<Keyframe> parse_keyframes(const nlohmann::json& j, const std::string
   for (std::size_t i = 0; i < j.size(); ++i) {
     const auto& k = j[i];
     if (!k.is_object())
-      throw tlm::ConfigError(fmt::format("{}[{}]: a keyframe must be an object with keys t, x, "
-                                         "y, z, yaw_deg, pitch_deg, roll_deg; got {}",
-                                         where, i, k.type_name()));
+      throw tlm::ConfigError(
+          fmt::format("{}[{}]: a keyframe must be an object with keys t, x, "
+                      "y, z, yaw_deg, pitch_deg, roll_deg; got {}",
+                      where, i, k.type_name()));
     for (const auto& [key, value] : k.items())
-      if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* n) { return key == n; }) ==
-          std::end(kKeys))
-        throw tlm::ConfigError(fmt::format("{}[{}]: unknown key '{}'; valid keys: t, x, y, z, "
-                                           "yaw_deg, pitch_deg, roll_deg",
-                                           where, i, key));
+      if (std::find_if(std::begin(kKeys), std::end(kKeys),
+                       [&](const char* n) { return key == n; }) == std::end(kKeys))
+        throw tlm::ConfigError(
+            fmt::format("{}[{}]: unknown key '{}'; valid keys: t, x, y, z, "
+                        "yaw_deg, pitch_deg, roll_deg",
+                        where, i, key));
     auto num = [&](const char* key, bool required) {
       if (!k.contains(key)) {
-        if (required) throw tlm::ConfigError(fmt::format("{}[{}]: missing key '{}'", where, i, key));
+        if (required)
+          throw tlm::ConfigError(fmt::format("{}[{}]: missing key '{}'", where, i, key));
         return 0.0;
       }
       const auto& v = k[key];
       if (!v.is_number())
-        throw tlm::ConfigError(fmt::format("{}[{}].{}: must be a number, got {}", where, i, key, v.dump()));
+        throw tlm::ConfigError(
+            fmt::format("{}[{}].{}: must be a number, got {}", where, i, key, v.dump()));
       const double d = v.get<double>();
       if (!std::isfinite(d))
         throw tlm::ConfigError(fmt::format("{}[{}].{}: must be finite, got {}", where, i, key, d));
@@ -282,9 +288,10 @@ std::vector<Keyframe> parse_keyframes(const nlohmann::json& j, const std::string
     kf.pose.pitch = num("pitch_deg", false) * kDeg;
     kf.pose.roll = num("roll_deg", false) * kDeg;
     if (!out.empty() && !(kf.time > out.back().time))
-      throw tlm::ConfigError(fmt::format("{}[{}].t: {} s is not after keyframe {}'s {} s (times "
-                                         "must increase strictly)",
-                                         where, i, kf.time, i - 1, out.back().time));
+      throw tlm::ConfigError(
+          fmt::format("{}[{}].t: {} s is not after keyframe {}'s {} s (times "
+                      "must increase strictly)",
+                      where, i, kf.time, i - 1, out.back().time));
     out.push_back(kf);
   }
   return out;

@@ -25,16 +25,16 @@ enum class Interpolation : std::uint8_t {
 };
 
 struct RandomPathParams {
-  double duration_s = 60.0;      // length of the flight
+  double duration_s = 60.0;  // length of the flight
   // Design choices for a 10 m map: 10 units/s = 100 m/s, a light aircraft's cruise; 20 units
   // = 200 m above the highest terrain near the path.
-  double speed = 10.0;            // map units per second, horizontal
-  double clearance = 20.0;        // map units above every terrain vertex near the path
-  double margin = 32.0;           // map units from every map edge
-  double key_interval_s = 1.0;    // seconds between the spline's keys
-  double max_turn_rate = 0.15;    // rad/s of heading change (turn radius speed / rate)
-  double max_climb = 0.25;        // |dz/dt| / speed: the steepest climb or descent
-  double pitch = 0.15;            // rad the camera looks down in level flight
+  double speed = 10.0;          // map units per second, horizontal
+  double clearance = 20.0;      // map units above every terrain vertex near the path
+  double margin = 32.0;         // map units from every map edge
+  double key_interval_s = 1.0;  // seconds between the spline's keys
+  double max_turn_rate = 0.15;  // rad/s of heading change (turn radius speed / rate)
+  double max_climb = 0.25;      // |dz/dt| / speed: the steepest climb or descent
+  double pitch = 0.15;          // rad the camera looks down in level flight
   // rad: pitch stays in [-max_pitch, 0], at most 0.5. The vertical's vanishing point leaves the
   // screen once |pitch| < pi/2 - fov_y/2 (60 degrees for a 60 degree field); 0.3 keeps it
   // several screen heights away, where vertical ray coherence works best.

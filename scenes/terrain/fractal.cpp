@@ -26,8 +26,8 @@ constexpr std::uint64_t mix64(std::uint64_t z) {
 // Sixteen unit gradients, k * 22.5 degrees, written out so that no libm call decides them.
 constexpr double kC = 0.92387953251128674, kS = 0.38268343236508978, kR = 0.70710678118654757;
 constexpr double kGrad[16][2] = {
-    {1, 0},     {kC, kS},   {kR, kR},   {kS, kC},   {0, 1},   {-kS, kC}, {-kR, kR}, {-kC, kS},
-    {-1, 0},    {-kC, -kS}, {-kR, -kR}, {-kS, -kC}, {0, -1},  {kS, -kC}, {kR, -kR}, {kC, -kS}};
+    {1, 0},  {kC, kS},   {kR, kR},   {kS, kC},   {0, 1},  {-kS, kC}, {-kR, kR}, {-kC, kS},
+    {-1, 0}, {-kC, -kS}, {-kR, -kR}, {-kS, -kC}, {0, -1}, {kS, -kC}, {kR, -kR}, {kC, -kS}};
 
 inline double grad_dot(std::uint64_t key, std::int64_t ix, std::int64_t iy, double dx, double dy) {
   // One multiply-xorshift round over the combined lattice coordinates; the gradient comes from
@@ -48,7 +48,9 @@ inline std::int64_t ifloor(double x) {
 }
 
 // Perlin's quintic fade 6t^5 - 15t^4 + 10t^3 (Perlin 2002, "Improving noise"): C2 noise.
-inline double fade(double t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
+inline double fade(double t) {
+  return t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
+}
 
 // 2-D gradient noise in [-1, 1]: the unit-gradient maximum, sqrt(2)/2, is scaled to 1.
 inline double noise(std::uint64_t key, double x, double y) {
@@ -246,12 +248,14 @@ Weights cover_weights(double h, double slope, double water, double snow, double 
 
 void check_map_size(const char* what, int v) {
   if (v < 4 || v > 65536)
-    throw std::invalid_argument(fmt::format("fractal terrain: {} = {} is outside [4, 65536]", what, v));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: {} = {} is outside [4, 65536]", what, v));
 }
 
 void check_positive(const char* what, double v) {
   if (!std::isfinite(v) || v <= 0.0)
-    throw std::invalid_argument(fmt::format("fractal terrain: {} = {} must be finite and > 0", what, v));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: {} = {} must be finite and > 0", what, v));
 }
 
 void check_range(const char* what, double v, double lo, double hi) {
@@ -341,11 +345,16 @@ void generate_rows(const FractalParams& p, const Shape& shape, Window c, int row
 
 const char* to_string(Cover c) {
   switch (c) {
-    case Cover::water: return "water";
-    case Cover::sand: return "sand";
-    case Cover::vegetation: return "vegetation";
-    case Cover::rock: return "rock";
-    case Cover::snow: return "snow";
+    case Cover::water:
+      return "water";
+    case Cover::sand:
+      return "sand";
+    case Cover::vegetation:
+      return "vegetation";
+    case Cover::rock:
+      return "rock";
+    case Cover::snow:
+      return "snow";
   }
   return "?";
 }
@@ -409,12 +418,13 @@ TerrainInfo fractal_info(const FractalParams& p, Window crop) {
   const double top = 65535.0 * p.height_scale_m;
   check_range("base_m", p.base_m, 0.0, top);
   if (p.base_m + p.relief_m > top)
-    throw std::invalid_argument(fmt::format(
-        "fractal terrain: base_m + relief_m = {} m exceeds the 16-bit height range "
-        "65535 * height_scale_m = {} m",
-        p.base_m + p.relief_m, top));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: base_m + relief_m = {} m exceeds the 16-bit height range "
+                    "65535 * height_scale_m = {} m",
+                    p.base_m + p.relief_m, top));
   if (p.octaves < 1 || p.octaves > 32)
-    throw std::invalid_argument(fmt::format("fractal terrain: octaves = {} is outside [1, 32]", p.octaves));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: octaves = {} is outside [1, 32]", p.octaves));
   check_range("lacunarity", p.lacunarity, 1.1, 4.0);
   check_range("gain", p.gain, 0.05, 0.95);
   check_range("warp", p.warp, 0.0, 4.0);
@@ -422,7 +432,8 @@ TerrainInfo fractal_info(const FractalParams& p, Window crop) {
   check_range("water_level_m", p.water_level_m, 0.0, top);
   check_range("snow_line_m", p.snow_line_m, 0.0, top);
   if (p.threads < 1 || p.threads > 64)
-    throw std::invalid_argument(fmt::format("fractal terrain: threads = {} is outside [1, 64]", p.threads));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: threads = {} is outside [1, 64]", p.threads));
   const Window c = resolve_crop(p, crop);
   TerrainInfo info;
   info.width = c.w;

@@ -25,22 +25,23 @@ struct FractalParams {
   double spacing_m = 10.0;
   // Metres per 16-bit height unit: 0.1 m gives 6553.5 m of range, above any relief below.
   double height_scale_m = 0.1;
-  // Shape. Design choices, not published values: ~1800 m of relief over ~12 km wide ranges
-  // resembles an alpine landscape (the Alps rise ~2-3 km over valleys 10-20 km apart) and
-  // keeps 2048 map steps of visibility (20 km) full of ridges.
-  double base_m = 50.0;            // height of the lowest point of the shape (> water floor)
-  double relief_m = 2400.0;        // from the lowest to the highest possible point
-  double feature_size_m = 12000.0; // wavelength of the largest ridged octave
-  int octaves = 9;                 // ridged octaves: 12 km / 2^8 = 47 m, ~5 texels at 10 m
-  double lacunarity = 2.0;         // frequency ratio between octaves (the usual fBm choice)
-  double gain = 0.5;               // amplitude ratio between octaves (fBm with H = 1)
-  double warp = 0.35;              // domain warp, in units of feature_size_m
-  double range_size_m = 40000.0;   // wavelength of the mountains-versus-lowland mask
-  double lowland_relief = 0.22;    // lowland relief as a fraction of the mountains'
-  // Water and snow, metres. Water: ~5-15 % of a large map; snow: the top ~10 % of the heights.
+  // Shape. Design choices, not published values: peaks up to ~2200 m over valleys at a few
+  // hundred metres, ranges ~12 km wide, resembles an alpine landscape (the Alps rise ~2-3 km
+  // over valleys 10-20 km apart) and keeps 2048 map steps of visibility (20 km) full of ridges.
+  double base_m = 50.0;             // height of the lowest point of the shape (> water floor)
+  double relief_m = 2400.0;         // from the lowest to the highest possible point
+  double feature_size_m = 12000.0;  // wavelength of the largest ridged octave
+  int octaves = 9;                  // ridged octaves: 12 km / 2^8 = 47 m, ~5 texels at 10 m
+  double lacunarity = 2.0;          // frequency ratio between octaves (the usual fBm choice)
+  double gain = 0.5;                // amplitude ratio between octaves (fBm with H = 1)
+  double warp = 0.35;               // domain warp, in units of feature_size_m
+  double range_size_m = 40000.0;    // wavelength of the mountains-versus-lowland mask
+  double lowland_relief = 0.22;     // lowland relief as a fraction of the mountains'
+  // Water and snow, metres: on the 7455x8005 benchmark map (seeds 1, 2) 8 % water and 2-3 %
+  // snow (docs/tre-scenes.md).
   double water_level_m = 130.0;
   double snow_line_m = 1400.0;
-  int threads = 2;                 // host threads that generate rows (1..64)
+  int threads = 2;  // host threads that generate rows (1..64)
 };
 
 // The map's info for a crop of it (whole() = the whole map). Throws std::invalid_argument

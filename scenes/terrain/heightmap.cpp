@@ -8,9 +8,9 @@
 #include <stdexcept>
 #include <vector>
 
+#include <OpenImageIO/imageio.h>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <OpenImageIO/imageio.h>
 
 #include "scenes/terrain/fractal.hpp"
 
@@ -30,7 +30,8 @@ std::unique_ptr<OIIO::ImageInput> open_image(const std::string& file, const char
   auto in = OIIO::ImageInput::open(file);
   if (!in) fail(file, fmt::format("cannot read the {} image: {}", role, OIIO::geterror()));
   const OIIO::ImageSpec& s = in->spec();
-  if (s.depth > 1) fail(file, fmt::format("{} image is a volume (depth {}), not a 2-D image", role, s.depth));
+  if (s.depth > 1)
+    fail(file, fmt::format("{} image is a volume (depth {}), not a 2-D image", role, s.depth));
   return in;
 }
 
@@ -41,7 +42,8 @@ std::vector<T> read_window(OIIO::ImageInput& in, const std::string& file, int x0
                            int y1, int nch, OIIO::TypeDesc type) {
   const OIIO::ImageSpec& s = in.spec();
   const auto row_values = static_cast<std::size_t>(s.width) * static_cast<std::size_t>(nch);
-  const int chunk = static_cast<int>(std::max<std::size_t>(1, (std::size_t{4} << 20) / (row_values * sizeof(T))));
+  const int chunk =
+      static_cast<int>(std::max<std::size_t>(1, (std::size_t{4} << 20) / (row_values * sizeof(T))));
   std::vector<T> buf(row_values * static_cast<std::size_t>(std::min(chunk, y1 - y0)));
   const auto out_row = static_cast<std::size_t>(x1 - x0) * static_cast<std::size_t>(nch);
   std::vector<T> out(out_row * static_cast<std::size_t>(y1 - y0));
@@ -52,7 +54,9 @@ std::vector<T> read_window(OIIO::ImageInput& in, const std::string& file, int x0
     for (int r = y; r < ye; ++r) {
       const T* src = buf.data() + static_cast<std::size_t>(r - y) * row_values +
                      static_cast<std::size_t>(x0) * static_cast<std::size_t>(nch);
-      std::copy(src, src + out_row, out.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(r - y0) * out_row));
+      std::copy(
+          src, src + out_row,
+          out.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(r - y0) * out_row));
     }
   }
   return out;
@@ -62,7 +66,8 @@ std::vector<T> read_window(OIIO::ImageInput& in, const std::string& file, int x0
 std::vector<std::uint16_t> read_heights(OIIO::ImageInput& in, const std::string& file, double scale,
                                         int x0, int x1, int y0, int y1) {
   const OIIO::TypeDesc f = in.spec().format;
-  if (f == OIIO::TypeDesc::UINT16) return read_window<std::uint16_t>(in, file, x0, x1, y0, y1, 1, f);
+  if (f == OIIO::TypeDesc::UINT16)
+    return read_window<std::uint16_t>(in, file, x0, x1, y0, y1, 1, f);
   if (f == OIIO::TypeDesc::UINT8) {
     const auto v8 = read_window<std::uint8_t>(in, file, x0, x1, y0, y1, 1, f);
     std::vector<std::uint16_t> v(v8.size());
@@ -106,8 +111,10 @@ Terrain load_heightmap(const HeightmapParams& p) {
   const OIIO::ImageSpec& spec = in->spec();
   const int W = spec.width, H = spec.height;
   if (spec.nchannels != 1)
-    fail(file, fmt::format("height image has {} channels; it must be greyscale (1 channel)", spec.nchannels));
-  if (W < 4 || H < 4) fail(file, fmt::format("height image is {}x{}; the TRE needs at least 4x4", W, H));
+    fail(file, fmt::format("height image has {} channels; it must be greyscale (1 channel)",
+                           spec.nchannels));
+  if (W < 4 || H < 4)
+    fail(file, fmt::format("height image is {}x{}; the TRE needs at least 4x4", W, H));
   Window c = p.crop.whole() ? Window{0, 0, W, H} : p.crop;
   if (c.w < 4 || c.h < 4 || c.x < 0 || c.y < 0 || static_cast<long long>(c.x) + c.w > W ||
       static_cast<long long>(c.y) + c.h > H)
@@ -134,7 +141,8 @@ Terrain load_heightmap(const HeightmapParams& p) {
       fail(p.colour_file, fmt::format("colour image is {}x{} but the height image '{}' is {}x{}",
                                       cs.width, cs.height, file, W, H));
     if (cs.nchannels < 3)
-      fail(p.colour_file, fmt::format("colour image has {} channel(s); it needs RGB or RGBA", cs.nchannels));
+      fail(p.colour_file,
+           fmt::format("colour image has {} channel(s); it needs RGB or RGBA", cs.nchannels));
     rgb = read_window<float>(*cin, p.colour_file, c.x, c.x + c.w, c.y, c.y + c.h, 3,
                              OIIO::TypeDesc::FLOAT);
   }
@@ -161,8 +169,10 @@ Terrain load_heightmap(const HeightmapParams& p) {
         // Central differences, one-sided at the image's edge (not the crop's).
         const int xl = std::max(0, x - 1), xr = std::min(W - 1, x + 1);
         const int yu = std::max(0, y - 1), yd = std::min(H - 1, y + 1);
-        const double gx = (u_at(xr, y) - u_at(xl, y)) * p.height_scale_m / ((xr - xl) * p.spacing_m);
-        const double gy = (u_at(x, yd) - u_at(x, yu)) * p.height_scale_m / ((yd - yu) * p.spacing_m);
+        const double gx =
+            (u_at(xr, y) - u_at(xl, y)) * p.height_scale_m / ((xr - xl) * p.spacing_m);
+        const double gy =
+            (u_at(x, yd) - u_at(x, yu)) * p.height_scale_m / ((yd - yu) * p.spacing_m);
         colour = terrain_colour(h * p.height_scale_m, std::sqrt(gx * gx + gy * gy), p.water_level_m,
                                 p.snow_line_m, palette_variation(x * p.spacing_m, y * p.spacing_m));
       }
@@ -182,25 +192,27 @@ HeightmapParams read_heightmap_sidecar(const std::string& json_file) {
     throw std::runtime_error(fmt::format("heightmap sidecar '{}': {}", json_file, e.what()));
   }
   if (!j.is_object())
-    throw std::runtime_error(fmt::format("heightmap sidecar '{}': top level must be an object", json_file));
+    throw std::runtime_error(
+        fmt::format("heightmap sidecar '{}': top level must be an object", json_file));
   const std::filesystem::path dir = std::filesystem::path(json_file).parent_path();
   auto need = [&](const char* key) -> const nlohmann::json& {
     if (!j.contains(key))
-      throw std::runtime_error(fmt::format("heightmap sidecar '{}': missing key '{}'", json_file, key));
+      throw std::runtime_error(
+          fmt::format("heightmap sidecar '{}': missing key '{}'", json_file, key));
     return j[key];
   };
   auto number = [&](const char* key) {
     const auto& v = need(key);
     if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() <= 0.0)
-      throw std::runtime_error(fmt::format("heightmap sidecar '{}': '{}' must be a number > 0, got {}",
-                                           json_file, key, v.dump()));
+      throw std::runtime_error(fmt::format(
+          "heightmap sidecar '{}': '{}' must be a number > 0, got {}", json_file, key, v.dump()));
     return v.get<double>();
   };
   auto file = [&](const char* key) {
     const auto& v = need(key);
     if (!v.is_string() || v.get<std::string>().empty())
-      throw std::runtime_error(fmt::format("heightmap sidecar '{}': '{}' must be a file name, got {}",
-                                           json_file, key, v.dump()));
+      throw std::runtime_error(fmt::format(
+          "heightmap sidecar '{}': '{}' must be a file name, got {}", json_file, key, v.dump()));
     return (dir / v.get<std::string>()).string();
   };
   HeightmapParams p;

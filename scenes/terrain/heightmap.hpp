@@ -28,11 +28,11 @@
 namespace rtlm::scenes {
 
 struct HeightmapParams {
-  std::string height_file;       // greyscale heightmap (required)
-  std::string colour_file;       // optional colour image of the same size ("" = palette)
-  double spacing_m = 10.0;       // metres between texels (the TRE benchmark map's 10 m)
-  double height_scale_m = 0.1;   // metres per 16-bit unit (0.1 m: 6553.5 m of range)
-  Window crop;                   // window of the image to load (whole = all of it)
+  std::string height_file;      // greyscale heightmap (required)
+  std::string colour_file;      // optional colour image of the same size ("" = palette)
+  double spacing_m = 10.0;      // metres between texels (the TRE benchmark map's 10 m)
+  double height_scale_m = 0.1;  // metres per 16-bit unit (0.1 m: 6553.5 m of range)
+  Window crop;                  // window of the image to load (whole = all of it)
   // Palette thresholds when there is no colour image: heights at or below the water level are
   // coloured as water (the heights themselves are kept), snow above the snow line. Default:
   // neither.

@@ -25,7 +25,8 @@ namespace {
 using namespace rtlm::scenes;
 constexpr double kPi = std::numbers::pi;
 
-Keyframe key(double t, double x, double y, double z, double yaw, double pitch = 0, double roll = 0) {
+Keyframe key(double t, double x, double y, double z, double yaw, double pitch = 0,
+             double roll = 0) {
   Keyframe k;
   k.time = t;
   k.pose.eye = {x, y, z};
@@ -45,7 +46,8 @@ void expect_error(F&& f, std::initializer_list<const char*> parts) {
     f();
     ADD_FAILURE() << "no exception";
   } catch (const E& e) {
-    for (const char* p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    for (const char* p : parts)
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
   }
 }
 
@@ -64,7 +66,8 @@ TEST(TreCameraPath, PassesThroughItsKeyframes) {
     EXPECT_DOUBLE_EQ(path.start(), 0.0);
     for (const Keyframe& k : keys) {
       const auto a = channels(path.at(k.time)), b = channels(k.pose);
-      for (std::size_t c = 0; c < a.size(); ++c) EXPECT_NEAR(a[c], b[c], 1e-12) << k.time << " ch " << c;
+      for (std::size_t c = 0; c < a.size(); ++c)
+        EXPECT_NEAR(a[c], b[c], 1e-12) << k.time << " ch " << c;
     }
     // Before and after: the end poses.
     EXPECT_EQ(channels(path.at(-5.0)), channels(keys.front().pose));
@@ -79,7 +82,8 @@ TEST(TreCameraPath, IsC1AtEveryKey) {
     const double e = 1e-6;
     for (std::size_t i = 1; i + 1 < keys.size(); ++i) {
       const double t = keys[i].time;
-      const auto l = channels(path.at(t - e)), m = channels(path.at(t)), r = channels(path.at(t + e));
+      const auto l = channels(path.at(t - e)), m = channels(path.at(t)),
+                 r = channels(path.at(t + e));
       for (std::size_t c = 0; c < m.size(); ++c) {
         const double left = (m[c] - l[c]) / e, right = (r[c] - m[c]) / e;
         // One-sided differences differ by O(e * |p''|); a corner would differ by O(1).
@@ -89,7 +93,8 @@ TEST(TreCameraPath, IsC1AtEveryKey) {
   }
   // A polyline-like path has a corner: check the test can tell (Catmull-Rom tangents differ
   // from both secants at a turn).
-  const CameraPath p = CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(1, 10, 0, 0, 0), key(2, 10, 10, 0, 0)});
+  const CameraPath p =
+      CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(1, 10, 0, 0, 0), key(2, 10, 10, 0, 0)});
   const double e = 1e-6;
   const double vx_left = (p.at(1.0).eye.x - p.at(1.0 - e).eye.x) / e;
   EXPECT_NEAR(vx_left, 5.0, 1e-3);  // (10 - 0) / 2: the central tangent, not the secant 10
@@ -97,7 +102,8 @@ TEST(TreCameraPath, IsC1AtEveryKey) {
 
 TEST(TreCameraPath, UniformStraightFlightIsExact) {
   std::vector<Keyframe> keys;
-  for (int i = 0; i < 6; ++i) keys.push_back(key(i * 0.5, 3.0 + 4.0 * i, 7.0 - 2.0 * i, 50.0 + i, 0.3));
+  for (int i = 0; i < 6; ++i)
+    keys.push_back(key(i * 0.5, 3.0 + 4.0 * i, 7.0 - 2.0 * i, 50.0 + i, 0.3));
   const CameraPath path = CameraPath::from_keyframes(keys);
   for (double t = 0; t <= 2.5; t += 0.0625) {
     const CameraPose p = path.at(t);
@@ -110,13 +116,15 @@ TEST(TreCameraPath, UniformStraightFlightIsExact) {
 
 TEST(TreCameraPath, YawTakesTheShortWay) {
   const double deg = kPi / 180;
-  const CameraPath path = CameraPath::from_keyframes({key(0, 0, 0, 0, 350 * deg), key(1, 1, 0, 0, 10 * deg)});
+  const CameraPath path =
+      CameraPath::from_keyframes({key(0, 0, 0, 0, 350 * deg), key(1, 1, 0, 0, 10 * deg)});
   // Halfway through a 20 degree turn across north, not 340 degrees the long way round.
   EXPECT_NEAR(std::remainder(path.at(0.5).yaw, 2 * kPi), 0.0, 1e-9);
   EXPECT_NEAR(path.keys()[1].pose.yaw, 370 * deg, 1e-12);
   // Several turns in one direction accumulate (no snapping back).
-  const CameraPath spin = CameraPath::from_keyframes(
-      {key(0, 0, 0, 0, 0), key(1, 0, 0, 0, 3.0), key(2, 0, 0, 0, 6.0 - 2 * kPi), key(3, 0, 0, 0, 9.0 - 2 * kPi)});
+  const CameraPath spin =
+      CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(1, 0, 0, 0, 3.0),
+                                  key(2, 0, 0, 0, 6.0 - 2 * kPi), key(3, 0, 0, 0, 9.0 - 2 * kPi)});
   EXPECT_NEAR(spin.keys()[3].pose.yaw, 9.0, 1e-12);
 }
 
@@ -142,14 +150,23 @@ TEST(TreCameraPath, MonotoneStaysWithinEachSegment) {
 }
 
 TEST(TreCameraPath, RejectsBadKeyframes) {
-  expect_error<std::invalid_argument>([] { CameraPath::from_keyframes({key(0, 0, 0, 0, 0)}); }, {"at least 2", "got 1"});
+  expect_error<std::invalid_argument>([] { CameraPath::from_keyframes({key(0, 0, 0, 0, 0)}); },
+                                      {"at least 2", "got 1"});
   expect_error<std::invalid_argument>(
-      [] { CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(1, 0, 0, 0, 0), key(1, 1, 0, 0, 0)}); },
+      [] {
+        CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(1, 0, 0, 0, 0), key(1, 1, 0, 0, 0)});
+      },
       {"keyframe 2", "strictly"});
   expect_error<std::invalid_argument>(
-      [] { CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(1, 0, std::nan(""), 0, 0)}); }, {"keyframe 1", "y is not finite"});
+      [] {
+        CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(1, 0, std::nan(""), 0, 0)});
+      },
+      {"keyframe 1", "y is not finite"});
   expect_error<std::invalid_argument>(
-      [] { CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(INFINITY, 0, 0, 0, 0)}); }, {"keyframe 1", "time"});
+      [] {
+        CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(INFINITY, 0, 0, 0, 0)});
+      },
+      {"keyframe 1", "time"});
   const CameraPath p = CameraPath::from_keyframes({key(0, 0, 0, 0, 0), key(1, 0, 0, 0, 0)});
   expect_error<std::invalid_argument>([&] { p.at(std::nan("")); }, {"not finite"});
 }
@@ -182,7 +199,8 @@ TEST(TreRandomPath, StaysInTheMapAboveTheTerrainGentlyPitched) {
       ASSERT_GE(p.eye.y, rp.margin - 1e-9);
       ASSERT_LE(p.eye.y, t.info.height - 1 - rp.margin + 1e-9);
       // The surface under the eye is at most its cell's highest vertex.
-      const int cx = static_cast<int>(std::floor(p.eye.x)), cy = static_cast<int>(std::floor(p.eye.y));
+      const int cx = static_cast<int>(std::floor(p.eye.x)),
+                cy = static_cast<int>(std::floor(p.eye.y));
       double top = 0;
       for (int dy = 0; dy <= 1; ++dy)
         for (int dx = 0; dx <= 1; ++dx) top = std::max(top, t.height_units(cx + dx, cy + dy));
@@ -201,7 +219,8 @@ TEST(TreRandomPath, StaysInTheMapAboveTheTerrainGentlyPitched) {
     // a little between keys, not by multiples.
     EXPECT_LE(max_turn, 1.5 * rp.max_turn_rate) << seed;
     EXPECT_GT(max_turn, 0.0);
-    EXPECT_LT(min_clear, rp.clearance + 200.0) << "the path should follow the terrain, not fly at the ceiling";
+    EXPECT_LT(min_clear, rp.clearance + 200.0)
+        << "the path should follow the terrain, not fly at the ceiling";
   }
 }
 
@@ -222,13 +241,16 @@ TEST(TreRandomPath, RejectsBadParametersAndSmallMaps) {
   expect_error<std::invalid_argument>([&] { CameraPath::random_smooth(1, t, rp); }, {"speed = -1"});
   rp = {};
   rp.max_pitch = 0.8;
-  expect_error<std::invalid_argument>([&] { CameraPath::random_smooth(1, t, rp); }, {"max_pitch", "[0, 0.5]"});
+  expect_error<std::invalid_argument>([&] { CameraPath::random_smooth(1, t, rp); },
+                                      {"max_pitch", "[0, 0.5]"});
   rp = {};
   rp.pitch = 0.4;
-  expect_error<std::invalid_argument>([&] { CameraPath::random_smooth(1, t, rp); }, {"pitch = 0.4"});
+  expect_error<std::invalid_argument>([&] { CameraPath::random_smooth(1, t, rp); },
+                                      {"pitch = 0.4"});
   rp = {};
   rp.speed = 50;  // turn radius 333 map units: no room to turn in 600x520
-  expect_error<std::invalid_argument>([&] { CameraPath::random_smooth(1, t, rp); }, {"600x520", "turn"});
+  expect_error<std::invalid_argument>([&] { CameraPath::random_smooth(1, t, rp); },
+                                      {"600x520", "turn"});
   Terrain empty;
   expect_error<std::invalid_argument>([&] { CameraPath::random_smooth(1, empty, {}); }, {"0x0"});
 }
@@ -254,22 +276,37 @@ TEST(TreKeyframesJson, ParsesDegreesAndDefaults) {
 TEST(TreKeyframesJson, ErrorsNameTheIndexAndKey) {
   const std::string w = "scene.json: camera.keyframes";
   auto parse = [&](const char* text) { return parse_keyframes(nlohmann::json::parse(text), w); };
-  expect_error<tlm::ConfigError>([&] { parse(R"({"t": 0})"); }, {"scene.json: camera.keyframes", "array"});
-  expect_error<tlm::ConfigError>([&] { parse(R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}])"); }, {"at least 2"});
+  expect_error<tlm::ConfigError>([&] { parse(R"({"t": 0})"); },
+                                 {"scene.json: camera.keyframes", "array"});
   expect_error<tlm::ConfigError>(
-      [&] { parse(R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}, {"t": 1, "x": 0, "y": 0, "yaw_deg": 0}])"); },
+      [&] { parse(R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}])"); }, {"at least 2"});
+  expect_error<tlm::ConfigError>(
+      [&] {
+        parse(
+            R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}, {"t": 1, "x": 0, "y": 0, "yaw_deg": 0}])");
+      },
       {"camera.keyframes[1]", "missing key 'z'"});
   expect_error<tlm::ConfigError>(
-      [&] { parse(R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0, "fov": 60}, {"t": 1, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}])"); },
+      [&] {
+        parse(
+            R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0, "fov": 60}, {"t": 1, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}])");
+      },
       {"camera.keyframes[0]", "unknown key 'fov'", "yaw_deg"});
   expect_error<tlm::ConfigError>(
-      [&] { parse(R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}, {"t": 1, "x": "east", "y": 0, "z": 0, "yaw_deg": 0}])"); },
+      [&] {
+        parse(
+            R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}, {"t": 1, "x": "east", "y": 0, "z": 0, "yaw_deg": 0}])");
+      },
       {"camera.keyframes[1].x", "number", "\"east\""});
   expect_error<tlm::ConfigError>(
-      [&] { parse(R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}, {"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}])"); },
+      [&] {
+        parse(
+            R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}, {"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}])");
+      },
       {"camera.keyframes[1].t", "strictly"});
-  expect_error<tlm::ConfigError>([&] { parse(R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}, 7])"); },
-                                 {"camera.keyframes[1]", "object"});
+  expect_error<tlm::ConfigError>(
+      [&] { parse(R"([{"t": 0, "x": 0, "y": 0, "z": 0, "yaw_deg": 0}, 7])"); },
+      {"camera.keyframes[1]", "object"});
 }
 
 }  // namespace

@@ -22,7 +22,8 @@ const std::string kSidecar = std::string(RTLM_BINARY_DIR) + "/data/jacksboro_fau
 
 nlohmann::json sidecar() {
   std::ifstream f(kSidecar);
-  if (!f) throw std::runtime_error(kSidecar + " is missing: run the data_jacksboro_dem test (fixture)");
+  if (!f)
+    throw std::runtime_error(kSidecar + " is missing: run the data_jacksboro_dem test (fixture)");
   return nlohmann::json::parse(f);
 }
 

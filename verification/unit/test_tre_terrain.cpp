@@ -44,7 +44,8 @@ void expect_error(F&& f, std::initializer_list<const char*> parts) {
     f();
     ADD_FAILURE() << "no exception";
   } catch (const E& e) {
-    for (const char* p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    for (const char* p : parts)
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
   }
 }
 
@@ -139,7 +140,8 @@ TEST(TreFractal, SeedsGiveDifferentMaps) {
 TEST(TreFractal, HeightsMatchTheShapeWithFlatWater) {
   FractalParams p = small_map();
   const Terrain t = generate_fractal(p);
-  const auto water_units = static_cast<std::uint16_t>(std::lround(p.water_level_m / p.height_scale_m));
+  const auto water_units =
+      static_cast<std::uint16_t>(std::lround(p.water_level_m / p.height_scale_m));
   for (int y = 0; y < t.info.height; y += 7)
     for (int x = 0; x < t.info.width; x += 5) {
       const double h = fractal_height_m(p, x, y);
@@ -165,9 +167,12 @@ CoverCensus census(const FractalParams& p, const Terrain& t) {
   for (int y = 1; y + 1 < t.info.height; ++y)
     for (int x = 1; x + 1 < t.info.width; ++x) {
       const double h = fractal_height_m(p, x, y);
-      const double gx = (fractal_height_m(p, x + 1, y) - fractal_height_m(p, x - 1, y)) / (2 * p.spacing_m);
-      const double gy = (fractal_height_m(p, x, y + 1) - fractal_height_m(p, x, y - 1)) / (2 * p.spacing_m);
-      c.fraction[static_cast<int>(terrain_cover(h, std::hypot(gx, gy), p.water_level_m, p.snow_line_m))] += 1;
+      const double gx =
+          (fractal_height_m(p, x + 1, y) - fractal_height_m(p, x - 1, y)) / (2 * p.spacing_m);
+      const double gy =
+          (fractal_height_m(p, x, y + 1) - fractal_height_m(p, x, y - 1)) / (2 * p.spacing_m);
+      c.fraction[static_cast<int>(
+          terrain_cover(h, std::hypot(gx, gy), p.water_level_m, p.snow_line_m))] += 1;
       const double m = texel_height(t.at(x, y)) * p.height_scale_m;
       c.min_m = std::min(c.min_m, m);
       c.max_m = std::max(c.max_m, m);
@@ -211,7 +216,7 @@ TEST(TrePalette, ClassesByHeightAndSlope) {
   EXPECT_EQ(terrain_cover(50, 0.0, water, snow), Cover::water);
   EXPECT_EQ(terrain_cover(100, 0.0, water, snow), Cover::water);  // at the level: water
   EXPECT_EQ(terrain_cover(102, 0.05, water, snow), Cover::sand);
-  EXPECT_EQ(terrain_cover(102, 0.8, water, snow), Cover::rock);   // a cliff at the shore
+  EXPECT_EQ(terrain_cover(102, 0.8, water, snow), Cover::rock);  // a cliff at the shore
   EXPECT_EQ(terrain_cover(400, 0.1, water, snow), Cover::vegetation);
   EXPECT_EQ(terrain_cover(400, 1.0, water, snow), Cover::rock);
   EXPECT_EQ(terrain_cover(1700, 0.2, water, snow), Cover::snow);
@@ -241,16 +246,24 @@ TEST(TrePalette, ColoursLookLikeTheirClass) {
     EXPECT_GT(std::min({n.r, n.g, n.b}), 0.85f);
   }
   // Variation changes vegetation tones, not their class.
-  EXPECT_NE(terrain_colour(400, 0.1, water, snow, -1.0), terrain_colour(400, 0.1, water, snow, 1.0));
+  EXPECT_NE(terrain_colour(400, 0.1, water, snow, -1.0),
+            terrain_colour(400, 0.1, water, snow, 1.0));
 }
 
 // ---- parameter errors ----------------------------------------------------------------------
 
 TEST(TreFractal, RejectsBadParametersAndCrops) {
   FractalParams p = small_map();
-  expect_error<std::invalid_argument>([&] { fractal_info(p, {290, 10, 20, 20}); },
-                                      {"crop window x=290 y=10 w=20 h=20", "300x260"});
-  expect_error<std::invalid_argument>([&] { fractal_info(p, {-1, 0, 10, 10}); }, {"x=-1", "300x260"});
+  expect_error<std::invalid_argument>(
+      [&] {
+        fractal_info(p, {290, 10, 20, 20});
+      },
+      {"crop window x=290 y=10 w=20 h=20", "300x260"});
+  expect_error<std::invalid_argument>(
+      [&] {
+        fractal_info(p, {-1, 0, 10, 10});
+      },
+      {"x=-1", "300x260"});
   expect_error<std::invalid_argument>([&] { fractal_info(p, {0, 0, 3, 10}); }, {"w=3", "4x4"});
   p.width = 3;
   expect_error<std::invalid_argument>([&] { generate_fractal(p); }, {"width = 3", "[4, 65536]"});
@@ -320,7 +333,8 @@ TEST_F(TreHeightmap, Loads16BitPngAndTiffExactly) {
     EXPECT_EQ(t.info.source, p.height_file);
     EXPECT_DOUBLE_EQ(t.info.units_per_height(), 0.5 / 30);
     for (int y = 0; y < 23; ++y)
-      for (int x = 0; x < 37; ++x) ASSERT_EQ(texel_height(t.at(x, y)), pattern(x, y)) << name << " " << x << "," << y;
+      for (int x = 0; x < 37; ++x)
+        ASSERT_EQ(texel_height(t.at(x, y)), pattern(x, y)) << name << " " << x << "," << y;
   }
 }
 
@@ -330,7 +344,9 @@ TEST_F(TreHeightmap, EightBitScalesToTheSixteenBitRange) {
   HeightmapParams p;
   p.height_file = write("h8.png", 8, 6, 1, OIIO::TypeDesc::UINT8, v);
   const Terrain t = load_heightmap(p);
-  for (int i = 0; i < 8 * 6; ++i) EXPECT_EQ(texel_height(t.texels[static_cast<std::size_t>(i)]), v[static_cast<std::size_t>(i)] * 257);
+  for (int i = 0; i < 8 * 6; ++i)
+    EXPECT_EQ(texel_height(t.texels[static_cast<std::size_t>(i)]),
+              v[static_cast<std::size_t>(i)] * 257);
 }
 
 TEST_F(TreHeightmap, FloatIsMetres) {
@@ -341,10 +357,12 @@ TEST_F(TreHeightmap, FloatIsMetres) {
   p.height_scale_m = 0.25;
   const Terrain t = load_heightmap(p);
   for (int i = 0; i < 30; ++i)
-    EXPECT_EQ(texel_height(t.texels[static_cast<std::size_t>(i)]), std::lround(m[static_cast<std::size_t>(i)] / 0.25));
+    EXPECT_EQ(texel_height(t.texels[static_cast<std::size_t>(i)]),
+              std::lround(m[static_cast<std::size_t>(i)] / 0.25));
   m[7] = -3.0f;
   p.height_file = write("hf_neg.tif", 6, 5, 1, OIIO::TypeDesc::FLOAT, m);
-  expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"hf_neg.tif", "pixel (1, 1)", "-3"});
+  expect_error<std::runtime_error>([&] { load_heightmap(p); },
+                                   {"hf_neg.tif", "pixel (1, 1)", "-3"});
   m[7] = std::nanf("");
   p.height_file = write("hf_nan.tif", 6, 5, 1, OIIO::TypeDesc::FLOAT, m);
   expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"hf_nan.tif", "pixel (1, 1)"});
@@ -356,7 +374,8 @@ TEST_F(TreHeightmap, CropReadsOnlyTheWindowAndEqualsIt) {
   p.water_level_m = 1000;
   p.snow_line_m = 5000;
   const Terrain full = load_heightmap(p);
-  for (Window w : {Window{0, 0, 4, 4}, Window{10, 7, 20, 30}, Window{46, 36, 4, 4}, Window{0, 39 - 4, 50, 5}}) {
+  for (Window w : {Window{0, 0, 4, 4}, Window{10, 7, 20, 30}, Window{46, 36, 4, 4},
+                   Window{0, 39 - 4, 50, 5}}) {
     p.crop = w;
     const Terrain c = load_heightmap(p);
     EXPECT_EQ(c.info.width, w.w);
@@ -382,7 +401,8 @@ TEST_F(TreHeightmap, ColourImagePacksTo565) {
   for (int y = 0; y < 4; ++y)
     for (int x = 0; x < 5; ++x) {
       const auto i = static_cast<std::size_t>((y + 1) * w + (x + 2)) * 3;
-      EXPECT_EQ(texel_color(t.at(x, y)), pack565(rgb[i] / 255.0f, rgb[i + 1] / 255.0f, rgb[i + 2] / 255.0f));
+      EXPECT_EQ(texel_color(t.at(x, y)),
+                pack565(rgb[i] / 255.0f, rgb[i + 1] / 255.0f, rgb[i + 2] / 255.0f));
       EXPECT_EQ(texel_height(t.at(x, y)), pattern(x + 2, y + 1));
     }
 }
@@ -398,7 +418,9 @@ TEST_F(TreHeightmap, WithoutColourThePaletteColours) {
   const Terrain t = load_heightmap(p);
   const double slope = 1.0 / 10.0;  // 1 m per 10 m texel
   for (int x = 1; x < 63; ++x)
-    EXPECT_EQ(texel_color(t.at(x, 3)), terrain_colour(x, slope, 20, kInf, palette_variation(x * 10.0, 30.0))) << x;
+    EXPECT_EQ(texel_color(t.at(x, 3)),
+              terrain_colour(x, slope, 20, kInf, palette_variation(x * 10.0, 30.0)))
+        << x;
   EXPECT_EQ(terrain_cover(5, slope, 20, kInf), Cover::water);
   EXPECT_EQ(terrain_cover(60, slope, 20, kInf), Cover::vegetation);
 }
@@ -406,7 +428,8 @@ TEST_F(TreHeightmap, WithoutColourThePaletteColours) {
 TEST_F(TreHeightmap, Errors) {
   HeightmapParams p;
   p.height_file = path("no_such_file.png");
-  expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"no_such_file.png", "does not exist"});
+  expect_error<std::runtime_error>([&] { load_heightmap(p); },
+                                   {"no_such_file.png", "does not exist"});
   {
     std::ofstream(path("garbage.png")) << "this is not a PNG";
     p.height_file = path("garbage.png");
@@ -414,19 +437,25 @@ TEST_F(TreHeightmap, Errors) {
   }
   std::vector<std::uint16_t> rgb16(10 * 8 * 3, 100);
   p.height_file = write("rgb_height.png", 10, 8, 3, OIIO::TypeDesc::UINT16, rgb16);
-  expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"rgb_height.png", "3 channels", "greyscale"});
+  expect_error<std::runtime_error>([&] { load_heightmap(p); },
+                                   {"rgb_height.png", "3 channels", "greyscale"});
 
   std::vector<std::int16_t> s16(10 * 8, 5);
   p.height_file = write("signed.tif", 10, 8, 1, OIIO::TypeDesc::INT16, s16);
-  expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"signed.tif", "int16", "not supported"});
+  expect_error<std::runtime_error>([&] { load_heightmap(p); },
+                                   {"signed.tif", "int16", "not supported"});
 
   p.height_file = write16("size_h.png", 12, 10);
-  p.colour_file = write("size_c.png", 10, 10, 3, OIIO::TypeDesc::UINT8, std::vector<std::uint8_t>(300, 9));
-  expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"size_c.png", "10x10", "size_h.png", "12x10"});
-  p.colour_file = write("grey_c.png", 12, 10, 1, OIIO::TypeDesc::UINT8, std::vector<std::uint8_t>(120, 9));
+  p.colour_file =
+      write("size_c.png", 10, 10, 3, OIIO::TypeDesc::UINT8, std::vector<std::uint8_t>(300, 9));
+  expect_error<std::runtime_error>([&] { load_heightmap(p); },
+                                   {"size_c.png", "10x10", "size_h.png", "12x10"});
+  p.colour_file =
+      write("grey_c.png", 12, 10, 1, OIIO::TypeDesc::UINT8, std::vector<std::uint8_t>(120, 9));
   expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"grey_c.png", "1 channel"});
   p.colour_file = path("missing_colour.png");
-  expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"missing_colour.png", "colour file does not exist"});
+  expect_error<std::runtime_error>([&] { load_heightmap(p); },
+                                   {"missing_colour.png", "colour file does not exist"});
 
   p.colour_file.clear();
   p.height_file = write16("tiny.png", 3, 10);
@@ -439,7 +468,8 @@ TEST_F(TreHeightmap, Errors) {
 TEST_F(TreHeightmap, Sidecar) {
   write16("side.png", 8, 8);
   {
-    std::ofstream(path("side.json")) << R"({"height_file": "side.png", "spacing_m": 25.5, "height_scale_m": 0.2, "note": 1})";
+    std::ofstream(path("side.json"))
+        << R"({"height_file": "side.png", "spacing_m": 25.5, "height_scale_m": 0.2, "note": 1})";
   }
   const HeightmapParams p = read_heightmap_sidecar(path("side.json"));
   EXPECT_EQ(p.height_file, path("side.png"));
@@ -447,11 +477,17 @@ TEST_F(TreHeightmap, Sidecar) {
   EXPECT_DOUBLE_EQ(p.height_scale_m, 0.2);
   EXPECT_TRUE(p.colour_file.empty());
   EXPECT_EQ(load_heightmap(p).info.width, 8);
-  { std::ofstream(path("bad.json")) << R"({"height_file": "side.png", "spacing_m": "ten", "height_scale_m": 0.2})"; }
-  expect_error<std::runtime_error>([&] { read_heightmap_sidecar(path("bad.json")); }, {"bad.json", "spacing_m"});
+  {
+    std::ofstream(path("bad.json"))
+        << R"({"height_file": "side.png", "spacing_m": "ten", "height_scale_m": 0.2})";
+  }
+  expect_error<std::runtime_error>([&] { read_heightmap_sidecar(path("bad.json")); },
+                                   {"bad.json", "spacing_m"});
   { std::ofstream(path("bad2.json")) << R"({"spacing_m": 1, "height_scale_m": 0.2})"; }
-  expect_error<std::runtime_error>([&] { read_heightmap_sidecar(path("bad2.json")); }, {"bad2.json", "height_file"});
-  expect_error<std::runtime_error>([&] { read_heightmap_sidecar(path("none.json")); }, {"none.json", "cannot open"});
+  expect_error<std::runtime_error>([&] { read_heightmap_sidecar(path("bad2.json")); },
+                                   {"bad2.json", "height_file"});
+  expect_error<std::runtime_error>([&] { read_heightmap_sidecar(path("none.json")); },
+                                   {"none.json", "cannot open"});
 }
 
 }  // namespace
