@@ -40,3 +40,9 @@ add_executable(bench_mpbr ${CMAKE_CURRENT_SOURCE_DIR}/bench_mpbr.cpp)
 target_link_libraries(bench_mpbr PRIVATE rtlm_models rtlm_warnings)
 add_test(NAME bench_mpbr.quick COMMAND bench_mpbr --quick)
 set_tests_properties(bench_mpbr.quick PROPERTIES LABELS timing TIMEOUT 300)
+
+# Procedural terrain generation time (docs/tre-scenes.md); the quick run is a smoke test.
+add_executable(bench_terrain ${CMAKE_CURRENT_SOURCE_DIR}/bench_terrain.cpp)
+target_link_libraries(bench_terrain PRIVATE rtlm_scenes rtlm_warnings)
+add_test(NAME bench_terrain.quick COMMAND bench_terrain 256 256 2)
+set_tests_properties(bench_terrain.quick PROPERTIES LABELS unit TIMEOUT 60)
