@@ -29,11 +29,13 @@ constexpr double kGrad[16][2] = {
     {1, 0},  {kC, kS},   {kR, kR},   {kS, kC},   {0, 1},  {-kS, kC}, {-kR, kR}, {-kC, kS},
     {-1, 0}, {-kC, -kS}, {-kR, -kR}, {-kS, -kC}, {0, -1}, {kS, -kC}, {kR, -kR}, {kC, -kS}};
 
-inline double grad_dot(std::uint64_t key, std::int64_t ix, std::int64_t iy, double dx, double dy) {
-  // One multiply-xorshift round over the combined lattice coordinates; the gradient comes from
-  // the top four bits, which depend on every input bit.
-  std::uint64_t h = key ^ (static_cast<std::uint64_t>(ix) * 0x9E3779B97F4A7C15ull) ^
-                    (static_cast<std::uint64_t>(iy) * 0xC2B2AE3D27D4EB4Full);
+// The lattice hash of a corner: key ^ ix * C1 ^ iy * C2, then one xorshift-multiply round; the
+// gradient comes from the top four bits, which depend on every input bit. Callers pass the
+// coordinate products (a neighbour's is the product plus C), which saves multiplies.
+constexpr std::uint64_t kHashX = 0x9E3779B97F4A7C15ull, kHashY = 0xC2B2AE3D27D4EB4Full;
+
+inline double grad_dot(std::uint64_t keyed_y, std::uint64_t hx, double dx, double dy) {
+  std::uint64_t h = keyed_y ^ hx;
   h ^= h >> 31;
   h *= 0xBF58476D1CE4E5B9ull;
   const double* g = kGrad[h >> 60];
@@ -57,10 +59,13 @@ inline double noise(std::uint64_t key, double x, double y) {
   const std::int64_t ix = ifloor(x), iy = ifloor(y);
   const double dx = x - static_cast<double>(ix), dy = y - static_cast<double>(iy);
   const double u = fade(dx), v = fade(dy);
-  const double n00 = grad_dot(key, ix, iy, dx, dy);
-  const double n10 = grad_dot(key, ix + 1, iy, dx - 1.0, dy);
-  const double n01 = grad_dot(key, ix, iy + 1, dx, dy - 1.0);
-  const double n11 = grad_dot(key, ix + 1, iy + 1, dx - 1.0, dy - 1.0);
+  const std::uint64_t hx0 = static_cast<std::uint64_t>(ix) * kHashX, hx1 = hx0 + kHashX;
+  const std::uint64_t hy0 = key ^ (static_cast<std::uint64_t>(iy) * kHashY);
+  const std::uint64_t hy1 = key ^ (static_cast<std::uint64_t>(iy) * kHashY + kHashY);
+  const double n00 = grad_dot(hy0, hx0, dx, dy);
+  const double n10 = grad_dot(hy0, hx1, dx - 1.0, dy);
+  const double n01 = grad_dot(hy1, hx0, dx, dy - 1.0);
+  const double n11 = grad_dot(hy1, hx1, dx - 1.0, dy - 1.0);
   const double a = n00 + u * (n10 - n00), b = n01 + u * (n11 - n01);
   return (a + v * (b - a)) * 1.4142135623730951;
 }
