@@ -1,7 +1,8 @@
 #pragma once
 // Camera paths over a terrain: keyframes joined by a C1 cubic spline, and the TRE client's
 // "smooth path generation, both user directed and random" (Minor et al. 2005): a random smooth
-// flight from a seed. Frame and angles: scenes/camera.hpp.
+// flight from a seed. Frame and angles: scenes/camera.hpp; positions are in the loaded
+// terrain's texel coordinates (a crop's own, from its corner).
 #include <cstdint>
 #include <string>
 #include <vector>

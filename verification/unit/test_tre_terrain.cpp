@@ -129,6 +129,28 @@ TEST(TreFractal, CropIsTheSameWindowOfTheWholeMap) {
   EXPECT_EQ(std::vector<Texel>(buf.begin(), buf.end() - 1), window_of(full, {5, 5, 20, 10}));
 }
 
+TEST(TreFractal, CropOfAHugeMapCostsOnlyTheCrop) {
+  // 65536 x 65536 texels would be 16 GiB; a 64 x 48 corner of it is generated alone.
+  FractalParams p;
+  p.width = p.height = 65536;
+  const Terrain c = generate_fractal(p, Window{65536 - 64, 65536 - 48, 64, 48});
+  EXPECT_EQ(c.texels.size(), 64u * 48u);
+  EXPECT_EQ(c.bytes(), 64u * 48u * 4u);
+  EXPECT_EQ(c.info.source_width, 65536);
+  // Its texels are those of the same window of any map size holding it: the map size only
+  // bounds the window.
+  FractalParams q = p;
+  q.width = q.height = 65536;
+  q.threads = 1;
+  EXPECT_EQ(generate_fractal(q, Window{65536 - 64, 65536 - 48, 64, 48}).texels, c.texels);
+  for (int y = 0; y < 48; y += 11)
+    for (int x = 0; x < 64; x += 13) {
+      const double h = fractal_height_m(p, 65536 - 64 + x, 65536 - 48 + y);
+      EXPECT_NEAR(texel_height(c.at(x, y)) * p.height_scale_m, std::max(h, p.water_level_m),
+                  0.5 * p.height_scale_m + 1e-9);
+    }
+}
+
 TEST(TreFractal, SeedsGiveDifferentMaps) {
   const Terrain a = generate_fractal(small_map(1)), b = generate_fractal(small_map(2));
   std::size_t differ = 0;
@@ -386,6 +408,23 @@ TEST_F(TreHeightmap, CropReadsOnlyTheWindowAndEqualsIt) {
   }
   p.crop = {45, 0, 10, 10};
   expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"crop.png", "x=45", "50x40"});
+}
+
+TEST_F(TreHeightmap, CropConvertsOnlyItsWindow) {
+  // NaN metres outside the crop and its one-texel border: the whole image is rejected, the
+  // crop loads, so the texels outside the window are never converted or kept.
+  const int w = 40, h = 30;
+  std::vector<float> m(static_cast<std::size_t>(w * h), 100.0f);
+  for (int x = 0; x < w; ++x) m[static_cast<std::size_t>(2 * w + x)] = std::nanf("");  // row 2
+  for (int y = 0; y < h; ++y) m[static_cast<std::size_t>(y * w + 35)] = std::nanf("");  // column 35
+  HeightmapParams p;
+  p.height_file = write("nan_outside.tif", w, h, 1, OIIO::TypeDesc::FLOAT, m);
+  expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"nan_outside.tif", "pixel (35, 0)"});
+  p.crop = {5, 4, 29, 25};  // columns 4..34 and rows 3..29 with the border
+  const Terrain t = load_heightmap(p);
+  for (Texel x : t.texels) EXPECT_EQ(texel_height(x), 1000);
+  p.crop = {5, 4, 30, 25};  // the border now reaches column 35
+  expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"pixel (35, 3)"});
 }
 
 TEST_F(TreHeightmap, ColourImagePacksTo565) {
