@@ -454,6 +454,7 @@ TerrainInfo fractal_info(const FractalParams& p, Window crop) {
 
 void generate_fractal(const FractalParams& p, Window crop, Texel* out) {
   const TerrainInfo info = fractal_info(p, crop);
+  if (out == nullptr) throw std::invalid_argument("fractal terrain: output buffer is null");
   const Window c = crop.whole() ? Window{0, 0, p.width, p.height} : crop;
   const Shape shape(p);
   const int threads = std::min(p.threads, info.height);

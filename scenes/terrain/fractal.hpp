@@ -49,7 +49,8 @@ struct FractalParams {
 // or smaller than 4x4 texels (the shader's 4x4 neighbourhood).
 TerrainInfo fractal_info(const FractalParams& p, Window crop = {});
 
-// Writes the crop's texels (crop.w * crop.h, or the whole map's, row-major) to `out`.
+// Writes the crop's texels (crop.w * crop.h, or the whole map's, row-major) to `out`, which
+// must hold that many (std::invalid_argument if it is null).
 void generate_fractal(const FractalParams& p, Window crop, Texel* out);
 
 // Generates the crop (default: the whole map).

@@ -302,6 +302,7 @@ TEST(TreFractal, RejectsBadParametersAndCrops) {
   p.threads = 0;
   expect_error<std::invalid_argument>([&] { fractal_info(p); }, {"threads = 0"});
   p = small_map();
+  expect_error<std::invalid_argument>([&] { generate_fractal(p, {}, nullptr); }, {"null"});
   p.water_level_m = std::nan("");
   expect_error<std::invalid_argument>([&] { fractal_info(p); }, {"water_level_m"});
 }
