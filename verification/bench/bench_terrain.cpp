@@ -25,16 +25,18 @@ int main(int argc, char** argv) {
     const std::clock_t c0 = std::clock();
     const auto t0 = std::chrono::steady_clock::now();
     const rtlm::scenes::Terrain t = rtlm::scenes::generate_fractal(p);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
     std::uint64_t h = 0xCBF29CE484222325ull;
     for (rtlm::scenes::Texel x : t.texels) h = (h ^ x) * 0x100000001B3ull;
     const double n = static_cast<double>(t.texels.size());
-    std::printf("%dx%d seed %llu, %d threads: wall %.2f s, cpu %.2f s, %.1f ns/texel wall, "
-                "%.1f ns/texel cpu, %.0f MB, fnv1a %016llx\n",
-                p.width, p.height, static_cast<unsigned long long>(p.seed), p.threads, wall, cpu,
-                wall * 1e9 / n, cpu * 1e9 / n, static_cast<double>(t.bytes()) / 1e6,
-                static_cast<unsigned long long>(h));
+    std::printf(
+        "%dx%d seed %llu, %d threads: wall %.2f s, cpu %.2f s, %.1f ns/texel wall, "
+        "%.1f ns/texel cpu, %.0f MB, fnv1a %016llx\n",
+        p.width, p.height, static_cast<unsigned long long>(p.seed), p.threads, wall, cpu,
+        wall * 1e9 / n, cpu * 1e9 / n, static_cast<double>(t.bytes()) / 1e6,
+        static_cast<unsigned long long>(h));
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_terrain: %s\n", e.what());

@@ -416,11 +416,12 @@ TEST_F(TreHeightmap, CropConvertsOnlyItsWindow) {
   // crop loads, so the texels outside the window are never converted or kept.
   const int w = 40, h = 30;
   std::vector<float> m(static_cast<std::size_t>(w * h), 100.0f);
-  for (int x = 0; x < w; ++x) m[static_cast<std::size_t>(2 * w + x)] = std::nanf("");  // row 2
+  for (int x = 0; x < w; ++x) m[static_cast<std::size_t>(2 * w + x)] = std::nanf("");   // row 2
   for (int y = 0; y < h; ++y) m[static_cast<std::size_t>(y * w + 35)] = std::nanf("");  // column 35
   HeightmapParams p;
   p.height_file = write("nan_outside.tif", w, h, 1, OIIO::TypeDesc::FLOAT, m);
-  expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"nan_outside.tif", "pixel (35, 0)"});
+  expect_error<std::runtime_error>([&] { load_heightmap(p); },
+                                   {"nan_outside.tif", "pixel (35, 0)"});
   p.crop = {5, 4, 29, 25};  // columns 4..34 and rows 3..29 with the border
   const Terrain t = load_heightmap(p);
   for (Texel x : t.texels) EXPECT_EQ(texel_height(x), 1000);
