@@ -26,14 +26,16 @@ constexpr std::uint64_t mix64(std::uint64_t z) {
 // Sixteen unit gradients, k * 22.5 degrees, written out so that no libm call decides them.
 constexpr double kC = 0.92387953251128674, kS = 0.38268343236508978, kR = 0.70710678118654757;
 constexpr double kGrad[16][2] = {
-    {1, 0},     {kC, kS},   {kR, kR},   {kS, kC},   {0, 1},   {-kS, kC}, {-kR, kR}, {-kC, kS},
-    {-1, 0},    {-kC, -kS}, {-kR, -kR}, {-kS, -kC}, {0, -1},  {kS, -kC}, {kR, -kR}, {kC, -kS}};
+    {1, 0},  {kC, kS},   {kR, kR},   {kS, kC},   {0, 1},  {-kS, kC}, {-kR, kR}, {-kC, kS},
+    {-1, 0}, {-kC, -kS}, {-kR, -kR}, {-kS, -kC}, {0, -1}, {kS, -kC}, {kR, -kR}, {kC, -kS}};
 
-inline double grad_dot(std::uint64_t key, std::int64_t ix, std::int64_t iy, double dx, double dy) {
-  // One multiply-xorshift round over the combined lattice coordinates; the gradient comes from
-  // the top four bits, which depend on every input bit.
-  std::uint64_t h = key ^ (static_cast<std::uint64_t>(ix) * 0x9E3779B97F4A7C15ull) ^
-                    (static_cast<std::uint64_t>(iy) * 0xC2B2AE3D27D4EB4Full);
+// The lattice hash of a corner: key ^ ix * C1 ^ iy * C2, then one xorshift-multiply round; the
+// gradient comes from the top four bits, which depend on every input bit. Callers pass the
+// coordinate products (a neighbour's is the product plus C), which saves multiplies.
+constexpr std::uint64_t kHashX = 0x9E3779B97F4A7C15ull, kHashY = 0xC2B2AE3D27D4EB4Full;
+
+inline double grad_dot(std::uint64_t keyed_y, std::uint64_t hx, double dx, double dy) {
+  std::uint64_t h = keyed_y ^ hx;
   h ^= h >> 31;
   h *= 0xBF58476D1CE4E5B9ull;
   const double* g = kGrad[h >> 60];
@@ -48,17 +50,22 @@ inline std::int64_t ifloor(double x) {
 }
 
 // Perlin's quintic fade 6t^5 - 15t^4 + 10t^3 (Perlin 2002, "Improving noise"): C2 noise.
-inline double fade(double t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
+inline double fade(double t) {
+  return t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
+}
 
 // 2-D gradient noise in [-1, 1]: the unit-gradient maximum, sqrt(2)/2, is scaled to 1.
 inline double noise(std::uint64_t key, double x, double y) {
   const std::int64_t ix = ifloor(x), iy = ifloor(y);
   const double dx = x - static_cast<double>(ix), dy = y - static_cast<double>(iy);
   const double u = fade(dx), v = fade(dy);
-  const double n00 = grad_dot(key, ix, iy, dx, dy);
-  const double n10 = grad_dot(key, ix + 1, iy, dx - 1.0, dy);
-  const double n01 = grad_dot(key, ix, iy + 1, dx, dy - 1.0);
-  const double n11 = grad_dot(key, ix + 1, iy + 1, dx - 1.0, dy - 1.0);
+  const std::uint64_t hx0 = static_cast<std::uint64_t>(ix) * kHashX, hx1 = hx0 + kHashX;
+  const std::uint64_t hy0 = key ^ (static_cast<std::uint64_t>(iy) * kHashY);
+  const std::uint64_t hy1 = key ^ (static_cast<std::uint64_t>(iy) * kHashY + kHashY);
+  const double n00 = grad_dot(hy0, hx0, dx, dy);
+  const double n10 = grad_dot(hy0, hx1, dx - 1.0, dy);
+  const double n01 = grad_dot(hy1, hx0, dx, dy - 1.0);
+  const double n11 = grad_dot(hy1, hx1, dx - 1.0, dy - 1.0);
   const double a = n00 + u * (n10 - n00), b = n01 + u * (n11 - n01);
   return (a + v * (b - a)) * 1.4142135623730951;
 }
@@ -168,7 +175,7 @@ struct Shape {
       if (i == kVariationOctave || (i == p.octaves - 1 && i < kVariationOctave)) variation = n;
       double s = 1.0 - std::fabs(n);
       s *= s * weight;
-      weight = std::clamp(2.0 * s, 0.0, 1.0);
+      weight = std::min(2.0 * s, 1.0);  // s >= 0; min, not clamp: no branch
       sum += s * amp;
       amp *= p.gain;
       next_octave(px, py, p.lacunarity);
@@ -246,12 +253,14 @@ Weights cover_weights(double h, double slope, double water, double snow, double 
 
 void check_map_size(const char* what, int v) {
   if (v < 4 || v > 65536)
-    throw std::invalid_argument(fmt::format("fractal terrain: {} = {} is outside [4, 65536]", what, v));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: {} = {} is outside [4, 65536]", what, v));
 }
 
 void check_positive(const char* what, double v) {
   if (!std::isfinite(v) || v <= 0.0)
-    throw std::invalid_argument(fmt::format("fractal terrain: {} = {} must be finite and > 0", what, v));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: {} = {} must be finite and > 0", what, v));
 }
 
 void check_range(const char* what, double v, double lo, double hi) {
@@ -341,11 +350,16 @@ void generate_rows(const FractalParams& p, const Shape& shape, Window c, int row
 
 const char* to_string(Cover c) {
   switch (c) {
-    case Cover::water: return "water";
-    case Cover::sand: return "sand";
-    case Cover::vegetation: return "vegetation";
-    case Cover::rock: return "rock";
-    case Cover::snow: return "snow";
+    case Cover::water:
+      return "water";
+    case Cover::sand:
+      return "sand";
+    case Cover::vegetation:
+      return "vegetation";
+    case Cover::rock:
+      return "rock";
+    case Cover::snow:
+      return "snow";
   }
   return "?";
 }
@@ -372,7 +386,9 @@ std::uint16_t terrain_colour(double height_m, double slope, double water_level_m
   if (w.water) {
     c = lerp(kShallow, kDeep, w.depth);
   } else {
-    Rgb veg = lerp(kForest, kMeadow, std::clamp(w.alpine + 0.25 * v, 0.0, 1.0));
+    // Forest on gentle ground, drier meadow tones on steeper and higher ground.
+    const double dry = 0.45 * smoothstep(0.15, 0.55, slope);
+    Rgb veg = lerp(kForest, kMeadow, std::clamp(w.alpine + dry + 0.25 * v, 0.0, 1.0));
     veg = {veg.r * (1.0 + 0.12 * v), veg.g * (1.0 + 0.08 * v), veg.b};
     const Rgb rock{kRock.r + 0.05 * v, kRock.g + 0.04 * v, kRock.b + 0.03 * v};
     c = lerp(veg, rock, w.rock);
@@ -380,6 +396,16 @@ std::uint16_t terrain_colour(double height_m, double slope, double water_level_m
     c = lerp(c, kSnow, w.snow);
   }
   return pack565(static_cast<float>(c.r), static_cast<float>(c.g), static_cast<float>(c.b));
+}
+
+double palette_variation(double x_m, double y_m) {
+  constexpr std::uint64_t kKey = 0x7E55E11A7EDull;  // any fixed key
+  double x = x_m / 800.0, y = y_m / 800.0, sum = 0.0, amp = 1.0;
+  for (int i = 0; i < 3; ++i, amp *= 0.5) {
+    sum += amp * noise(mix64(kKey + static_cast<std::uint64_t>(i)), x, y);
+    next_octave(x, y, 2.0);
+  }
+  return std::clamp(sum / 1.75, -1.0, 1.0);
 }
 
 double fractal_height_m(const FractalParams& p, int x, int y) {
@@ -397,12 +423,13 @@ TerrainInfo fractal_info(const FractalParams& p, Window crop) {
   const double top = 65535.0 * p.height_scale_m;
   check_range("base_m", p.base_m, 0.0, top);
   if (p.base_m + p.relief_m > top)
-    throw std::invalid_argument(fmt::format(
-        "fractal terrain: base_m + relief_m = {} m exceeds the 16-bit height range "
-        "65535 * height_scale_m = {} m",
-        p.base_m + p.relief_m, top));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: base_m + relief_m = {} m exceeds the 16-bit height range "
+                    "65535 * height_scale_m = {} m",
+                    p.base_m + p.relief_m, top));
   if (p.octaves < 1 || p.octaves > 32)
-    throw std::invalid_argument(fmt::format("fractal terrain: octaves = {} is outside [1, 32]", p.octaves));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: octaves = {} is outside [1, 32]", p.octaves));
   check_range("lacunarity", p.lacunarity, 1.1, 4.0);
   check_range("gain", p.gain, 0.05, 0.95);
   check_range("warp", p.warp, 0.0, 4.0);
@@ -410,7 +437,8 @@ TerrainInfo fractal_info(const FractalParams& p, Window crop) {
   check_range("water_level_m", p.water_level_m, 0.0, top);
   check_range("snow_line_m", p.snow_line_m, 0.0, top);
   if (p.threads < 1 || p.threads > 64)
-    throw std::invalid_argument(fmt::format("fractal terrain: threads = {} is outside [1, 64]", p.threads));
+    throw std::invalid_argument(
+        fmt::format("fractal terrain: threads = {} is outside [1, 64]", p.threads));
   const Window c = resolve_crop(p, crop);
   TerrainInfo info;
   info.width = c.w;
@@ -426,6 +454,7 @@ TerrainInfo fractal_info(const FractalParams& p, Window crop) {
 
 void generate_fractal(const FractalParams& p, Window crop, Texel* out) {
   const TerrainInfo info = fractal_info(p, crop);
+  if (out == nullptr) throw std::invalid_argument("fractal terrain: output buffer is null");
   const Window c = crop.whole() ? Window{0, 0, p.width, p.height} : crop;
   const Shape shape(p);
   const int threads = std::min(p.threads, info.height);
