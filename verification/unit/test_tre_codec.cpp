@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -13,7 +14,11 @@
 #include <string>
 #include <vector>
 
+#include <OpenImageIO/imageio.h>
+#include <fmt/format.h>
+
 #include "firmware/tre/client.hpp"
+#include "models/cell/spu_costs.hpp"
 #include "scenes/image.hpp"
 #include "scenes/image_io.hpp"
 
@@ -163,6 +168,111 @@ TEST(TreCodec, EncodingIsDeterministicAndNormalisesByCount) {
   EXPECT_NE(s1, s2);
 }
 
+// A terrain-like frame: sky with haze towards the horizon over fractal (value-noise fBm)
+// ground coloured by height (water, grass, rock, snow), sampled 1..4 times per pixel. Closer
+// to what the TRE compresses than the smooth picture: detail at every scale.
+std::vector<AccumPixel> terrain_accum(int w, int h) {
+  auto lattice = [](int x, int y, int o) {
+    std::uint32_t k = static_cast<std::uint32_t>(x) * 73856093u ^ static_cast<std::uint32_t>(y) * 19349663u ^
+                      static_cast<std::uint32_t>(o) * 83492791u;
+    k ^= k >> 13;
+    k *= 0x5bd1e995u;
+    k ^= k >> 15;
+    return static_cast<float>(k & 0xFFFFu) / 65535.0f;
+  };
+  auto noise = [&](float x, float y, int o) {
+    const int xi = static_cast<int>(std::floor(x)), yi = static_cast<int>(std::floor(y));
+    const float fx = x - static_cast<float>(xi), fy = y - static_cast<float>(yi);
+    const float sx = fx * fx * (3 - 2 * fx), sy = fy * fy * (3 - 2 * fy);
+    const float a = lattice(xi, yi, o) + sx * (lattice(xi + 1, yi, o) - lattice(xi, yi, o));
+    const float b = lattice(xi, yi + 1, o) + sx * (lattice(xi + 1, yi + 1, o) - lattice(xi, yi + 1, o));
+    return a + sy * (b - a);
+  };
+  std::vector<AccumPixel> acc(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  const int horizon = h / 3;
+  for (int x = 0; x < w; ++x)
+    for (int y = 0; y < h; ++y) {
+      float r, g, b;
+      if (y < horizon) {
+        const float t = static_cast<float>(y) / static_cast<float>(horizon);
+        r = 0.35f + 0.45f * t;
+        g = 0.55f + 0.3f * t;
+        b = 0.9f - 0.05f * t;
+      } else {
+        const float depth = static_cast<float>(y - horizon) / static_cast<float>(h - horizon);  // 0 far .. 1 near
+        const float scale = 0.02f + 0.1f * (1 - depth);  // farther rows are compressed
+        float e = 0, amp = 0.5f;
+        for (int o = 0; o < 6; ++o, amp *= 0.5f)
+          e += amp * noise(static_cast<float>(x) * scale * static_cast<float>(1 << o) / (0.3f + depth),
+                           static_cast<float>(y) * 0.05f * static_cast<float>(1 << o), o);
+        // Colour by height, blended over a band at each class boundary (the renderer's 2x2
+        // texture filter and multisampling leave no hard steps).
+        auto band = [](float v, float lo, float hi) {
+          const float t = std::clamp((v - lo) / (hi - lo), 0.0f, 1.0f);
+          return t * t * (3 - 2 * t);
+        };
+        const float water = 1 - band(e, 0.33f, 0.37f), snow = band(e, 0.72f, 0.78f);
+        const float rock = band(e, 0.57f, 0.63f) * (1 - snow);
+        const float grass = (1 - water) * (1 - rock) * (1 - snow);
+        r = water * 0.1f + grass * (0.2f + 0.3f * e) + rock * (0.35f + 0.4f * (e - 0.6f)) + snow * 0.9f;
+        g = water * 0.25f + grass * (0.45f + 0.2f * e) + rock * (0.35f + 0.4f * (e - 0.6f)) + snow * 0.9f;
+        b = water * (0.5f + 0.3f * e) + grass * 0.15f + rock * (0.35f + 0.4f * (e - 0.6f)) + snow * 0.9f;
+        const float haze = std::pow(1 - depth, 3.0f);
+        r += haze * (0.8f - r), g += haze * (0.85f - g), b += haze * (0.9f - b);
+      }
+      const float n = static_cast<float>(1 + (x * 5 + y * 3) % 4);
+      acc[static_cast<std::size_t>(x) * static_cast<std::size_t>(h) + static_cast<std::size_t>(y)] = {r * n, g * n, b * n, n};
+    }
+  return acc;
+}
+
+void write_jpeg(const std::filesystem::path& path, const Image& img, int quality) {
+  std::vector<unsigned char> px(img.rgb.size());
+  for (std::size_t i = 0; i < px.size(); ++i) px[i] = rtlm::scenes::quantize8(img.rgb[i]);
+  auto out = OIIO::ImageOutput::create(path.string());
+  ASSERT_TRUE(out) << OIIO::geterror();
+  OIIO::ImageSpec spec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
+  spec.attribute("Compression", fmt::format("jpeg:{}", quality));
+  ASSERT_TRUE(out->open(path.string(), spec)) << out->geterror();
+  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()));
+  ASSERT_TRUE(out->close());
+}
+
+TEST(TreCodec, TerrainLikeFrameCompressionRatioAndPsnr) {
+  const int w = 320, h = 192;
+  const auto acc = terrain_accum(w, h);
+  const Image ref = rtlm::tre::normalise_accum(acc, w, h);
+  double prev = 0;
+  for (Chroma c : {Chroma::Sub420, Chroma::Full444})
+    for (int q : {50, 75, 90}) {
+      const auto s = rtlm::tre::encode_frame(acc, w, h, 0, CodecParams{q, c});
+      const Image d = rtlm::tre::decode_stream(s);
+      const double p = rtlm::scenes::psnr(ref, d);
+      const auto worst = rtlm::scenes::worst_tile(ref, d);
+      std::printf("[measured] terrain-like 320x192 %s q%d: %zu bytes, %.2f bits/pixel, %.1f:1 vs 24-bit RGB, "
+                  "%.1f:1 vs the float buffer; PSNR %.2f dB, worst tile (%d,%d) %.2f dB\n",
+                  rtlm::tre::to_string(c), q, s.size(), 8.0 * static_cast<double>(s.size()) / (w * h),
+                  3.0 * w * h / static_cast<double>(s.size()), 16.0 * w * h / static_cast<double>(s.size()), p, worst.x,
+                  worst.y, worst.psnr);
+      EXPECT_GT(p, 24.0) << q;  // a detailed picture: see libjpeg's below
+      if (c == Chroma::Sub420) {
+        // libjpeg (through OpenImageIO) on the same picture at the same quality: a JPEG
+        // baseline with the same tables, 4:2:0 and Huffman coding. Our PSNR must be close.
+        const auto jpg = std::filesystem::path(RTLM_BINARY_DIR) / fmt::format("test_tre_codec_q{}.jpg", q);
+        write_jpeg(jpg, ref, q);
+        const double pj = rtlm::scenes::psnr(ref, rtlm::scenes::read_image(jpg));
+        std::printf("[measured]   libjpeg q%d: %ju bytes, PSNR %.2f dB\n", q,
+                    static_cast<std::uintmax_t>(std::filesystem::file_size(jpg)), pj);
+        EXPECT_GT(p, pj - 0.5) << q;
+        // Without a Huffman stage the stream is larger than a JPEG file, but within 4x.
+        EXPECT_LT(static_cast<double>(s.size()), 4.0 * static_cast<double>(std::filesystem::file_size(jpg))) << q;
+        EXPECT_GT(p, prev) << q;
+        prev = p;
+        EXPECT_LT(s.size(), static_cast<std::size_t>(w * h)) << q;  // under 8 bits/pixel
+      }
+    }
+}
+
 // ------------------------------------------------------------------ run-length coding
 
 TEST(TreCodecRle, AFlatTileIsOnlyDcAndEndOfBlock) {
@@ -298,6 +408,20 @@ TEST(TreCodecOps, CountsFollowTheTileAndItsContent) {
   auto t = f.total();
   t += n.total();
   EXPECT_EQ(sum.total(), t);
+  // SPU cycles per stage with the default cost table (what the kernel charges).
+  const rtlm::cell::SpuCostTable costs;
+  auto cycles = [&](const rtlm::tre::OpCounts& o) {
+    using rtlm::cell::SpuOp;
+    return static_cast<double>(o.sp_float) * costs.throughput_cycles(SpuOp::SpFloat) +
+           static_cast<double>(o.fixed) * costs.throughput_cycles(SpuOp::FixedSimple) +
+           static_cast<double>(o.shuffle) * costs.throughput_cycles(SpuOp::Shuffle) +
+           static_cast<double>(o.load_store) * costs.throughput_cycles(SpuOp::LoadStore) +
+           static_cast<double>(o.branch_miss) * costs.throughput_cycles(SpuOp::BranchMiss);
+  };
+  for (const TileOps* o : {&f, &n})
+    std::printf("[measured] %s tile SPU cycles: normalise %.0f colour %.0f dct %.0f quantise %.0f rle %.0f total %.0f\n",
+                o == &f ? "flat" : "noise", cycles((*o)[Stage::Normalise]), cycles((*o)[Stage::ColourConvert]),
+                cycles((*o)[Stage::Dct]), cycles((*o)[Stage::Quantise]), cycles((*o)[Stage::Rle]), cycles(o->total()));
   std::printf("[measured] full flat tile ops: float %llu fixed %llu shuffle %llu ls %llu miss %llu\n",
               static_cast<unsigned long long>(f.total().sp_float), static_cast<unsigned long long>(f.total().fixed),
               static_cast<unsigned long long>(f.total().shuffle), static_cast<unsigned long long>(f.total().load_store),
