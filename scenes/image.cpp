@@ -23,11 +23,12 @@ namespace {
 
 void check_same(const Image& a, const Image& b, const char* what) {
   if (a.width != b.width || a.height != b.height)
-    throw std::invalid_argument(
-        fmt::format("{}: images differ in size ({}x{} vs {}x{})", what, a.width, a.height, b.width, b.height));
+    throw std::invalid_argument(fmt::format("{}: images differ in size ({}x{} vs {}x{})", what,
+                                            a.width, a.height, b.width, b.height));
   if (a.empty()) throw std::invalid_argument(fmt::format("{}: empty images", what));
   if (a.rgb.size() != a.pixels() * 3 || b.rgb.size() != b.pixels() * 3)
-    throw std::invalid_argument(fmt::format("{}: pixel data does not match the {}x{} size", what, a.width, a.height));
+    throw std::invalid_argument(
+        fmt::format("{}: pixel data does not match the {}x{} size", what, a.width, a.height));
 }
 
 // Sum of squared differences over a window, in double (deterministic order).
@@ -56,13 +57,15 @@ double psnr(const Image& a, const Image& b) {
 
 TilePsnr worst_tile(const Image& a, const Image& b, int tile) {
   check_same(a, b, "worst_tile");
-  if (tile < 1) throw std::invalid_argument(fmt::format("worst_tile: tile size {} must be >= 1", tile));
+  if (tile < 1)
+    throw std::invalid_argument(fmt::format("worst_tile: tile size {} must be >= 1", tile));
   TilePsnr worst;
   bool first = true;
   for (int ty = 0; ty < a.height; ty += tile)
     for (int tx = 0; tx < a.width; tx += tile) {
       const int w = std::min(tile, a.width - tx), h = std::min(tile, a.height - ty);
-      const double p = to_psnr(sse(a, b, tx, ty, w, h), static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3);
+      const double p = to_psnr(sse(a, b, tx, ty, w, h),
+                               static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3);
       if (first || p < worst.psnr) {
         worst = TilePsnr{tx, ty, w, h, p};
         first = false;

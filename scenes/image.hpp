@@ -17,9 +17,13 @@ struct Image {
   Image(int w, int h, float r = 0, float g = 0, float b = 0);
 
   bool empty() const { return width == 0 || height == 0; }
-  std::size_t pixels() const { return static_cast<std::size_t>(width) * static_cast<std::size_t>(height); }
+  std::size_t pixels() const {
+    return static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+  }
   std::size_t index(int x, int y) const {
-    return (static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x)) * 3;
+    return (static_cast<std::size_t>(y) * static_cast<std::size_t>(width) +
+            static_cast<std::size_t>(x)) *
+           3;
   }
   // Channel c (0 red, 1 green, 2 blue) of pixel (x, y); unchecked.
   float& at(int x, int y, int c) { return rgb[index(x, y) + static_cast<std::size_t>(c)]; }

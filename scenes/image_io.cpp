@@ -12,46 +12,56 @@ namespace rtlm::scenes {
 
 void write_png(const std::filesystem::path& path, const Image& img) {
   if (img.empty() || img.rgb.size() != img.pixels() * 3)
-    throw std::runtime_error(fmt::format("write_png '{}': image is empty or its pixel data does not match {}x{}",
-                                         path.string(), img.width, img.height));
+    throw std::runtime_error(
+        fmt::format("write_png '{}': image is empty or its pixel data does not match {}x{}",
+                    path.string(), img.width, img.height));
   std::vector<unsigned char> px(img.rgb.size());
   for (std::size_t i = 0; i < px.size(); ++i) {
     if (std::isnan(img.rgb[i]))
-      throw std::runtime_error(fmt::format("write_png '{}': pixel value {} is NaN", path.string(), i / 3));
+      throw std::runtime_error(
+          fmt::format("write_png '{}': pixel value {} is NaN", path.string(), i / 3));
     px[i] = quantize8(img.rgb[i]);
   }
   auto out = OIIO::ImageOutput::create(path.string());
-  if (!out) throw std::runtime_error(fmt::format("write_png '{}': {}", path.string(), OIIO::geterror()));
+  if (!out)
+    throw std::runtime_error(fmt::format("write_png '{}': {}", path.string(), OIIO::geterror()));
   OIIO::ImageSpec spec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
   if (!out->open(path.string(), spec))
-    throw std::runtime_error(fmt::format("write_png '{}': cannot open: {}", path.string(), out->geterror()));
+    throw std::runtime_error(
+        fmt::format("write_png '{}': cannot open: {}", path.string(), out->geterror()));
   if (!out->write_image(OIIO::TypeDesc::UINT8, px.data()))
-    throw std::runtime_error(fmt::format("write_png '{}': cannot write: {}", path.string(), out->geterror()));
+    throw std::runtime_error(
+        fmt::format("write_png '{}': cannot write: {}", path.string(), out->geterror()));
   if (!out->close())
-    throw std::runtime_error(fmt::format("write_png '{}': cannot close: {}", path.string(), out->geterror()));
+    throw std::runtime_error(
+        fmt::format("write_png '{}': cannot close: {}", path.string(), out->geterror()));
 }
 
 Image read_image(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path))
     throw std::runtime_error(fmt::format("read_image '{}': no such file", path.string()));
   auto in = OIIO::ImageInput::open(path.string());
-  if (!in) throw std::runtime_error(fmt::format("read_image '{}': {}", path.string(), OIIO::geterror()));
+  if (!in)
+    throw std::runtime_error(fmt::format("read_image '{}': {}", path.string(), OIIO::geterror()));
   const OIIO::ImageSpec& spec = in->spec();
   const int nc = spec.nchannels;
   if (nc != 1 && nc != 3 && nc != 4)
-    throw std::runtime_error(
-        fmt::format("read_image '{}': {} channels; expected 1 (grey), 3 (RGB) or 4 (RGBA)", path.string(), nc));
+    throw std::runtime_error(fmt::format(
+        "read_image '{}': {} channels; expected 1 (grey), 3 (RGB) or 4 (RGBA)", path.string(), nc));
   if (spec.width <= 0 || spec.height <= 0)
-    throw std::runtime_error(fmt::format("read_image '{}': empty image {}x{}", path.string(), spec.width, spec.height));
-  std::vector<float> px(static_cast<std::size_t>(spec.width) * static_cast<std::size_t>(spec.height) *
-                        static_cast<std::size_t>(nc));
+    throw std::runtime_error(
+        fmt::format("read_image '{}': empty image {}x{}", path.string(), spec.width, spec.height));
+  std::vector<float> px(static_cast<std::size_t>(spec.width) *
+                        static_cast<std::size_t>(spec.height) * static_cast<std::size_t>(nc));
   if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, px.data()))
-    throw std::runtime_error(fmt::format("read_image '{}': cannot read: {}", path.string(), in->geterror()));
+    throw std::runtime_error(
+        fmt::format("read_image '{}': cannot read: {}", path.string(), in->geterror()));
   in->close();
   Image img(spec.width, spec.height);
   for (std::size_t i = 0; i < img.pixels(); ++i)
     for (int c = 0; c < 3; ++c)
-      img.rgb[3 * i + static_cast<std::size_t>(c)] = px[i * static_cast<std::size_t>(nc) + static_cast<std::size_t>(nc == 1 ? 0 : c)];
+      img.rgb[3 * i + static_cast<std::size_t>(c)] =
+          px[i * static_cast<std::size_t>(nc) + static_cast<std::size_t>(nc == 1 ? 0 : c)];
   return img;
 }
 

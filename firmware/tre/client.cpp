@@ -10,16 +10,19 @@
 
 namespace rtlm::tre {
 
-Client::Client(std::filesystem::path out_dir, bool write_png) : dir_(std::move(out_dir)), write_png_(write_png) {
+Client::Client(std::filesystem::path out_dir, bool write_png)
+    : dir_(std::move(out_dir)), write_png_(write_png) {
   if (!write_png_) return;
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);
   if (ec || !std::filesystem::is_directory(dir_))
-    throw std::runtime_error(fmt::format("TRE client: cannot create output directory '{}': {}", dir_.string(),
-                                         ec ? ec.message() : "not a directory"));
+    throw std::runtime_error(fmt::format("TRE client: cannot create output directory '{}': {}",
+                                         dir_.string(), ec ? ec.message() : "not a directory"));
 }
 
-std::string Client::frame_file_name(std::uint32_t frame) { return fmt::format("frame_{:04d}.png", frame); }
+std::string Client::frame_file_name(std::uint32_t frame) {
+  return fmt::format("frame_{:04d}.png", frame);
+}
 
 DecodedFrame Client::receive(std::span<const std::uint8_t> stream) {
   DecodedFrame d = decode_frame(stream);
@@ -33,11 +36,14 @@ DecodedFrame Client::receive(std::span<const std::uint8_t> stream) {
   return d;
 }
 
-DecodedFrame Client::receive_from_memory(std::span<const std::uint8_t> memory, std::uint64_t memory_ea,
-                                         std::uint64_t stream_ea, std::uint32_t bytes) {
-  if (stream_ea < memory_ea || stream_ea - memory_ea > memory.size() || bytes > memory.size() - (stream_ea - memory_ea))
-    throw std::out_of_range(fmt::format("TRE client: stream [0x{:x}, +{}) is outside memory [0x{:x}, +{})", stream_ea,
-                                        bytes, memory_ea, memory.size()));
+DecodedFrame Client::receive_from_memory(std::span<const std::uint8_t> memory,
+                                         std::uint64_t memory_ea, std::uint64_t stream_ea,
+                                         std::uint32_t bytes) {
+  if (stream_ea < memory_ea || stream_ea - memory_ea > memory.size() ||
+      bytes > memory.size() - (stream_ea - memory_ea))
+    throw std::out_of_range(
+        fmt::format("TRE client: stream [0x{:x}, +{}) is outside memory [0x{:x}, +{})", stream_ea,
+                    bytes, memory_ea, memory.size()));
   return receive(memory.subspan(static_cast<std::size_t>(stream_ea - memory_ea), bytes));
 }
 

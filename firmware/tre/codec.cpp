@@ -11,22 +11,30 @@
 
 namespace rtlm::tre {
 
-const char* to_string(Chroma c) { return c == Chroma::Sub420 ? "4:2:0" : "4:4:4"; }
+const char* to_string(Chroma c) {
+  return c == Chroma::Sub420 ? "4:2:0" : "4:4:4";
+}
 
 const char* to_string(Stage s) {
   switch (s) {
-    case Stage::Normalise: return "normalise";
-    case Stage::ColourConvert: return "colour_convert";
-    case Stage::Dct: return "dct";
-    case Stage::Quantise: return "quantise";
-    case Stage::Rle: return "rle";
+    case Stage::Normalise:
+      return "normalise";
+    case Stage::ColourConvert:
+      return "colour_convert";
+    case Stage::Dct:
+      return "dct";
+    case Stage::Quantise:
+      return "quantise";
+    case Stage::Rle:
+      return "rle";
   }
   return "?";
 }
 
 void check_quality(int quality) {
   if (quality < 1 || quality > 100)
-    throw std::invalid_argument(fmt::format("TRE codec: quality {} is out of range (valid 1..100)", quality));
+    throw std::invalid_argument(
+        fmt::format("TRE codec: quality {} is out of range (valid 1..100)", quality));
 }
 
 OpCounts& OpCounts::operator+=(const OpCounts& o) {
@@ -88,7 +96,9 @@ struct DctBasis {
 };
 const DctBasis kDct;
 
-float clamp01(float v) { return v > 0.0f ? (v < 1.0f ? v : 1.0f) : 0.0f; }  // NaN -> 0
+float clamp01(float v) {
+  return v > 0.0f ? (v < 1.0f ? v : 1.0f) : 0.0f;
+}  // NaN -> 0
 
 void put16(std::uint8_t* p, std::uint32_t v) {
   p[0] = static_cast<std::uint8_t>(v & 0xFFu);
@@ -98,8 +108,12 @@ void put32(std::uint8_t* p, std::uint32_t v) {
   put16(p, v & 0xFFFFu);
   put16(p + 2, v >> 16);
 }
-std::uint32_t get16(const std::uint8_t* p) { return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8); }
-std::uint32_t get32(const std::uint8_t* p) { return get16(p) | (get16(p + 2) << 16); }
+std::uint32_t get16(const std::uint8_t* p) {
+  return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8);
+}
+std::uint32_t get32(const std::uint8_t* p) {
+  return get16(p) | (get16(p + 2) << 16);
+}
 
 // The normalised pixel (x, y) of a tile: colour / count, clamped; count 0 (or negative, NaN)
 // is black.
@@ -150,8 +164,8 @@ std::size_t rle_block(const std::int16_t* q, std::uint8_t* out, std::uint64_t* n
 
 void check_size(int width, int height, const char* what) {
   if (width < 1 || width > 65535 || height < 1 || height > 65535)
-    throw std::invalid_argument(
-        fmt::format("{}: image size {}x{} is out of range (valid 1..65535 each way)", what, width, height));
+    throw std::invalid_argument(fmt::format(
+        "{}: image size {}x{} is out of range (valid 1..65535 each way)", what, width, height));
 }
 
 }  // namespace
@@ -212,12 +226,15 @@ void idct8x8(float* f) {
 void write_header(const FrameHeader& h, std::span<std::uint8_t> out) {
   check_size(h.width, h.height, "TRE stream header");
   check_quality(h.quality);
-  const std::uint32_t tiles = static_cast<std::uint32_t>(tiles_along(h.width)) * static_cast<std::uint32_t>(tiles_along(h.height));
+  const std::uint32_t tiles = static_cast<std::uint32_t>(tiles_along(h.width)) *
+                              static_cast<std::uint32_t>(tiles_along(h.height));
   if (h.tiles != tiles)
-    throw std::invalid_argument(fmt::format("TRE stream header: tile count {} does not match {}x{} ({} tiles)", h.tiles,
-                                            h.width, h.height, tiles));
+    throw std::invalid_argument(
+        fmt::format("TRE stream header: tile count {} does not match {}x{} ({} tiles)", h.tiles,
+                    h.width, h.height, tiles));
   if (out.size() < FrameHeader::kBytes)
-    throw std::length_error(fmt::format("TRE stream header: {} bytes of room, needs {}", out.size(), FrameHeader::kBytes));
+    throw std::length_error(fmt::format("TRE stream header: {} bytes of room, needs {}", out.size(),
+                                        FrameHeader::kBytes));
   std::uint8_t* p = out.data();
   put32(p, FrameHeader::kMagic);
   p[4] = FrameHeader::kVersion;
@@ -232,18 +249,23 @@ void write_header(const FrameHeader& h, std::span<std::uint8_t> out) {
 
 FrameHeader parse_header(std::span<const std::uint8_t> s) {
   if (s.size() < FrameHeader::kBytes)
-    throw std::runtime_error(fmt::format("TRE stream: truncated at byte offset {}: the frame header needs {} bytes",
-                                         s.size(), FrameHeader::kBytes));
+    throw std::runtime_error(
+        fmt::format("TRE stream: truncated at byte offset {}: the frame header needs {} bytes",
+                    s.size(), FrameHeader::kBytes));
   const std::uint8_t* p = s.data();
   if (get32(p) != FrameHeader::kMagic)
     throw std::runtime_error(
-        fmt::format("TRE stream: byte offset 0: bad magic 0x{:08x} (expected 0x{:08x}, \"TREC\")", get32(p), FrameHeader::kMagic));
+        fmt::format("TRE stream: byte offset 0: bad magic 0x{:08x} (expected 0x{:08x}, \"TREC\")",
+                    get32(p), FrameHeader::kMagic));
   if (p[4] != FrameHeader::kVersion)
-    throw std::runtime_error(fmt::format("TRE stream: byte offset 4: version {} (expected {})", p[4], FrameHeader::kVersion));
+    throw std::runtime_error(fmt::format("TRE stream: byte offset 4: version {} (expected {})",
+                                         p[4], FrameHeader::kVersion));
   if (p[5] > 1)
-    throw std::runtime_error(fmt::format("TRE stream: byte offset 5: chroma mode {} (valid 0 = 4:2:0, 1 = 4:4:4)", p[5]));
+    throw std::runtime_error(fmt::format(
+        "TRE stream: byte offset 5: chroma mode {} (valid 0 = 4:2:0, 1 = 4:4:4)", p[5]));
   if (p[6] < 1 || p[6] > 100)
-    throw std::runtime_error(fmt::format("TRE stream: byte offset 6: quality {} (valid 1..100)", p[6]));
+    throw std::runtime_error(
+        fmt::format("TRE stream: byte offset 6: quality {} (valid 1..100)", p[6]));
   FrameHeader h;
   h.chroma = static_cast<Chroma>(p[5]);
   h.quality = p[6];
@@ -252,31 +274,40 @@ FrameHeader parse_header(std::span<const std::uint8_t> s) {
   h.frame = get32(p + 12);
   h.tiles = get32(p + 16);
   if (h.width == 0 || h.height == 0)
-    throw std::runtime_error(fmt::format("TRE stream: byte offset 8: image size {}x{} (valid 1..65535 each way)", h.width, h.height));
-  const std::uint32_t tiles = static_cast<std::uint32_t>(tiles_along(h.width)) * static_cast<std::uint32_t>(tiles_along(h.height));
+    throw std::runtime_error(
+        fmt::format("TRE stream: byte offset 8: image size {}x{} (valid 1..65535 each way)",
+                    h.width, h.height));
+  const std::uint32_t tiles = static_cast<std::uint32_t>(tiles_along(h.width)) *
+                              static_cast<std::uint32_t>(tiles_along(h.height));
   if (h.tiles != tiles)
-    throw std::runtime_error(fmt::format("TRE stream: byte offset 16: tile count {} (a {}x{} frame has {})", h.tiles,
-                                         h.width, h.height, tiles));
+    throw std::runtime_error(
+        fmt::format("TRE stream: byte offset 16: tile count {} (a {}x{} frame has {})", h.tiles,
+                    h.width, h.height, tiles));
   return h;
 }
 
-std::size_t encode_tile(const AccumPixel* tile, std::size_t col_stride, int tx, int ty, int w, int h,
-                        const QuantTables& q, Chroma chroma, std::span<std::uint8_t> out, TileOps* ops) {
+std::size_t encode_tile(const AccumPixel* tile, std::size_t col_stride, int tx, int ty, int w,
+                        int h, const QuantTables& q, Chroma chroma, std::span<std::uint8_t> out,
+                        TileOps* ops) {
   if (w < 1 || w > kTile || h < 1 || h > kTile || col_stride < static_cast<std::size_t>(h))
-    throw std::invalid_argument(
-        fmt::format("encode_tile: tile {}x{} with column stride {} (valid 1..16 each way, stride >= height)", w, h, col_stride));
+    throw std::invalid_argument(fmt::format(
+        "encode_tile: tile {}x{} with column stride {} (valid 1..16 each way, stride >= height)", w,
+        h, col_stride));
   if (tx < 0 || tx > 0xFFFF || ty < 0 || ty > 0xFFFF)
-    throw std::invalid_argument(fmt::format("encode_tile: tile index ({}, {}) out of range 0..65535", tx, ty));
+    throw std::invalid_argument(
+        fmt::format("encode_tile: tile index ({}, {}) out of range 0..65535", tx, ty));
   if (out.size() < max_tile_record_bytes(chroma))
-    throw std::length_error(fmt::format("encode_tile: {} bytes of room, a tile record needs up to {}", out.size(),
-                                        max_tile_record_bytes(chroma)));
+    throw std::length_error(
+        fmt::format("encode_tile: {} bytes of room, a tile record needs up to {}", out.size(),
+                    max_tile_record_bytes(chroma)));
   // 1. Normalise (edge pixels replicate the last valid column / row).
   float rgb[kTile][kTile][3];  // [y][x][c]
   for (int x = 0; x < kTile; ++x)
     for (int y = 0; y < kTile; ++y) {
       const int sx = std::min(x, w - 1), sy = std::min(y, h - 1);
       if (sx == x && sy == y)
-        normalised(tile[static_cast<std::size_t>(x) * col_stride + static_cast<std::size_t>(y)], rgb[y][x]);
+        normalised(tile[static_cast<std::size_t>(x) * col_stride + static_cast<std::size_t>(y)],
+                   rgb[y][x]);
       else
         std::copy_n(rgb[sy][sx], 3, rgb[y][x]);
     }
@@ -295,8 +326,10 @@ std::size_t encode_tile(const AccumPixel* tile, std::size_t col_stride, int tx, 
   if (chroma == Chroma::Sub420) {
     for (int y = 0; y < 8; ++y)
       for (int x = 0; x < 8; ++x) {
-        blk[4][y * 8 + x] = 0.25f * (cb[2 * y][2 * x] + cb[2 * y][2 * x + 1] + cb[2 * y + 1][2 * x] + cb[2 * y + 1][2 * x + 1]);
-        blk[5][y * 8 + x] = 0.25f * (cr[2 * y][2 * x] + cr[2 * y][2 * x + 1] + cr[2 * y + 1][2 * x] + cr[2 * y + 1][2 * x + 1]);
+        blk[4][y * 8 + x] = 0.25f * (cb[2 * y][2 * x] + cb[2 * y][2 * x + 1] +
+                                     cb[2 * y + 1][2 * x] + cb[2 * y + 1][2 * x + 1]);
+        blk[5][y * 8 + x] = 0.25f * (cr[2 * y][2 * x] + cr[2 * y][2 * x + 1] +
+                                     cr[2 * y + 1][2 * x] + cr[2 * y + 1][2 * x + 1]);
       }
   } else {
     for (int y = 0; y < kTile; ++y)
@@ -378,14 +411,15 @@ std::size_t encode_tile(const AccumPixel* tile, std::size_t col_stride, int tx, 
   return n;
 }
 
-std::vector<std::uint8_t> encode_frame(std::span<const AccumPixel> accum, int width, int height, std::uint32_t frame,
-                                       const CodecParams& prm, TileOps* ops) {
+std::vector<std::uint8_t> encode_frame(std::span<const AccumPixel> accum, int width, int height,
+                                       std::uint32_t frame, const CodecParams& prm, TileOps* ops) {
   check_size(width, height, "encode_frame");
   check_quality(prm.quality);
   const std::size_t px = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   if (accum.size() != px)
     throw std::invalid_argument(
-        fmt::format("encode_frame: accumulation buffer holds {} pixels, a {}x{} frame needs {}", accum.size(), width, height, px));
+        fmt::format("encode_frame: accumulation buffer holds {} pixels, a {}x{} frame needs {}",
+                    accum.size(), width, height, px));
   const int tx_n = tiles_along(width), ty_n = tiles_along(height);
   FrameHeader h;
   h.width = width;
@@ -401,9 +435,11 @@ std::vector<std::uint8_t> encode_frame(std::span<const AccumPixel> accum, int wi
   for (int tx = 0; tx < tx_n; ++tx)
     for (int ty = 0; ty < ty_n; ++ty) {
       const int w = std::min(kTile, width - tx * kTile), hh = std::min(kTile, height - ty * kTile);
-      const AccumPixel* t = accum.data() + (static_cast<std::size_t>(tx) * kTile * static_cast<std::size_t>(height) +
-                                            static_cast<std::size_t>(ty) * kTile);
-      const std::size_t n = encode_tile(t, static_cast<std::size_t>(height), tx, ty, w, hh, q, prm.chroma, rec, ops);
+      const AccumPixel* t =
+          accum.data() + (static_cast<std::size_t>(tx) * kTile * static_cast<std::size_t>(height) +
+                          static_cast<std::size_t>(ty) * kTile);
+      const std::size_t n =
+          encode_tile(t, static_cast<std::size_t>(height), tx, ty, w, hh, q, prm.chroma, rec, ops);
       out.insert(out.end(), rec.begin(), rec.begin() + static_cast<std::ptrdiff_t>(n));
     }
   return out;
@@ -414,13 +450,15 @@ namespace {
 // A bounds-checked cursor over the stream: every failure names the byte offset.
 class Reader {
  public:
-  Reader(std::span<const std::uint8_t> s, std::size_t pos, std::size_t end) : s_(s), pos_(pos), end_(end) {}
+  Reader(std::span<const std::uint8_t> s, std::size_t pos, std::size_t end)
+      : s_(s), pos_(pos), end_(end) {}
   std::size_t pos() const { return pos_; }
   std::size_t left() const { return end_ - pos_; }
   void need(std::size_t n, const std::string& what) const {
     if (left() < n)
-      throw std::runtime_error(fmt::format("TRE stream: truncated at byte offset {}: {} needs {} bytes, {} left{}", pos_, what,
-                                           n, left(), end_ < s_.size() ? " in the tile payload" : ""));
+      throw std::runtime_error(
+          fmt::format("TRE stream: truncated at byte offset {}: {} needs {} bytes, {} left{}", pos_,
+                      what, n, left(), end_ < s_.size() ? " in the tile payload" : ""));
   }
   std::uint8_t u8(const std::string& what) {
     need(1, what);
@@ -449,20 +487,24 @@ void decode_block(Reader& r, const float* step, float* coef, const std::string& 
     if (t == 0x3F) break;
     const int tag = t >> 6, run = t & 0x3F;
     if (tag > 1 || run == 63)
-      throw std::runtime_error(fmt::format("TRE stream: byte offset {}: {}: invalid token 0x{:02x}", at, where, t));
+      throw std::runtime_error(
+          fmt::format("TRE stream: byte offset {}: {}: invalid token 0x{:02x}", at, where, t));
     k += run;
     if (k > 63)
-      throw std::runtime_error(
-          fmt::format("TRE stream: byte offset {}: {}: run of {} passes coefficient 63", at, where, run));
+      throw std::runtime_error(fmt::format(
+          "TRE stream: byte offset {}: {}: run of {} passes coefficient 63", at, where, run));
     int level = 0;
     if (tag == 0) {
       level = static_cast<std::int8_t>(r.u8(where + " AC level"));
     } else {
       level = static_cast<std::int16_t>(r.u16(where + " AC level"));
       if (level >= -128 && level <= 127)
-        throw std::runtime_error(fmt::format("TRE stream: byte offset {}: {}: 16-bit level {} fits 8 bits", at, where, level));
+        throw std::runtime_error(fmt::format(
+            "TRE stream: byte offset {}: {}: 16-bit level {} fits 8 bits", at, where, level));
     }
-    if (level == 0) throw std::runtime_error(fmt::format("TRE stream: byte offset {}: {}: zero level", at, where));
+    if (level == 0)
+      throw std::runtime_error(
+          fmt::format("TRE stream: byte offset {}: {}: zero level", at, where));
     const std::size_t nat = kZigZag[static_cast<std::size_t>(k)];
     coef[nat] = static_cast<float>(level) * step[nat];
     ++k;
@@ -511,22 +553,27 @@ DecodedFrame decode_frame(std::span<const std::uint8_t> s) {
     const int ty = static_cast<int>(hr.u16(rec));
     const std::size_t len = hr.u16(rec);
     if (tx != etx || ty != ety)
-      throw std::runtime_error(fmt::format("TRE stream: byte offset {}: {} is tile ({}, {}), expected ({}, {})", off, rec,
-                                           tx, ty, etx, ety));
+      throw std::runtime_error(
+          fmt::format("TRE stream: byte offset {}: {} is tile ({}, {}), expected ({}, {})", off,
+                      rec, tx, ty, etx, ety));
     const std::size_t body = off + kTileHeaderBytes;
     if (len > s.size() - body)
-      throw std::runtime_error(fmt::format("TRE stream: truncated at byte offset {}: tile ({}, {}) payload of {} bytes, {} left",
-                                           body, tx, ty, len, s.size() - body));
+      throw std::runtime_error(fmt::format(
+          "TRE stream: truncated at byte offset {}: tile ({}, {}) payload of {} bytes, {} left",
+          body, tx, ty, len, s.size() - body));
     Reader r(s, body, body + len);
     float coef[12][64];
     for (int k = 0; k < nblocks; ++k) {
-      decode_block(r, k < 4 ? q.luma.data() : q.chroma.data(), coef[k], fmt::format("tile ({}, {}) block {}", tx, ty, k));
+      decode_block(r, k < 4 ? q.luma.data() : q.chroma.data(), coef[k],
+                   fmt::format("tile ({}, {}) block {}", tx, ty, k));
       idct8x8(coef[k]);
     }
     if (r.left() != 0)
-      throw std::runtime_error(fmt::format("TRE stream: byte offset {}: tile ({}, {}) has {} unused payload bytes", r.pos(),
-                                           tx, ty, r.left()));
-    const int w = std::min(kTile, h.width - tx * kTile), hh = std::min(kTile, h.height - ty * kTile);
+      throw std::runtime_error(
+          fmt::format("TRE stream: byte offset {}: tile ({}, {}) has {} unused payload bytes",
+                      r.pos(), tx, ty, r.left()));
+    const int w = std::min(kTile, h.width - tx * kTile),
+              hh = std::min(kTile, h.height - ty * kTile);
     float up[2][kTile][kTile];
     if (h.chroma == Chroma::Sub420) upsample_chroma(coef[4], coef[5], up);
     for (int y = 0; y < hh; ++y)
@@ -544,26 +591,33 @@ DecodedFrame decode_frame(std::span<const std::uint8_t> s) {
         const float r8 = yy + 1.402f * crv;
         const float g8 = yy - 0.344136f * cbv - 0.714136f * crv;
         const float b8 = yy + 1.772f * cbv;
-        d.image.set(tx * kTile + x, ty * kTile + y, clamp01(r8 / 255.0f), clamp01(g8 / 255.0f), clamp01(b8 / 255.0f));
+        d.image.set(tx * kTile + x, ty * kTile + y, clamp01(r8 / 255.0f), clamp01(g8 / 255.0f),
+                    clamp01(b8 / 255.0f));
       }
     off = body + len;
   }
   if (off != s.size())
-    throw std::runtime_error(fmt::format("TRE stream: byte offset {}: {} trailing bytes after the last tile", off, s.size() - off));
+    throw std::runtime_error(fmt::format(
+        "TRE stream: byte offset {}: {} trailing bytes after the last tile", off, s.size() - off));
   return d;
 }
 
-scenes::Image decode_stream(std::span<const std::uint8_t> stream) { return decode_frame(stream).image; }
+scenes::Image decode_stream(std::span<const std::uint8_t> stream) {
+  return decode_frame(stream).image;
+}
 
 scenes::Image normalise_accum(std::span<const AccumPixel> accum, int width, int height) {
   check_size(width, height, "normalise_accum");
   if (accum.size() != static_cast<std::size_t>(width) * static_cast<std::size_t>(height))
-    throw std::invalid_argument(fmt::format("normalise_accum: {} pixels for a {}x{} frame", accum.size(), width, height));
+    throw std::invalid_argument(
+        fmt::format("normalise_accum: {} pixels for a {}x{} frame", accum.size(), width, height));
   scenes::Image img(width, height);
   for (int x = 0; x < width; ++x)
     for (int y = 0; y < height; ++y) {
       float rgb[3];
-      normalised(accum[static_cast<std::size_t>(x) * static_cast<std::size_t>(height) + static_cast<std::size_t>(y)], rgb);
+      normalised(accum[static_cast<std::size_t>(x) * static_cast<std::size_t>(height) +
+                       static_cast<std::size_t>(y)],
+                 rgb);
       img.set(x, y, rgb[0], rgb[1], rgb[2]);
     }
   return img;

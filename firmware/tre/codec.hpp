@@ -51,7 +51,9 @@ const char* to_string(Chroma c);  // "4:2:0", "4:4:4"
 void check_quality(int quality);
 
 // Blocks of 8x8 per 16x16 tile: 6 (4:2:0) or 12 (4:4:4).
-constexpr int blocks_per_tile(Chroma c) { return c == Chroma::Sub420 ? 6 : 12; }
+constexpr int blocks_per_tile(Chroma c) {
+  return c == Chroma::Sub420 ? 6 : 12;
+}
 
 // ---- Stream layout -------------------------------------------------------------------------
 struct FrameHeader {
@@ -70,7 +72,9 @@ inline constexpr std::size_t kMaxBlockBytes = 2 + 63 * 3;
 constexpr std::size_t max_tile_record_bytes(Chroma c) {
   return kTileHeaderBytes + static_cast<std::size_t>(blocks_per_tile(c)) * kMaxBlockBytes;
 }
-constexpr int tiles_along(int pixels) { return (pixels + kTile - 1) / kTile; }
+constexpr int tiles_along(int pixels) {
+  return (pixels + kTile - 1) / kTile;
+}
 
 // Writes the 20-byte header into out[0..20); std::invalid_argument for a size outside 1..65535,
 // a bad quality or tile count, std::length_error when `out` is shorter than 20 bytes.
@@ -121,8 +125,8 @@ struct TileOps {
 // lay it out; col_stride >= h). (tx, ty) is the tile's index, written into the record.
 // Writes the record into `out` (at least max_tile_record_bytes(chroma) bytes, else
 // std::length_error) and returns its size. Adds the tile's operation counts to *ops.
-std::size_t encode_tile(const AccumPixel* tile, std::size_t col_stride, int tx, int ty, int w, int h,
-                        const QuantTables& q, Chroma chroma, std::span<std::uint8_t> out,
+std::size_t encode_tile(const AccumPixel* tile, std::size_t col_stride, int tx, int ty, int w,
+                        int h, const QuantTables& q, Chroma chroma, std::span<std::uint8_t> out,
                         TileOps* ops = nullptr);
 
 struct CodecParams {
@@ -134,7 +138,8 @@ struct CodecParams {
 // accum[x * height + y]): header and every tile record. std::invalid_argument for a size
 // outside 1..65535, a buffer of the wrong length or a bad quality.
 std::vector<std::uint8_t> encode_frame(std::span<const AccumPixel> accum, int width, int height,
-                                       std::uint32_t frame, const CodecParams& p, TileOps* ops = nullptr);
+                                       std::uint32_t frame, const CodecParams& p,
+                                       TileOps* ops = nullptr);
 
 // ---- Decoding --------------------------------------------------------------------------------
 struct DecodedFrame {

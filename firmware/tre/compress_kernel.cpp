@@ -15,14 +15,17 @@ using cell::SpuOp;
 
 namespace {
 
-constexpr std::uint32_t kTileBytes = kTile * kTile * sizeof(AccumPixel);  // 4 KB: 16 columns of 256 B
+constexpr std::uint32_t kTileBytes =
+    kTile * kTile * sizeof(AccumPixel);  // 4 KB: 16 columns of 256 B
 constexpr std::uint32_t kListBytes = kTile * sizeof(MfcListElement);
-constexpr std::uint32_t round16(std::size_t n) { return static_cast<std::uint32_t>((n + 15) / 16 * 16); }
+constexpr std::uint32_t round16(std::size_t n) {
+  return static_cast<std::uint32_t>((n + 15) / 16 * 16);
+}
 
 void check_params(const CompressKernel::Params& p) {
   if (p.hold_bytes < 128 || p.hold_bytes % 128 != 0)
-    throw std::invalid_argument(
-        fmt::format("tre.compress.hold_bytes = {}: must be a positive multiple of 128 bytes", p.hold_bytes));
+    throw std::invalid_argument(fmt::format(
+        "tre.compress.hold_bytes = {}: must be a positive multiple of 128 bytes", p.hold_bytes));
   if (p.code_bytes == 0 || p.stack_bytes == 0)
     throw std::invalid_argument("tre.compress: code_bytes and stack_bytes must be positive");
 }
@@ -31,24 +34,28 @@ void check_params(const CompressKernel::Params& p) {
 
 CompressKernel::Params CompressKernel::declare(tlm::ParamRegistry& reg, const std::string& prefix) {
   Params p;
-  p.hold_bytes = static_cast<std::uint32_t>(
-      reg.get_int(prefix + ".hold_bytes", p.hold_bytes, 128, 128 * 1024, "bytes",
-                  "each of the two holding buffers of compressed bytes in local store (multiple of 128; "
-                  "default one 16 KB DMA, cell.mfc.max_transfer_bytes)"));
+  p.hold_bytes = static_cast<std::uint32_t>(reg.get_int(
+      prefix + ".hold_bytes", p.hold_bytes, 128, 128 * 1024, "bytes",
+      "each of the two holding buffers of compressed bytes in local store (multiple of 128; "
+      "default one 16 KB DMA, cell.mfc.max_transfer_bytes)"));
   p.code_bytes = static_cast<std::uint32_t>(
       reg.get_int(prefix + ".code_bytes", p.code_bytes, 1, 256 * 1024, "bytes",
-                  "local store taken by the kernel's code (assumed; the ray kernel's is 30 KB, Minor et al. 2005)"));
+                  "local store taken by the kernel's code (assumed; the ray kernel's is 30 KB, "
+                  "Minor et al. 2005)"));
   p.stack_bytes = static_cast<std::uint32_t>(
       reg.get_int(prefix + ".stack_bytes", p.stack_bytes, 1, 256 * 1024, "bytes",
-                  "local store taken by the kernel's stack (assumed; the ray kernel's is 5 KB, Minor et al. 2005)"));
-  const std::string c = reg.get_enum(prefix + ".chroma", "420", {"420", "444"},
-                                     "chroma sampling of the stream: 420 (2x2 averaged) or 444 (full)");
+                  "local store taken by the kernel's stack (assumed; the ray kernel's is 5 KB, "
+                  "Minor et al. 2005)"));
+  const std::string c =
+      reg.get_enum(prefix + ".chroma", "420", {"420", "444"},
+                   "chroma sampling of the stream: 420 (2x2 averaged) or 444 (full)");
   p.chroma = c == "444" ? Chroma::Full444 : Chroma::Sub420;
   check_params(p);
   return p;
 }
 
-CompressKernel::CompressKernel(cell::Spe& spe, const Params& p, tlm::StatGroup* stats) : spe_(spe), prm_(p) {
+CompressKernel::CompressKernel(cell::Spe& spe, const Params& p, tlm::StatGroup* stats)
+    : spe_(spe), prm_(p) {
   check_params(p);
   if (stats) {
     tlm::StatGroup& g = stats->child(spe.name() + ".compress");
@@ -65,7 +72,9 @@ tlm::Process& CompressKernel::start() {
 }
 
 void CompressKernel::fail(const std::string& what) const {
-  throw CompressError(fmt::format("{}: compression kernel, frame {}: {}", spe_.name(), frame_no_, what));
+  if (!in_frame_) throw CompressError(fmt::format("{}: compression kernel: {}", spe_.name(), what));
+  throw CompressError(
+      fmt::format("{}: compression kernel, frame {}: {}", spe_.name(), frame_no_, what));
 }
 
 void CompressKernel::layout_store() {
@@ -79,9 +88,11 @@ void CompressKernel::layout_store() {
     ls_.tile[b] = spe_.alloc(fmt::format("compress.tile{}", b), kTileBytes, LsKind::Buffer, 128);
   }
   ls_.zero = spe_.alloc("compress.zero", kTileBytes, LsKind::Buffer, 128);
-  ls_.record = spe_.alloc("compress.record", round16(max_tile_record_bytes(prm_.chroma)), LsKind::Buffer, 16);
+  ls_.record = spe_.alloc("compress.record", round16(max_tile_record_bytes(prm_.chroma)),
+                          LsKind::Buffer, 16);
   for (int b = 0; b < 2; ++b)
-    ls_.hold[b] = spe_.alloc(fmt::format("compress.hold{}", b), prm_.hold_bytes, LsKind::Buffer, 128);
+    ls_.hold[b] =
+        spe_.alloc(fmt::format("compress.hold{}", b), prm_.hold_bytes, LsKind::Buffer, 128);
   std::memset(spe_.ls_ptr<std::uint8_t>(ls_.zero, kTileBytes), 0, kTileBytes);
   laid_out_ = true;
 }
@@ -92,8 +103,8 @@ tlm::Co<void> CompressKernel::run() {
     const std::uint32_t cmd = co_await spe_.read_in_mbox();
     if (cmd == kCompressExit) co_return;
     if (cmd != kCompressFrame)
-      fail(fmt::format("unknown mailbox command {} (valid: {} = compress frame, {} = exit)", cmd, kCompressFrame,
-                       kCompressExit));
+      fail(fmt::format("unknown mailbox command {} (valid: {} = compress frame, {} = exit)", cmd,
+                       kCompressFrame, kCompressExit));
     const std::uint32_t job_ea = co_await spe_.read_in_mbox();
     co_await frame(job_ea);
   }
@@ -113,15 +124,18 @@ tlm::Co<void> CompressKernel::fetch(const CompressJob& job, int t, int b) {
   const int h = std::min(kTile, static_cast<int>(job.height) - ty * kTile);
   auto* list = spe_.ls_ptr<MfcListElement>(ls_.list[b], kTile);
   for (int x = 0; x < w; ++x) {
-    const std::uint64_t ea = job.accum_ea + accum_offset(tx * kTile + x, ty * kTile, static_cast<int>(job.height));
-    list[x] = MfcListElement::make(static_cast<std::uint32_t>(h) * 16u, static_cast<std::uint32_t>(ea));
+    const std::uint64_t ea =
+        job.accum_ea + accum_offset(tx * kTile + x, ty * kTile, static_cast<int>(job.height));
+    list[x] =
+        MfcListElement::make(static_cast<std::uint32_t>(h) * 16u, static_cast<std::uint32_t>(ea));
   }
   // Per element: the EA (an fma-free add of the column offset), the size word, one stqd.
   OpCounts lb;
   lb.fixed = 3 * static_cast<std::uint64_t>(w);
   lb.load_store = static_cast<std::uint64_t>(w);
   co_await charge(lb);
-  co_await spe_.mfc().getl(ls_.tile[b], job.accum_ea, ls_.list[b], static_cast<std::uint32_t>(w) * 8u,
+  co_await spe_.mfc().getl(ls_.tile[b], job.accum_ea, ls_.list[b],
+                           static_cast<std::uint32_t>(w) * 8u,
                            kTagGet0 + static_cast<std::uint32_t>(b));
 }
 
@@ -130,8 +144,9 @@ tlm::Co<void> CompressKernel::flush(const CompressJob& job, std::uint32_t bytes)
   std::uint8_t* buf = spe_.ls_ptr<std::uint8_t>(ls_.hold[hold_cur_], prm_.hold_bytes);
   std::fill(buf + bytes, buf + padded, std::uint8_t{0});
   if (flushed_ + padded > job.stream_capacity)
-    fail(fmt::format("the stream needs {} bytes at stream_ea 0x{:x}, more than stream_capacity = {}", flushed_ + padded,
-                     job.stream_ea, job.stream_capacity));
+    fail(
+        fmt::format("the stream needs {} bytes at stream_ea 0x{:x}, more than stream_capacity = {}",
+                    flushed_ + padded, job.stream_ea, job.stream_capacity));
   const std::uint32_t tag = kTagHold0 + static_cast<std::uint32_t>(hold_cur_);
   for (std::uint32_t off = 0; off < padded; off += cell::Mfc::kMaxTransfer) {
     const std::uint32_t n = std::min(padded - off, cell::Mfc::kMaxTransfer);
@@ -145,11 +160,13 @@ tlm::Co<void> CompressKernel::flush(const CompressJob& job, std::uint32_t bytes)
   co_await spe_.mfc().wait_tags(1u << (kTagHold0 + static_cast<std::uint32_t>(hold_cur_)), true);
 }
 
-tlm::Co<void> CompressKernel::append(const CompressJob& job, const std::uint8_t* bytes, std::uint32_t n) {
+tlm::Co<void> CompressKernel::append(const CompressJob& job, const std::uint8_t* bytes,
+                                     std::uint32_t n) {
   if (stream_bytes_ + n > job.stream_capacity)
-    fail(fmt::format("the stream needs more than stream_capacity = {} bytes (at least {}, at tile {} of {})",
-                     job.stream_capacity, stream_bytes_ + n,
-                     frames_.empty() ? 0 : frames_.back().tiles, tiles_y_ * tiles_along(static_cast<int>(job.width))));
+    fail(fmt::format(
+        "the stream needs more than stream_capacity = {} bytes (at least {}, at tile {} of {})",
+        job.stream_capacity, stream_bytes_ + n, frames_.empty() ? 0 : frames_.back().tiles,
+        tiles_y_ * tiles_along(static_cast<int>(job.width))));
   while (n > 0) {
     const std::uint32_t k = std::min(prm_.hold_bytes - hold_fill_, n);
     std::memcpy(spe_.ls_ptr<std::uint8_t>(ls_.hold[hold_cur_] + hold_fill_, k), bytes, k);
@@ -167,26 +184,30 @@ tlm::Co<void> CompressKernel::append(const CompressJob& job, const std::uint8_t*
 }
 
 tlm::Co<void> CompressKernel::frame(std::uint32_t job_ea) {
-  if (job_ea % 128 != 0) {
-    frame_no_ = 0;
+  in_frame_ = false;
+  if (job_ea % 128 != 0)
     fail(fmt::format("job descriptor EA 0x{:x} is not 128-byte aligned", job_ea));
-  }
   co_await spe_.mfc().get(ls_.job, job_ea, sizeof(CompressJob), kTagJob);
   co_await spe_.mfc().wait_tags(1u << kTagJob, true);
   CompressJob job;
   std::memcpy(&job, spe_.ls_ptr<std::uint8_t>(ls_.job, sizeof(CompressJob)), sizeof(CompressJob));
   frame_no_ = job.frame;
+  in_frame_ = true;
   if (job.width < 1 || job.width > 65535 || job.height < 1 || job.height > 65535)
-    fail(fmt::format("job at 0x{:x}: image size {}x{} out of range (valid 1..65535 each way)", job_ea, job.width,
-                     job.height));
+    fail(fmt::format("job at 0x{:x}: image size {}x{} out of range (valid 1..65535 each way)",
+                     job_ea, job.width, job.height));
   if (job.quality < 1 || job.quality > 100)
     fail(fmt::format("job at 0x{:x}: quality {} out of range (valid 1..100)", job_ea, job.quality));
   if (job.stream_capacity % 16 != 0)
-    fail(fmt::format("job at 0x{:x}: stream_capacity {} is not a multiple of 16", job_ea, job.stream_capacity));
-  const std::uint64_t accum_bytes = static_cast<std::uint64_t>(job.width) * job.height * sizeof(AccumPixel);
+    fail(fmt::format("job at 0x{:x}: stream_capacity {} is not a multiple of 16", job_ea,
+                     job.stream_capacity));
+  const std::uint64_t accum_bytes =
+      static_cast<std::uint64_t>(job.width) * job.height * sizeof(AccumPixel);
   if ((job.accum_ea >> 32) != ((job.accum_ea + accum_bytes - 1) >> 32))
-    fail(fmt::format("accumulation buffer [0x{:x}, +{}) crosses a 4 GiB boundary (a DMA list has one EA high word)",
-                     job.accum_ea, accum_bytes));
+    fail(
+        fmt::format("accumulation buffer [0x{:x}, +{}) crosses a 4 GiB boundary (a DMA list has "
+                    "one EA high word)",
+                    job.accum_ea, accum_bytes));
 
   CompressFrameStats st;
   st.frame = job.frame;
@@ -235,9 +256,11 @@ tlm::Co<void> CompressKernel::frame(std::uint32_t job_ea) {
     const int h = std::min(kTile, static_cast<int>(job.height) - ty * kTile);
     // The clear: the zero tile through the same list, issued before the encode so that it
     // completes while the tile is encoded (list b is rewritten for tile t+2 only after that).
-    co_await spe_.mfc().putl(ls_.zero, job.accum_ea, ls_.list[b], static_cast<std::uint32_t>(w) * 8u,
+    co_await spe_.mfc().putl(ls_.zero, job.accum_ea, ls_.list[b],
+                             static_cast<std::uint32_t>(w) * 8u,
                              kTagClear0 + static_cast<std::uint32_t>(b));
-    const AccumPixel* px = spe_.ls_ptr<AccumPixel>(ls_.tile[b], static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+    const AccumPixel* px = spe_.ls_ptr<AccumPixel>(
+        ls_.tile[b], static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
     std::uint8_t* rec = spe_.ls_ptr<std::uint8_t>(ls_.record, rec_bytes);
     TileOps ops;
     const std::size_t n = encode_tile(px, static_cast<std::size_t>(h), tx, ty, w, h, q, prm_.chroma,
@@ -245,7 +268,8 @@ tlm::Co<void> CompressKernel::frame(std::uint32_t job_ea) {
     co_await charge(ops.total());
     frames_.back().ops += ops;
     ++frames_.back().tiles;
-    frames_.back().bytes_in += static_cast<std::uint64_t>(w) * static_cast<std::uint64_t>(h) * sizeof(AccumPixel);
+    frames_.back().bytes_in +=
+        static_cast<std::uint64_t>(w) * static_cast<std::uint64_t>(h) * sizeof(AccumPixel);
     co_await append(job, rec, static_cast<std::uint32_t>(n));
   }
   if (hold_fill_ > 0) co_await flush(job, hold_fill_);
@@ -264,6 +288,7 @@ tlm::Co<void> CompressKernel::frame(std::uint32_t job_ea) {
   }
   co_await spe_.write_out_mbox(static_cast<std::uint32_t>(stream_bytes_));
   fs.end = spe_.local_time();
+  in_frame_ = false;
 }
 
 }  // namespace rtlm::tre

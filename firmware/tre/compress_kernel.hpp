@@ -33,12 +33,12 @@ inline constexpr std::uint32_t kCompressFrame = 1;
 
 // The job descriptor in main memory (128-byte aligned; 48 bytes).
 struct CompressJob {
-  std::uint64_t accum_ea = 0;          // accumulation buffer, column-major AccumPixel, 16-byte aligned
-  std::uint64_t stream_ea = 0;         // where the stream goes, 16-byte aligned
+  std::uint64_t accum_ea = 0;   // accumulation buffer, column-major AccumPixel, 16-byte aligned
+  std::uint64_t stream_ea = 0;  // where the stream goes, 16-byte aligned
   std::uint32_t width = 0, height = 0;  // pixels, 1..65535
-  std::uint32_t stream_capacity = 0;   // bytes at stream_ea, a multiple of 16
-  std::uint32_t quality = 75;          // 1..100
-  std::uint32_t frame = 0;             // frame number, written into the stream header
+  std::uint32_t stream_capacity = 0;    // bytes at stream_ea, a multiple of 16
+  std::uint32_t quality = 75;           // 1..100
+  std::uint32_t frame = 0;              // frame number, written into the stream header
   std::uint32_t pad[3] = {0, 0, 0};
 };
 static_assert(sizeof(CompressJob) == 48 && sizeof(CompressJob) % 16 == 0);
@@ -54,12 +54,12 @@ class CompressError : public tlm::SimulationError {
 struct CompressFrameStats {
   std::uint32_t frame = 0;
   std::uint32_t tiles = 0;
-  std::uint64_t bytes_in = 0;       // accumulation-buffer bytes read (and cleared)
-  std::uint64_t bytes_out = 0;      // stream bytes (the mailbox value)
-  std::uint64_t dma_put_bytes = 0;  // stream bytes put, with the last put's padding to 16
-  std::uint64_t compute_cycles = 0; // SPU cycles charged during the frame
-  tlm::Time start, end;             // mailbox command read .. byte count written
-  TileOps ops;                      // operation counts by stage, all tiles
+  std::uint64_t bytes_in = 0;        // accumulation-buffer bytes read (and cleared)
+  std::uint64_t bytes_out = 0;       // stream bytes (the mailbox value)
+  std::uint64_t dma_put_bytes = 0;   // stream bytes put, with the last put's padding to 16
+  std::uint64_t compute_cycles = 0;  // SPU cycles charged during the frame
+  tlm::Time start, end;              // mailbox command read .. byte count written
+  TileOps ops;                       // operation counts by stage, all tiles
 };
 
 class CompressKernel {
@@ -122,9 +122,10 @@ class CompressKernel {
 
   // Per-frame state.
   std::uint32_t frame_no_ = 0;
-  int hold_cur_ = 0;            // holding buffer being filled
-  std::uint32_t hold_fill_ = 0; // bytes in it
-  std::uint64_t flushed_ = 0;   // stream bytes put so far
+  bool in_frame_ = false;        // the descriptor of frame_no_ has been read
+  int hold_cur_ = 0;             // holding buffer being filled
+  std::uint32_t hold_fill_ = 0;  // bytes in it
+  std::uint64_t flushed_ = 0;    // stream bytes put so far
   std::uint64_t stream_bytes_ = 0;
   std::uint64_t put_bytes_ = 0;
   int tiles_y_ = 0;

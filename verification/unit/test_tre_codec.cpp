@@ -37,12 +37,13 @@ std::vector<AccumPixel> smooth_accum(int w, int h, float count = 1.0f) {
   std::vector<AccumPixel> a(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
   for (int x = 0; x < w; ++x)
     for (int y = 0; y < h; ++y) {
-      const float fx = static_cast<float>(x) / 64.0f, fy = static_cast<float>(y) / 48.0f;  // any size, same smoothness
+      const float fx = static_cast<float>(x) / 64.0f,
+                  fy = static_cast<float>(y) / 48.0f;  // any size, same smoothness
       const float r = 0.5f + 0.4f * std::sin(6.0f * fx + 1.0f) * std::cos(4.0f * fy);
       const float g = 0.2f + 0.6f * fy;
       const float b = 0.3f + 0.3f * std::cos(5.0f * (fx + fy));
-      a[static_cast<std::size_t>(x) * static_cast<std::size_t>(h) + static_cast<std::size_t>(y)] = {r * count, g * count,
-                                                                                                    b * count, count};
+      a[static_cast<std::size_t>(x) * static_cast<std::size_t>(h) + static_cast<std::size_t>(y)] = {
+          r * count, g * count, b * count, count};
     }
   return a;
 }
@@ -57,7 +58,8 @@ std::vector<AccumPixel> noise_accum(int w, int h, unsigned seed) {
 
 double max_abs_diff(const Image& a, const Image& b) {
   double m = 0;
-  for (std::size_t i = 0; i < a.rgb.size(); ++i) m = std::max(m, std::fabs(static_cast<double>(a.rgb[i]) - b.rgb[i]));
+  for (std::size_t i = 0; i < a.rgb.size(); ++i)
+    m = std::max(m, std::fabs(static_cast<double>(a.rgb[i]) - b.rgb[i]));
   return m;
 }
 
@@ -89,7 +91,7 @@ TEST(TreCodecDct, ForwardThenInverseIsTheIdentityAndPreservesEnergy) {
 
 TEST(TreCodecDct, QuantTablesFollowLibjpegScaling) {
   const auto q50 = rtlm::tre::make_quant_tables(50);
-  EXPECT_EQ(q50.luma[0], 16.0f);    // Annex K table K.1 unscaled at quality 50
+  EXPECT_EQ(q50.luma[0], 16.0f);     // Annex K table K.1 unscaled at quality 50
   EXPECT_EQ(q50.chroma[63], 99.0f);  // K.2
   const auto q100 = rtlm::tre::make_quant_tables(100);
   for (int i = 0; i < 64; ++i) {
@@ -127,7 +129,8 @@ TEST(TreCodec, QualityHundredFullChromaIsNearlyExact) {
   // In 8 bits (what the PNG holds) no sample is off by more than 2 levels, most are exact.
   int off = 0, total = 0;
   for (std::size_t i = 0; i < ref.rgb.size(); ++i) {
-    const int d = std::abs(static_cast<int>(rtlm::scenes::quantize8(ref.rgb[i])) - rtlm::scenes::quantize8(dec.rgb[i]));
+    const int d = std::abs(static_cast<int>(rtlm::scenes::quantize8(ref.rgb[i])) -
+                           rtlm::scenes::quantize8(dec.rgb[i]));
     EXPECT_LE(d, 2) << i;
     off += d != 0;
     ++total;
@@ -145,8 +148,10 @@ TEST(TreCodec, PsnrIsHighOnASmoothImageAndGrowsWithQuality) {
     const auto s = rtlm::tre::encode_frame(acc, w, h, 0, CodecParams{q, Chroma::Sub420});
     const double p = rtlm::scenes::psnr(ref, rtlm::tre::decode_stream(s));
     const double ratio = static_cast<double>(w * h * 16) / static_cast<double>(s.size());
-    std::printf("[measured] smooth 64x48 4:2:0 q%d: %zu bytes, %.1f:1 vs the float accumulation buffer, PSNR %.2f dB\n", q,
-                s.size(), ratio, p);
+    std::printf(
+        "[measured] smooth 64x48 4:2:0 q%d: %zu bytes, %.1f:1 vs the float accumulation buffer, "
+        "PSNR %.2f dB\n",
+        q, s.size(), ratio, p);
     EXPECT_GT(p, prev) << q;
     EXPECT_GT(s.size(), prev_bytes) << q;
     if (q >= 75) {
@@ -173,7 +178,8 @@ TEST(TreCodec, EncodingIsDeterministicAndNormalisesByCount) {
 // to what the TRE compresses than the smooth picture: detail at every scale.
 std::vector<AccumPixel> terrain_accum(int w, int h) {
   auto lattice = [](int x, int y, int o) {
-    std::uint32_t k = static_cast<std::uint32_t>(x) * 73856093u ^ static_cast<std::uint32_t>(y) * 19349663u ^
+    std::uint32_t k = static_cast<std::uint32_t>(x) * 73856093u ^
+                      static_cast<std::uint32_t>(y) * 19349663u ^
                       static_cast<std::uint32_t>(o) * 83492791u;
     k ^= k >> 13;
     k *= 0x5bd1e995u;
@@ -185,7 +191,8 @@ std::vector<AccumPixel> terrain_accum(int w, int h) {
     const float fx = x - static_cast<float>(xi), fy = y - static_cast<float>(yi);
     const float sx = fx * fx * (3 - 2 * fx), sy = fy * fy * (3 - 2 * fy);
     const float a = lattice(xi, yi, o) + sx * (lattice(xi + 1, yi, o) - lattice(xi, yi, o));
-    const float b = lattice(xi, yi + 1, o) + sx * (lattice(xi + 1, yi + 1, o) - lattice(xi, yi + 1, o));
+    const float b =
+        lattice(xi, yi + 1, o) + sx * (lattice(xi + 1, yi + 1, o) - lattice(xi, yi + 1, o));
     return a + sy * (b - a);
   };
   std::vector<AccumPixel> acc(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
@@ -199,12 +206,14 @@ std::vector<AccumPixel> terrain_accum(int w, int h) {
         g = 0.55f + 0.3f * t;
         b = 0.9f - 0.05f * t;
       } else {
-        const float depth = static_cast<float>(y - horizon) / static_cast<float>(h - horizon);  // 0 far .. 1 near
+        const float depth =
+            static_cast<float>(y - horizon) / static_cast<float>(h - horizon);  // 0 far .. 1 near
         const float scale = 0.02f + 0.1f * (1 - depth);  // farther rows are compressed
         float e = 0, amp = 0.5f;
         for (int o = 0; o < 6; ++o, amp *= 0.5f)
-          e += amp * noise(static_cast<float>(x) * scale * static_cast<float>(1 << o) / (0.3f + depth),
-                           static_cast<float>(y) * 0.05f * static_cast<float>(1 << o), o);
+          e += amp *
+               noise(static_cast<float>(x) * scale * static_cast<float>(1 << o) / (0.3f + depth),
+                     static_cast<float>(y) * 0.05f * static_cast<float>(1 << o), o);
         // Colour by height, blended over a band at each class boundary (the renderer's 2x2
         // texture filter and multisampling leave no hard steps).
         auto band = [](float v, float lo, float hi) {
@@ -214,14 +223,18 @@ std::vector<AccumPixel> terrain_accum(int w, int h) {
         const float water = 1 - band(e, 0.33f, 0.37f), snow = band(e, 0.72f, 0.78f);
         const float rock = band(e, 0.57f, 0.63f) * (1 - snow);
         const float grass = (1 - water) * (1 - rock) * (1 - snow);
-        r = water * 0.1f + grass * (0.2f + 0.3f * e) + rock * (0.35f + 0.4f * (e - 0.6f)) + snow * 0.9f;
-        g = water * 0.25f + grass * (0.45f + 0.2f * e) + rock * (0.35f + 0.4f * (e - 0.6f)) + snow * 0.9f;
-        b = water * (0.5f + 0.3f * e) + grass * 0.15f + rock * (0.35f + 0.4f * (e - 0.6f)) + snow * 0.9f;
+        r = water * 0.1f + grass * (0.2f + 0.3f * e) + rock * (0.35f + 0.4f * (e - 0.6f)) +
+            snow * 0.9f;
+        g = water * 0.25f + grass * (0.45f + 0.2f * e) + rock * (0.35f + 0.4f * (e - 0.6f)) +
+            snow * 0.9f;
+        b = water * (0.5f + 0.3f * e) + grass * 0.15f + rock * (0.35f + 0.4f * (e - 0.6f)) +
+            snow * 0.9f;
         const float haze = std::pow(1 - depth, 3.0f);
         r += haze * (0.8f - r), g += haze * (0.85f - g), b += haze * (0.9f - b);
       }
       const float n = static_cast<float>(1 + (x * 5 + y * 3) % 4);
-      acc[static_cast<std::size_t>(x) * static_cast<std::size_t>(h) + static_cast<std::size_t>(y)] = {r * n, g * n, b * n, n};
+      acc[static_cast<std::size_t>(x) * static_cast<std::size_t>(h) + static_cast<std::size_t>(y)] =
+          {r * n, g * n, b * n, n};
     }
   return acc;
 }
@@ -249,23 +262,28 @@ TEST(TreCodec, TerrainLikeFrameCompressionRatioAndPsnr) {
       const Image d = rtlm::tre::decode_stream(s);
       const double p = rtlm::scenes::psnr(ref, d);
       const auto worst = rtlm::scenes::worst_tile(ref, d);
-      std::printf("[measured] terrain-like 320x192 %s q%d: %zu bytes, %.2f bits/pixel, %.1f:1 vs 24-bit RGB, "
-                  "%.1f:1 vs the float buffer; PSNR %.2f dB, worst tile (%d,%d) %.2f dB\n",
-                  rtlm::tre::to_string(c), q, s.size(), 8.0 * static_cast<double>(s.size()) / (w * h),
-                  3.0 * w * h / static_cast<double>(s.size()), 16.0 * w * h / static_cast<double>(s.size()), p, worst.x,
-                  worst.y, worst.psnr);
+      std::printf(
+          "[measured] terrain-like 320x192 %s q%d: %zu bytes, %.2f bits/pixel, %.1f:1 vs 24-bit "
+          "RGB, "
+          "%.1f:1 vs the float buffer; PSNR %.2f dB, worst tile (%d,%d) %.2f dB\n",
+          rtlm::tre::to_string(c), q, s.size(), 8.0 * static_cast<double>(s.size()) / (w * h),
+          3.0 * w * h / static_cast<double>(s.size()), 16.0 * w * h / static_cast<double>(s.size()),
+          p, worst.x, worst.y, worst.psnr);
       EXPECT_GT(p, 24.0) << q;  // a detailed picture: see libjpeg's below
       if (c == Chroma::Sub420) {
         // libjpeg (through OpenImageIO) on the same picture at the same quality: a JPEG
         // baseline with the same tables, 4:2:0 and Huffman coding. Our PSNR must be close.
-        const auto jpg = std::filesystem::path(RTLM_BINARY_DIR) / fmt::format("test_tre_codec_q{}.jpg", q);
+        const auto jpg =
+            std::filesystem::path(RTLM_BINARY_DIR) / fmt::format("test_tre_codec_q{}.jpg", q);
         write_jpeg(jpg, ref, q);
         const double pj = rtlm::scenes::psnr(ref, rtlm::scenes::read_image(jpg));
         std::printf("[measured]   libjpeg q%d: %ju bytes, PSNR %.2f dB\n", q,
                     static_cast<std::uintmax_t>(std::filesystem::file_size(jpg)), pj);
         EXPECT_GT(p, pj - 0.5) << q;
         // Without a Huffman stage the stream is larger than a JPEG file, but within 4x.
-        EXPECT_LT(static_cast<double>(s.size()), 4.0 * static_cast<double>(std::filesystem::file_size(jpg))) << q;
+        EXPECT_LT(static_cast<double>(s.size()),
+                  4.0 * static_cast<double>(std::filesystem::file_size(jpg)))
+            << q;
         EXPECT_GT(p, prev) << q;
         prev = p;
         EXPECT_LT(s.size(), static_cast<std::size_t>(w * h)) << q;  // under 8 bits/pixel
@@ -283,7 +301,8 @@ TEST(TreCodecRle, AFlatTileIsOnlyDcAndEndOfBlock) {
     std::vector<std::uint8_t> out(rtlm::tre::max_tile_record_bytes(c));
     const auto q = rtlm::tre::make_quant_tables(100);
     const std::size_t n0 = rtlm::tre::encode_tile(zero.data(), 16, 0, 0, 16, 16, q, c, out);
-    EXPECT_EQ(n0, rtlm::tre::kTileHeaderBytes + 3u * static_cast<std::size_t>(rtlm::tre::blocks_per_tile(c)));
+    EXPECT_EQ(n0, rtlm::tre::kTileHeaderBytes +
+                      3u * static_cast<std::size_t>(rtlm::tre::blocks_per_tile(c)));
     // Black: Y - 128 = -128, DC = 8 x -128 = -1024 at quality 100 (step 1); then 0x3F.
     EXPECT_EQ(out[6], 0x00);
     EXPECT_EQ(out[7], 0xFC);  // -1024 = 0xFC00 little-endian
@@ -300,7 +319,8 @@ TEST(TreCodecRle, NoiseAtQualityHundredNearsTheWorstCaseAndStillDecodes) {
     std::vector<std::uint8_t> out(rtlm::tre::max_tile_record_bytes(c));
     const auto q = rtlm::tre::make_quant_tables(100);
     const std::size_t n = rtlm::tre::encode_tile(acc.data(), 16, 0, 0, w, h, q, c, out);
-    std::printf("[measured] noise tile q100 %s: %zu of at most %zu bytes\n", rtlm::tre::to_string(c), n, out.size());
+    std::printf("[measured] noise tile q100 %s: %zu of at most %zu bytes\n",
+                rtlm::tre::to_string(c), n, out.size());
     EXPECT_LE(n, out.size());
     EXPECT_GT(n, out.size() * 6 / 10);  // nearly every coefficient is non-zero
     const auto s = rtlm::tre::encode_frame(acc, w, h, 0, CodecParams{100, c});
@@ -313,7 +333,8 @@ TEST(TreCodecRle, NoiseAtQualityHundredNearsTheWorstCaseAndStillDecodes) {
   }
   // Too little room for the worst case is refused up front.
   std::vector<std::uint8_t> small(100);
-  EXPECT_THROW(rtlm::tre::encode_tile(acc.data(), 16, 0, 0, 16, 16, rtlm::tre::make_quant_tables(50), Chroma::Sub420, small),
+  EXPECT_THROW(rtlm::tre::encode_tile(acc.data(), 16, 0, 0, 16, 16,
+                                      rtlm::tre::make_quant_tables(50), Chroma::Sub420, small),
                std::length_error);
 }
 
@@ -329,15 +350,18 @@ TEST(TreCodecRle, LargeLevelsUseSixteenBitTokens) {
     }
   const auto s = rtlm::tre::encode_frame(a, w, h, 0, CodecParams{100, Chroma::Full444});
   bool tag1 = false;
-  for (std::size_t i = rtlm::tre::FrameHeader::kBytes + 6; i < s.size(); ++i) tag1 |= (s[i] & 0xC0) == 0x40;
+  for (std::size_t i = rtlm::tre::FrameHeader::kBytes + 6; i < s.size(); ++i)
+    tag1 |= (s[i] & 0xC0) == 0x40;
   EXPECT_TRUE(tag1);
-  EXPECT_GT(rtlm::scenes::psnr(rtlm::tre::normalise_accum(a, w, h), rtlm::tre::decode_stream(s)), 40.0);
+  EXPECT_GT(rtlm::scenes::psnr(rtlm::tre::normalise_accum(a, w, h), rtlm::tre::decode_stream(s)),
+            40.0);
 }
 
 // ------------------------------------------------------------------ edges and holes
 
 TEST(TreCodec, PartialEdgeTilesDecodeToTheImageSize) {
-  for (auto [w, h] : {std::pair{40, 36}, std::pair{1, 1}, std::pair{17, 5}, std::pair{16, 16}, std::pair{33, 47}}) {
+  for (auto [w, h] : {std::pair{40, 36}, std::pair{1, 1}, std::pair{17, 5}, std::pair{16, 16},
+                      std::pair{33, 47}}) {
     const auto acc = smooth_accum(w, h);
     const auto s = rtlm::tre::encode_frame(acc, w, h, 9, CodecParams{90, Chroma::Sub420});
     const auto d = rtlm::tre::decode_frame(s);
@@ -360,12 +384,14 @@ TEST(TreCodec, PixelsWithoutSamplesDecodeToBlack) {
   auto acc = smooth_accum(w, h);
   // The whole tile (1, 0) has no samples; inside tile (0, 1) one pixel has none.
   for (int x = 16; x < 32; ++x)
-    for (int y = 0; y < 16; ++y) acc[static_cast<std::size_t>(x * h + y)] = AccumPixel{5.0f, 5.0f, 5.0f, 0.0f};
+    for (int y = 0; y < 16; ++y)
+      acc[static_cast<std::size_t>(x * h + y)] = AccumPixel{5.0f, 5.0f, 5.0f, 0.0f};
   acc[static_cast<std::size_t>(3 * h + 20)] = AccumPixel{};
   const Image ref = rtlm::tre::normalise_accum(acc, w, h);
   EXPECT_EQ(ref.at(3, 20, 0), 0.0f);
   EXPECT_EQ(ref.at(20, 5, 1), 0.0f);
-  const Image dec = rtlm::tre::decode_stream(rtlm::tre::encode_frame(acc, w, h, 0, CodecParams{100, Chroma::Full444}));
+  const Image dec = rtlm::tre::decode_stream(
+      rtlm::tre::encode_frame(acc, w, h, 0, CodecParams{100, Chroma::Full444}));
   for (int x = 16; x < 32; ++x)
     for (int y = 0; y < 16; ++y)
       for (int c = 0; c < 3; ++c) EXPECT_LE(dec.at(x, y, c), 1.0f / 255.0f) << x << "," << y;
@@ -419,13 +445,19 @@ TEST(TreCodecOps, CountsFollowTheTileAndItsContent) {
            static_cast<double>(o.branch_miss) * costs.throughput_cycles(SpuOp::BranchMiss);
   };
   for (const TileOps* o : {&f, &n})
-    std::printf("[measured] %s tile SPU cycles: normalise %.0f colour %.0f dct %.0f quantise %.0f rle %.0f total %.0f\n",
-                o == &f ? "flat" : "noise", cycles((*o)[Stage::Normalise]), cycles((*o)[Stage::ColourConvert]),
-                cycles((*o)[Stage::Dct]), cycles((*o)[Stage::Quantise]), cycles((*o)[Stage::Rle]), cycles(o->total()));
-  std::printf("[measured] full flat tile ops: float %llu fixed %llu shuffle %llu ls %llu miss %llu\n",
-              static_cast<unsigned long long>(f.total().sp_float), static_cast<unsigned long long>(f.total().fixed),
-              static_cast<unsigned long long>(f.total().shuffle), static_cast<unsigned long long>(f.total().load_store),
-              static_cast<unsigned long long>(f.total().branch_miss));
+    std::printf(
+        "[measured] %s tile SPU cycles: normalise %.0f colour %.0f dct %.0f quantise %.0f rle %.0f "
+        "total %.0f\n",
+        o == &f ? "flat" : "noise", cycles((*o)[Stage::Normalise]),
+        cycles((*o)[Stage::ColourConvert]), cycles((*o)[Stage::Dct]), cycles((*o)[Stage::Quantise]),
+        cycles((*o)[Stage::Rle]), cycles(o->total()));
+  std::printf(
+      "[measured] full flat tile ops: float %llu fixed %llu shuffle %llu ls %llu miss %llu\n",
+      static_cast<unsigned long long>(f.total().sp_float),
+      static_cast<unsigned long long>(f.total().fixed),
+      static_cast<unsigned long long>(f.total().shuffle),
+      static_cast<unsigned long long>(f.total().load_store),
+      static_cast<unsigned long long>(f.total().branch_miss));
 }
 
 // ------------------------------------------------------------------ corrupt streams
@@ -546,15 +578,17 @@ TEST(TreClient, DecodesStreamsIntoNumberedPngs) {
   // The stream placed in a "memory" at EA 0x1000 + 64.
   std::vector<std::uint8_t> mem(0x1000 + s.size() + 64);
   std::copy(s.begin(), s.end(), mem.begin() + 64);
-  const auto d = client.receive_from_memory(mem, 0x1000 - 0, 0x1000 + 64, static_cast<std::uint32_t>(s.size()));
+  const auto d = client.receive_from_memory(mem, 0x1000 - 0, 0x1000 + 64,
+                                            static_cast<std::uint32_t>(s.size()));
   EXPECT_EQ(d.header.frame, 7u);
   ASSERT_EQ(client.written().size(), 1u);
   EXPECT_EQ(client.written()[0].filename(), "frame_0007.png");
   const Image png = rtlm::scenes::read_image(dir / "frame_0007.png");
   for (std::size_t i = 0; i < png.rgb.size(); ++i)
     ASSERT_NEAR(png.rgb[i], rtlm::scenes::quantize8(d.image.rgb[i]) / 255.0f, 1e-6f);
-  EXPECT_THROW(client.receive_from_memory(mem, 0x1000, 0x1000 + 64, static_cast<std::uint32_t>(mem.size())),
-               std::out_of_range);
+  EXPECT_THROW(
+      client.receive_from_memory(mem, 0x1000, 0x1000 + 64, static_cast<std::uint32_t>(mem.size())),
+      std::out_of_range);
   EXPECT_THROW(client.receive_from_memory(mem, 0x1000, 0x10, 16), std::out_of_range);
   EXPECT_EQ(rtlm::tre::Client::frame_file_name(12), "frame_0012.png");
 }

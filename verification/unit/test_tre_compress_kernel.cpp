@@ -72,14 +72,18 @@ std::vector<AccumPixel> rendered(int w, int h, int seed = 0) {
       const float b = 0.6f + 0.3f * std::cos(0.1f * static_cast<float>(x + y));
       AccumPixel p{r * n, g * n, b * n, n};
       if ((x * 31 + y * 17 + seed) % 53 == 0) p = AccumPixel{};  // no sample reached it
-      a[static_cast<std::size_t>(x) * static_cast<std::size_t>(h) + static_cast<std::size_t>(y)] = p;
+      a[static_cast<std::size_t>(x) * static_cast<std::size_t>(h) + static_cast<std::size_t>(y)] =
+          p;
     }
   return a;
 }
 
-void put_job(Machine& m, std::uint64_t job_ea, const CompressJob& j) { std::memcpy(m.mem(job_ea), &j, sizeof j); }
+void put_job(Machine& m, std::uint64_t job_ea, const CompressJob& j) {
+  std::memcpy(m.mem(job_ea), &j, sizeof j);
+}
 
-CompressJob make_job(int w, int h, std::uint32_t frame, std::uint32_t quality = 75, std::uint32_t capacity = 1 << 20) {
+CompressJob make_job(int w, int h, std::uint32_t frame, std::uint32_t quality = 75,
+                     std::uint32_t capacity = 1 << 20) {
   CompressJob j;
   j.accum_ea = kAccumEa;
   j.stream_ea = kStreamEa;
@@ -92,8 +96,8 @@ CompressJob make_job(int w, int h, std::uint32_t frame, std::uint32_t quality = 
 }
 
 // The PPE side: one "compress frame" command per job, then exit; collects the byte counts.
-void drive(Machine& m, Spe& spe, const std::vector<std::uint64_t>& jobs, std::vector<std::uint32_t>* bytes,
-           std::function<void(std::size_t)> between = {}) {
+void drive(Machine& m, Spe& spe, const std::vector<std::uint64_t>& jobs,
+           std::vector<std::uint32_t>* bytes, std::function<void(std::size_t)> between = {}) {
   Ppe& ppe = m.cell->ppe(0);
   ppe.spawn("delivery", 1, [&ppe, &spe, jobs, bytes, between]() -> tlm::Co<void> {
     for (std::size_t i = 0; i < jobs.size(); ++i) {
@@ -115,7 +119,8 @@ struct KernelRun {
   std::string ls_report;
 };
 
-KernelRun compress_once(Fidelity f, int w, int h, CompressKernel::Params kp = {}, std::uint32_t quality = 75) {
+KernelRun compress_once(Fidelity f, int w, int h, CompressKernel::Params kp = {},
+                        std::uint32_t quality = 75) {
   Machine m(f);
   const auto acc = rendered(w, h);
   std::memcpy(m.mem(kAccumEa), acc.data(), acc.size() * sizeof(AccumPixel));
@@ -130,7 +135,8 @@ KernelRun compress_once(Fidelity f, int w, int h, CompressKernel::Params kp = {}
   EXPECT_EQ(bytes.size(), 1u);
   if (bytes.empty()) return r;
   r.stream.assign(m.mem(kStreamEa), m.mem(kStreamEa) + bytes[0]);
-  r.expected = rtlm::tre::encode_frame(acc, w, h, 5, rtlm::tre::CodecParams{static_cast<int>(quality), kp.chroma});
+  r.expected = rtlm::tre::encode_frame(
+      acc, w, h, 5, rtlm::tre::CodecParams{static_cast<int>(quality), kp.chroma});
   r.accum_cleared = true;
   for (std::size_t i = 0; i < acc.size() * sizeof(AccumPixel); ++i)
     if (m.mem(kAccumEa)[i] != 0) {
@@ -140,7 +146,8 @@ KernelRun compress_once(Fidelity f, int w, int h, CompressKernel::Params kp = {}
   r.end = m.sim.now();
   r.st = k.frames().at(0);
   r.ls_report = spe.ls_report();
-  const auto* cyc = dynamic_cast<const tlm::Counter*>(m.stats.find(spe.name() + ".compress.cycles"));
+  const auto* cyc =
+      dynamic_cast<const tlm::Counter*>(m.stats.find(spe.name() + ".compress.cycles"));
   EXPECT_NE(cyc, nullptr);
   if (cyc) {
     EXPECT_EQ(cyc->value(), r.st.compute_cycles);
@@ -165,9 +172,12 @@ TEST(TreCompressKernel, StreamIsByteIdenticalToTheHostCodecAndTheBufferIsCleared
       EXPECT_EQ(r.end, tlm::Time());
     } else {
       EXPECT_GT(r.end, tlm::Time());
-      std::printf("[measured] 40x36 frame at %s: %.2f us simulated, %llu SPU cycles, %zu stream bytes (%.1f:1)\n",
-                  rtlm::to_string(f), r.end.to_seconds() * 1e6, static_cast<unsigned long long>(r.st.compute_cycles),
-                  r.stream.size(), 40.0 * 36 * 16 / static_cast<double>(r.stream.size()));
+      std::printf(
+          "[measured] 40x36 frame at %s: %.2f us simulated, %llu SPU cycles, %zu stream bytes "
+          "(%.1f:1)\n",
+          rtlm::to_string(f), r.end.to_seconds() * 1e6,
+          static_cast<unsigned long long>(r.st.compute_cycles), r.stream.size(),
+          40.0 * 36 * 16 / static_cast<double>(r.stream.size()));
     }
     // The decoded stream is the host decoder's image of the same data.
     EXPECT_EQ(rtlm::tre::decode_stream(r.stream).rgb, rtlm::tre::decode_stream(r.expected).rgb);
@@ -189,8 +199,8 @@ TEST(TreCompressKernel, SmallHoldingBuffersFlushInMidRecordAndStayIdentical) {
 
 TEST(TreCompressKernel, TheLocalStoreLayoutIsReportedByKind) {
   const KernelRun r = compress_once(Fidelity::Functional, 16, 16);
-  for (const char* part : {"compress.text", "compress.stack", "compress.tile0", "compress.tile1", "compress.zero",
-                           "compress.hold0", "compress.hold1", "compress.list0"})
+  for (const char* part : {"compress.text", "compress.stack", "compress.tile0", "compress.tile1",
+                           "compress.zero", "compress.hold0", "compress.hold1", "compress.list0"})
     EXPECT_NE(r.ls_report.find(part), std::string::npos) << part << "\n" << r.ls_report;
   std::printf("%s\n", r.ls_report.c_str());
 }
@@ -221,7 +231,8 @@ TEST(TreCompressKernel, SeveralFramesGoToTheClientAsNumberedPngs) {
   m.sim.run();
   ASSERT_EQ(bytes.size(), 2u);
   EXPECT_TRUE(cleared_before[1]);  // frame 0's compression cleared the buffer
-  const auto d1 = client.receive_from_memory(m.cell->memory(0), m.cell->memory_ea(0), kStreamEa, bytes[1]);
+  const auto d1 =
+      client.receive_from_memory(m.cell->memory(0), m.cell->memory_ea(0), kStreamEa, bytes[1]);
   EXPECT_EQ(d1.header.frame, 1u);
   const auto expect1 = rtlm::tre::encode_frame(frames[1], 40, 36, 1, rtlm::tre::CodecParams{});
   EXPECT_EQ(std::vector<std::uint8_t>(m.mem(kStreamEa), m.mem(kStreamEa) + bytes[1]), expect1);
@@ -259,14 +270,16 @@ TEST(TreCompressKernel, TwoSpesCompressTwoFramesAtOnce) {
   ASSERT_EQ(b1.size(), 1u);
   EXPECT_EQ(std::vector<std::uint8_t>(m.mem(kStreamEa), m.mem(kStreamEa) + b0[0]),
             rtlm::tre::encode_frame(a0, 48, 32, 0, {}));
-  EXPECT_EQ(std::vector<std::uint8_t>(m.mem(str1), m.mem(str1) + b1[0]), rtlm::tre::encode_frame(a1, 48, 32, 1, {}));
+  EXPECT_EQ(std::vector<std::uint8_t>(m.mem(str1), m.mem(str1) + b1[0]),
+            rtlm::tre::encode_frame(a1, 48, 32, 1, {}));
 }
 
 // ------------------------------------------------------------------ faults and errors
 
 // Runs one job that must fail; returns the exception.
 template <class E>
-E expect_failure(Fidelity f, const CompressJob& j, CompressKernel::Params kp = {}, std::uint64_t job_ea = kJobEa) {
+E expect_failure(Fidelity f, const CompressJob& j, CompressKernel::Params kp = {},
+                 std::uint64_t job_ea = kJobEa) {
   Machine m(f);
   const auto acc = rendered(40, 36);
   std::memcpy(m.mem(kAccumEa), acc.data(), acc.size() * sizeof(AccumPixel));
@@ -293,6 +306,10 @@ TEST(TreCompressKernel, AMisalignedAccumulationBufferRaisesTheMfcFault) {
     const MfcFault e = expect_failure<MfcFault>(f, j);
     EXPECT_EQ(e.rule(), MfcRule::QuadwordAlignment) << e.what();
     EXPECT_EQ(e.info().command, "GETL") << e.what();
+    j = make_job(40, 36, 0);
+    j.stream_ea = kStreamEa + 4;
+    const MfcFault s = expect_failure<MfcFault>(f, j);
+    EXPECT_EQ(s.info().command, "PUT") << s.what();
   }
 }
 
@@ -335,27 +352,32 @@ TEST(TreCompressKernel, BadJobsAndCommandsAreClearErrors) {
     return std::string("no error");
   };
   CompressJob j = make_job(40, 36, 0, 0);
-  EXPECT_NE(message(j).find("quality 0 out of range (valid 1..100)"), std::string::npos) << message(j);
+  EXPECT_NE(message(j).find("quality 0 out of range (valid 1..100)"), std::string::npos)
+      << message(j);
   j = make_job(0, 36, 0);
   EXPECT_NE(message(j).find("image size 0x36"), std::string::npos) << message(j);
   j = make_job(40, 36, 0, 75, 1000);
   EXPECT_NE(message(j).find("not a multiple of 16"), std::string::npos) << message(j);
-  EXPECT_NE(message(make_job(40, 36, 0), kJobEa + 16).find("not 128-byte aligned"), std::string::npos);
+  EXPECT_NE(message(make_job(40, 36, 0), kJobEa + 16).find("not 128-byte aligned"),
+            std::string::npos);
   // An unknown mailbox word.
   Machine m(Fidelity::Functional);
   Spe& spe = m.cell->spe(0, 0);
   CompressKernel k(spe);
   k.start();
-  m.cell->ppe(0).spawn("bad", 0, [&]() -> tlm::Co<void> { co_await m.cell->ppe(0).write_in_mbox(spe, 7); });
+  m.cell->ppe(0).spawn("bad", 0,
+                       [&]() -> tlm::Co<void> { co_await m.cell->ppe(0).write_in_mbox(spe, 7); });
   EXPECT_THROW(m.sim.run(), CompressError);
-  EXPECT_THROW(CompressKernel(spe, CompressKernel::Params{100, 16384, 4096, rtlm::tre::Chroma::Sub420}),
-               std::invalid_argument);
+  EXPECT_THROW(
+      CompressKernel(spe, CompressKernel::Params{100, 16384, 4096, rtlm::tre::Chroma::Sub420}),
+      std::invalid_argument);
 }
 
 TEST(TreCompressKernel, AHugeHoldingBufferOverflowsTheLocalStore) {
   CompressKernel::Params p;
   p.hold_bytes = 128 * 1024;  // two of them are the whole local store
-  const LocalStoreOverflow e = expect_failure<LocalStoreOverflow>(Fidelity::Functional, make_job(40, 36, 0), p);
+  const LocalStoreOverflow e =
+      expect_failure<LocalStoreOverflow>(Fidelity::Functional, make_job(40, 36, 0), p);
   EXPECT_EQ(e.info().request, "compress.hold1") << e.what();
   EXPECT_EQ(e.info().bytes, 128u * 1024);
 }
@@ -389,7 +411,8 @@ TEST(TreCompressKernel, DoubleBufferingHidesTheTileDmaBehindCompute) {
       const std::uint32_t list = spe.alloc("list", 128, rtlm::cell::LsKind::Buffer, 16);
       auto* l = spe.ls_ptr<rtlm::cell::MfcListElement>(list, 16);
       for (int x = 0; x < 16; ++x)
-        l[x] = rtlm::cell::MfcListElement::make(256, static_cast<std::uint32_t>(kAccumEa + static_cast<std::uint64_t>(x) * 36 * 16));
+        l[x] = rtlm::cell::MfcListElement::make(
+            256, static_cast<std::uint32_t>(kAccumEa + static_cast<std::uint64_t>(x) * 36 * 16));
       const tlm::Time t0 = spe.local_time();
       co_await spe.mfc().getl(buf, kAccumEa, list, 128, 0);
       co_await spe.mfc().wait_tags(1, true);
@@ -401,8 +424,10 @@ TEST(TreCompressKernel, DoubleBufferingHidesTheTileDmaBehindCompute) {
   const double busy = r.st.compute_cycles / 3.2e9;
   const double frame = (r.st.end - r.st.start).to_seconds();
   const double exposed = frame - busy;
-  std::printf("[measured] 64x64 at: frame %.2f us, compute %.2f us, exposed %.2f us; one tile's getl %.3f us\n",
-              frame * 1e6, busy * 1e6, exposed * 1e6, one_tile.to_seconds() * 1e6);
+  std::printf(
+      "[measured] 64x64 at: frame %.2f us, compute %.2f us, exposed %.2f us; one tile's getl %.3f "
+      "us\n",
+      frame * 1e6, busy * 1e6, exposed * 1e6, one_tile.to_seconds() * 1e6);
   EXPECT_GT(exposed, 0.0);
   // Serial fetches would expose 16 tile fetches; double buffering leaves the first fetch, the
   // descriptor and the last flush (a few round trips).
