@@ -435,3 +435,18 @@ TEST(TreCompressKernel, DoubleBufferingHidesTheTileDmaBehindCompute) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(TreCompressKernel, RunsAreDeterministicAndLtAgreesWithAt) {
+  const KernelRun a = compress_once(Fidelity::At, 48, 40);
+  const KernelRun b = compress_once(Fidelity::At, 48, 40);
+  EXPECT_EQ(a.stream, b.stream);
+  EXPECT_EQ(a.end, b.end);
+  EXPECT_EQ(a.st.compute_cycles, b.st.compute_cycles);
+  const KernelRun l = compress_once(Fidelity::Lt, 48, 40);
+  EXPECT_EQ(l.st.compute_cycles, a.st.compute_cycles);
+  EXPECT_NEAR(l.end.to_seconds(), a.end.to_seconds(), 0.02 * a.end.to_seconds());
+}
+
+}  // namespace
