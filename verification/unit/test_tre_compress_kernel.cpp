@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -447,6 +448,48 @@ TEST(TreCompressKernel, RunsAreDeterministicAndLtAgreesWithAt) {
   const KernelRun l = compress_once(Fidelity::Lt, 48, 40);
   EXPECT_EQ(l.st.compute_cycles, a.st.compute_cycles);
   EXPECT_NEAR(l.end.to_seconds(), a.end.to_seconds(), 0.02 * a.end.to_seconds());
+}
+
+}  // namespace
+
+namespace {
+
+TEST(TreCompressKernel, A720pFrameMatchesTheHostCodec) {
+  // The paper's benchmark output size, 1280x720: 80 x 45 = 3600 full tiles.
+  const int w = 1280, h = 720;
+  const std::uint64_t accum = 16 << 20, stream = 1 << 20, job_ea = 8 << 20;
+  const auto acc = rendered(w, h, 3);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto expected = rtlm::tre::encode_frame(acc, w, h, 0, {});
+  const double host_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  for (Fidelity f : {Fidelity::Functional, Fidelity::At}) {
+    Machine m(f, 1, {{"cell.memory", std::to_string(32 << 20)}});
+    std::memcpy(m.mem(accum), acc.data(), acc.size() * sizeof(AccumPixel));
+    CompressJob j = make_job(w, h, 0, 75, 4 << 20);
+    j.accum_ea = accum;
+    j.stream_ea = stream;
+    put_job(m, job_ea, j);
+    Spe& spe = m.cell->spe(0, 0);
+    CompressKernel k(spe);
+    k.start();
+    std::vector<std::uint32_t> bytes;
+    drive(m, spe, {job_ea}, &bytes);
+    const auto t1 = std::chrono::steady_clock::now();
+    m.sim.run();
+    const double sim_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+    ASSERT_EQ(bytes.size(), 1u);
+    EXPECT_EQ(std::vector<std::uint8_t>(m.mem(stream), m.mem(stream) + bytes[0]), expected);
+    const auto& st = k.frames().at(0);
+    EXPECT_EQ(st.tiles, 3600u);
+    std::printf(
+        "[measured] 1280x720 at %s: host %.1f ms (host codec alone %.1f ms); %llu SPU cycles "
+        "(%.0f per tile), %.3f ms simulated; %u stream bytes\n",
+        rtlm::to_string(f), sim_ms, host_ms, static_cast<unsigned long long>(st.compute_cycles),
+        static_cast<double>(st.compute_cycles) / 3600.0, (st.end - st.start).to_seconds() * 1e3,
+        bytes[0]);
+  }
 }
 
 }  // namespace
