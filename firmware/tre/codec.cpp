@@ -535,67 +535,78 @@ void upsample_chroma(const float* cb, const float* cr, float up[2][kTile][kTile]
 
 }  // namespace
 
+std::size_t decode_tile(std::span<const std::uint8_t> s, std::size_t off, const FrameHeader& h,
+                        std::uint32_t t, const QuantTables& q, scenes::Image& out) {
+  if (t >= h.tiles || out.width != h.width || out.height != h.height || q.quality != h.quality)
+    throw std::invalid_argument(fmt::format(
+        "decode_tile: tile {} of {}, image {}x{}, tables for quality {}: do not match the header "
+        "({}x{}, quality {})",
+        t, h.tiles, out.width, out.height, q.quality, h.width, h.height, h.quality));
+  if (off > s.size())
+    throw std::runtime_error(
+        fmt::format("TRE stream: truncated at byte offset {}: tile record {} of {} is missing",
+                    s.size(), t, h.tiles));
+  const int ty_n = tiles_along(h.height);
+  const int nblocks = blocks_per_tile(h.chroma);
+  const int etx = static_cast<int>(t) / ty_n, ety = static_cast<int>(t) % ty_n;
+  Reader hr(s, off, s.size());
+  const std::string rec = fmt::format("tile record {} of {}", t, h.tiles);
+  hr.need(kTileHeaderBytes, rec + " header");
+  const int tx = static_cast<int>(hr.u16(rec));
+  const int ty = static_cast<int>(hr.u16(rec));
+  const std::size_t len = hr.u16(rec);
+  if (tx != etx || ty != ety)
+    throw std::runtime_error(
+        fmt::format("TRE stream: byte offset {}: {} is tile ({}, {}), expected ({}, {})", off, rec,
+                    tx, ty, etx, ety));
+  const std::size_t body = off + kTileHeaderBytes;
+  if (len > s.size() - body)
+    throw std::runtime_error(fmt::format(
+        "TRE stream: truncated at byte offset {}: tile ({}, {}) payload of {} bytes, {} left", body,
+        tx, ty, len, s.size() - body));
+  Reader r(s, body, body + len);
+  float coef[12][64];
+  for (int k = 0; k < nblocks; ++k) {
+    decode_block(r, k < 4 ? q.luma.data() : q.chroma.data(), coef[k],
+                 fmt::format("tile ({}, {}) block {}", tx, ty, k));
+    idct8x8(coef[k]);
+  }
+  if (r.left() != 0)
+    throw std::runtime_error(
+        fmt::format("TRE stream: byte offset {}: tile ({}, {}) has {} unused payload bytes",
+                    r.pos(), tx, ty, r.left()));
+  const int w = std::min(kTile, h.width - tx * kTile), hh = std::min(kTile, h.height - ty * kTile);
+  float up[2][kTile][kTile];
+  if (h.chroma == Chroma::Sub420) upsample_chroma(coef[4], coef[5], up);
+  for (int y = 0; y < hh; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float yy = coef[(y / 8) * 2 + x / 8][(y % 8) * 8 + x % 8] + kLevelShift;
+      float cbv, crv;
+      if (h.chroma == Chroma::Sub420) {
+        cbv = up[0][y][x];
+        crv = up[1][y][x];
+      } else {
+        cbv = coef[4 + (y / 8) * 2 + x / 8][(y % 8) * 8 + x % 8];
+        crv = coef[8 + (y / 8) * 2 + x / 8][(y % 8) * 8 + x % 8];
+      }
+      // ITU-T T.871 section 7, the inverse transform.
+      const float r8 = yy + 1.402f * crv;
+      const float g8 = yy - 0.344136f * cbv - 0.714136f * crv;
+      const float b8 = yy + 1.772f * cbv;
+      out.set(tx * kTile + x, ty * kTile + y, clamp01(r8 / 255.0f), clamp01(g8 / 255.0f),
+              clamp01(b8 / 255.0f));
+    }
+  return body + len;
+}
+
 DecodedFrame decode_frame(std::span<const std::uint8_t> s) {
   DecodedFrame d;
   d.header = parse_header(s);
   const FrameHeader& h = d.header;
   d.image = scenes::Image(h.width, h.height);
   const QuantTables q = make_quant_tables(h.quality);
-  const int ty_n = tiles_along(h.height);
-  const int nblocks = blocks_per_tile(h.chroma);
   std::size_t off = FrameHeader::kBytes;
-  for (std::uint32_t t = 0; t < h.tiles; ++t) {
-    const int etx = static_cast<int>(t) / ty_n, ety = static_cast<int>(t) % ty_n;
-    Reader hr(s, off, s.size());
-    const std::string rec = fmt::format("tile record {} of {}", t, h.tiles);
-    hr.need(kTileHeaderBytes, rec + " header");
-    const int tx = static_cast<int>(hr.u16(rec));
-    const int ty = static_cast<int>(hr.u16(rec));
-    const std::size_t len = hr.u16(rec);
-    if (tx != etx || ty != ety)
-      throw std::runtime_error(
-          fmt::format("TRE stream: byte offset {}: {} is tile ({}, {}), expected ({}, {})", off,
-                      rec, tx, ty, etx, ety));
-    const std::size_t body = off + kTileHeaderBytes;
-    if (len > s.size() - body)
-      throw std::runtime_error(fmt::format(
-          "TRE stream: truncated at byte offset {}: tile ({}, {}) payload of {} bytes, {} left",
-          body, tx, ty, len, s.size() - body));
-    Reader r(s, body, body + len);
-    float coef[12][64];
-    for (int k = 0; k < nblocks; ++k) {
-      decode_block(r, k < 4 ? q.luma.data() : q.chroma.data(), coef[k],
-                   fmt::format("tile ({}, {}) block {}", tx, ty, k));
-      idct8x8(coef[k]);
-    }
-    if (r.left() != 0)
-      throw std::runtime_error(
-          fmt::format("TRE stream: byte offset {}: tile ({}, {}) has {} unused payload bytes",
-                      r.pos(), tx, ty, r.left()));
-    const int w = std::min(kTile, h.width - tx * kTile),
-              hh = std::min(kTile, h.height - ty * kTile);
-    float up[2][kTile][kTile];
-    if (h.chroma == Chroma::Sub420) upsample_chroma(coef[4], coef[5], up);
-    for (int y = 0; y < hh; ++y)
-      for (int x = 0; x < w; ++x) {
-        const float yy = coef[(y / 8) * 2 + x / 8][(y % 8) * 8 + x % 8] + kLevelShift;
-        float cbv, crv;
-        if (h.chroma == Chroma::Sub420) {
-          cbv = up[0][y][x];
-          crv = up[1][y][x];
-        } else {
-          cbv = coef[4 + (y / 8) * 2 + x / 8][(y % 8) * 8 + x % 8];
-          crv = coef[8 + (y / 8) * 2 + x / 8][(y % 8) * 8 + x % 8];
-        }
-        // ITU-T T.871 section 7, the inverse transform.
-        const float r8 = yy + 1.402f * crv;
-        const float g8 = yy - 0.344136f * cbv - 0.714136f * crv;
-        const float b8 = yy + 1.772f * cbv;
-        d.image.set(tx * kTile + x, ty * kTile + y, clamp01(r8 / 255.0f), clamp01(g8 / 255.0f),
-                    clamp01(b8 / 255.0f));
-      }
-    off = body + len;
-  }
+  for (std::uint32_t t = 0; t < h.tiles; ++t) off = decode_tile(s, off, h, t, q, d.image);
   if (off != s.size())
     throw std::runtime_error(fmt::format(
         "TRE stream: byte offset {}: {} trailing bytes after the last tile", off, s.size() - off));

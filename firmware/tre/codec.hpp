@@ -149,6 +149,14 @@ struct DecodedFrame {
 // Decodes a whole stream (exactly: trailing bytes are an error). std::runtime_error naming the
 // byte offset for a corrupt or truncated stream.
 DecodedFrame decode_frame(std::span<const std::uint8_t> stream);
+// One tile record, for a client decoding tile by tile as the stream arrives: the record of tile
+// t (column-major order) starts at stream[offset]; its pixels are written into `out` (the
+// header's size, tables from make_quant_tables(header.quality)). Returns the offset of the next
+// record. std::runtime_error naming the byte offset for a corrupt or truncated record,
+// std::invalid_argument when t, out or q do not match the header.
+std::size_t decode_tile(std::span<const std::uint8_t> stream, std::size_t offset,
+                        const FrameHeader& header, std::uint32_t t, const QuantTables& q,
+                        scenes::Image& out);
 scenes::Image decode_stream(std::span<const std::uint8_t> stream);
 
 // The image the encoder sees: each pixel normalised by its count (count 0 -> black), clamped

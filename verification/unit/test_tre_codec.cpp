@@ -520,6 +520,32 @@ TEST(TreCodecStream, CorruptOrTruncatedStreamsNameTheByteOffset) {
   EXPECT_GT(errors, 0);
 }
 
+TEST(TreCodecStream, TilesDecodeOneByOneAsTheStreamArrives) {
+  const auto acc = smooth_accum(40, 36);
+  const auto s = rtlm::tre::encode_frame(acc, 40, 36, 2, CodecParams{});
+  const auto whole = rtlm::tre::decode_frame(s);
+  const auto h = rtlm::tre::parse_header(s);
+  const auto q = rtlm::tre::make_quant_tables(h.quality);
+  Image img(h.width, h.height);
+  std::size_t off = rtlm::tre::FrameHeader::kBytes;
+  std::vector<std::size_t> ends;
+  for (std::uint32_t t = 0; t < h.tiles; ++t) {
+    off = rtlm::tre::decode_tile(s, off, h, t, q, img);
+    ends.push_back(off);
+  }
+  EXPECT_EQ(off, s.size());
+  EXPECT_EQ(img.rgb, whole.image.rgb);
+  // Only the first four records have arrived: they decode, the fifth is reported truncated.
+  const std::span<const std::uint8_t> part(s.data(), ends[3] + 3);
+  Image p(h.width, h.height);
+  off = rtlm::tre::FrameHeader::kBytes;
+  for (std::uint32_t t = 0; t < 4; ++t) off = rtlm::tre::decode_tile(part, off, h, t, q, p);
+  EXPECT_THROW(rtlm::tre::decode_tile(part, off, h, 4, q, p), std::runtime_error);
+  EXPECT_THROW(rtlm::tre::decode_tile(s, off, h, 99, q, p), std::invalid_argument);
+  EXPECT_THROW(rtlm::tre::decode_tile(s, off, h, 4, rtlm::tre::make_quant_tables(50), p),
+               std::invalid_argument);
+}
+
 // ------------------------------------------------------------------ images, files, client
 
 TEST(TreImage, PsnrAndWorstTile) {
