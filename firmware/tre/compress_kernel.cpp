@@ -244,6 +244,11 @@ tlm::Co<void> CompressKernel::frame(std::uint32_t job_ea) {
   const std::uint32_t rec_bytes = round16(max_tile_record_bytes(prm_.chroma));
   co_await fetch(job, 0, 0);
   for (int t = 0; t < tiles; ++t) {
+    // At functional nothing here suspends, and awaited coroutines that complete at once nest on
+    // the host stack unless the compiler turns tlm::Co's symmetric transfer into tail calls (it
+    // does not under AddressSanitizer: a 1280x720 frame overflowed the stack). One delta cycle
+    // per tile unwinds the chain; no simulated time passes.
+    if (spe_.fidelity() == Fidelity::Functional) co_await tlm::wait(tlm::Time::zero());
     const int b = t & 1;
     if (t + 1 < tiles) {
       // List 1-b described tile t-1; its clear was issued before tile t-1 was encoded.

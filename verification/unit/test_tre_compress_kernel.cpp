@@ -455,7 +455,8 @@ TEST(TreCompressKernel, RunsAreDeterministicAndLtAgreesWithAt) {
 namespace {
 
 TEST(TreCompressKernel, A720pFrameMatchesTheHostCodec) {
-  // The paper's benchmark output size, 1280x720: 80 x 45 = 3600 full tiles.
+  // The paper's benchmark output size, 1280x720: 80 x 45 = 3600 full tiles. (At `at` this
+  // takes 0.55 s in release and 7 s under the sanitizers; the smaller frames cover `at`.)
   const int w = 1280, h = 720;
   const std::uint64_t accum = 16 << 20, stream = 1 << 20, job_ea = 8 << 20;
   const auto acc = rendered(w, h, 3);
@@ -463,7 +464,7 @@ TEST(TreCompressKernel, A720pFrameMatchesTheHostCodec) {
   const auto expected = rtlm::tre::encode_frame(acc, w, h, 0, {});
   const double host_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  for (Fidelity f : {Fidelity::Functional, Fidelity::At}) {
+  for (Fidelity f : {Fidelity::Functional, Fidelity::Lt}) {
     Machine m(f, 1, {{"cell.memory", std::to_string(32 << 20)}});
     std::memcpy(m.mem(accum), acc.data(), acc.size() * sizeof(AccumPixel));
     CompressJob j = make_job(w, h, 0, 75, 4 << 20);
