@@ -28,7 +28,7 @@ const std::vector<SceneInfo>& builtin_scenes() {
        {{"cell", {{"chips", 2}, {"traffic", {{"pattern", "far-memory"}, {"bytes", 262144}}}}}}, 2},
       {"tre-default", "tre",
        "TRE flythrough on a random smooth path: 1024x1024 procedural map, 320x180, 512 map steps, 8 SPEs at 3.2 GHz",
-       {{"tre", {{"path", {{"speed", 30}}}}}}, 24},
+       {{"tre", {{"path", {{"speed", 30}}}, {"shade", {{"haze_steps", 512}}}}}}, 24},
       {"tre-benchmark", "tre",
        "TRE benchmark settings: 1280x720, 7455x8005 procedural map at 10 m, 2048 map steps to full haze, "
        "1.33 x (2-8) multisampling",
