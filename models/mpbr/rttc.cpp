@@ -13,7 +13,9 @@ RttcFifo::RttcFifo(std::size_t depth) : buf_(depth) {
 
 void RttcFifo::push(const RttcEntry& e) {
   if (full()) throw std::logic_error("RTTC FIFO push while full");
-  buf_[(head_ + count_) % buf_.size()] = e;
+  std::size_t i = head_ + count_;
+  if (i >= buf_.size()) i -= buf_.size();
+  buf_[i] = e;
   ++count_;
   if (count_ > max_) max_ = count_;
 }
@@ -25,7 +27,7 @@ const RttcEntry& RttcFifo::front() const {
 
 void RttcFifo::pop() {
   if (empty()) throw std::logic_error("RTTC FIFO pop while empty");
-  head_ = (head_ + 1) % buf_.size();
+  if (++head_ == buf_.size()) head_ = 0;
   --count_;
 }
 
@@ -40,7 +42,8 @@ std::uint64_t RttcTarget::next_report(std::uint64_t cycle) const {
   return next;
 }
 
-Rttc::Rttc(std::size_t fifo_depth, std::uint32_t pes) : fifo_(fifo_depth), pes_(pes) {
+Rttc::Rttc(std::size_t fifo_depth, std::uint32_t pes)
+    : fifo_(fifo_depth), pes_(pes), mod_pes_(pes == 0 ? 1 : pes) {
   if (pes == 0) throw std::invalid_argument("RTTC needs at least one PE");
 }
 
@@ -52,8 +55,7 @@ void Rttc::trace(tlm::trace::VcdWriter* vcd, const tlm::Clock* clock) {
   h_depth_ = vcd_->declare_int("mpbr.rttc.fifo_depth");
 }
 
-void Rttc::trace_upto(std::uint64_t c) {
-  if (vcd_ == nullptr) return;
+void Rttc::trace_fill(std::uint64_t c) {
   for (std::uint64_t k = traced_ == RttcTarget::kNever ? 0 : traced_ + 1; k <= c; ++k)
     vcd_->change(h_ptr_, clock_->cycle_start(k), k % pes_);
   traced_ = c;
@@ -62,7 +64,7 @@ void Rttc::trace_upto(std::uint64_t c) {
 void Rttc::inspect(std::uint64_t c, RttcTarget& target) {
   ++visited_;
   last_cycle_ = c;
-  const auto pe = static_cast<std::uint32_t>(c % pes_);
+  const auto pe = static_cast<std::uint32_t>(mod_pes_(c));
   RttcKind kind{};
   if (target.has_report(pe, &kind)) {
     if (fifo_.full()) {

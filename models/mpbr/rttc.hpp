@@ -34,6 +34,25 @@
 
 namespace rtlm::mpbr {
 
+// x mod d by a multiplication instead of a division (Lemire, Kaser & Kurz, "Faster remainder
+// by direct computation", 2019): exact for x < 2^32, a plain % above. The RTTC takes a cycle
+// modulo the PE count on every evaluated cycle, where a 64-bit division would be a large
+// share of the event-skipping level's cost.
+class FastMod {
+ public:
+  explicit FastMod(std::uint32_t d) : d_(d), m_(~std::uint64_t{0} / d + 1) {}
+  std::uint32_t divisor() const { return d_; }
+  std::uint64_t operator()(std::uint64_t x) const {
+    if (x > 0xFFFF'FFFFu) return x % d_;
+    __extension__ using U128 = unsigned __int128;
+    return static_cast<std::uint64_t>((static_cast<U128>(m_ * x) * d_) >> 64);
+  }
+
+ private:
+  std::uint32_t d_;
+  std::uint64_t m_;
+};
+
 // What a FIFO entry tells the consumers.
 enum class RttcKind : std::uint8_t {
   Done,   // for GRTS: the PE finished its ray task and waits for a refresh
@@ -125,10 +144,14 @@ class Rttc {
   // The inspection of cycle `c` (pointer = c mod N).
   void inspect(std::uint64_t c, RttcTarget& target);
   // Pointer/FIFO trace for every cycle in (traced_, c].
-  void trace_upto(std::uint64_t c);
+  void trace_upto(std::uint64_t c) {
+    if (vcd_ != nullptr) trace_fill(c);
+  }
+  void trace_fill(std::uint64_t c);
 
   RttcFifo fifo_;
   std::uint32_t pes_;
+  FastMod mod_pes_;
   std::uint64_t visited_ = 0;
   std::uint64_t last_cycle_ = 0;
   tlm::trace::VcdWriter* vcd_ = nullptr;

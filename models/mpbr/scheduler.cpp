@@ -82,6 +82,8 @@ ArrayState::ArrayState(std::uint32_t pes, const SchedulerConfig& cfg, const Work
       wl_(wl),
       read_ports_(std::max(1u, banks)),
       write_ports_(std::max(1u, banks)),
+      mod_pes_(std::max(1u, pes)),
+      mod_banks_(std::max(1u, banks)),
       record_(record_log) {
   if (pes == 0) throw std::invalid_argument("array needs at least one PE");
   if (pes > 65535) throw std::invalid_argument("array: at most 65535 PEs");
@@ -91,6 +93,11 @@ ArrayState::ArrayState(std::uint32_t pes, const SchedulerConfig& cfg, const Work
   counters_.rounds = 1;
   for (std::uint32_t pe = 0; pe < pes; ++pe)
     if (next_task_ < wl_.tasks.size()) assign_next(pe, 0);
+}
+
+void ArrayState::append_log(std::uint64_t c, std::uint32_t pe, EventKind k, std::uint8_t rank) {
+  log_.push_back({c, pe, k});
+  rank_.push_back(rank);
 }
 
 void ArrayState::set_state(std::uint32_t pe, PeState s, std::uint64_t c) {
@@ -119,8 +126,21 @@ void ArrayState::update_report(std::uint32_t pe) {
 
 void ArrayState::begin_event_driven() {
   indexed_ = true;
-  heap_.clear();
   now_ = 0;
+  // Observers expect changes in time order, which only the stepping loops give.
+  ahead_ = !on_state && !on_task && !on_conflict;
+  if (ahead_) {
+    const auto n = static_cast<std::uint32_t>(pes_.size());
+    while (tree_leaves_ < n) tree_leaves_ *= 2;
+    tree_.assign(2 * tree_leaves_, kNever);
+    wake_.assign(n, Wake::None);
+    report_from_.assign(n, kNever);
+    for (std::uint32_t pe = 0; pe < n; ++pe)
+      if (pes_[pe].task >= 0) ahead_start(pe, pes_[pe].until);
+    ahead_barriers();
+    return;
+  }
+  heap_.clear();
   for (std::uint32_t pe = 0; pe < pes_.size(); ++pe) {
     if (pes_[pe].until != kNever) heap_.push_back(pes_[pe].until << 16 | pe);
     update_report(pe);
@@ -141,14 +161,14 @@ void ArrayState::assign_next(std::uint32_t pe, std::uint64_t start) {
 
 ArrayState::Port& ArrayState::port(const TaskPhase& ph) {
   auto& ports = ph.kind == TaskPhase::Kind::Write ? write_ports_ : read_ports_;
-  return ports[ph.bank % ports.size()];
+  return ports[mod_banks_(ph.bank)];
 }
 
 void ArrayState::enter_phase(std::uint32_t pe, std::uint64_t c) {
   PeSlot& p = pes_[pe];
   const RayTask& t = wl_.tasks[static_cast<std::size_t>(p.task)];
   if (p.phase == t.phases.size()) {
-    log(c, pe, EventKind::TaskDone);
+    log(c, pe, EventKind::TaskDone, 0);
     ++counters_.tasks_done;
     counters_.last_done = c;
     p.busy += c - p.task_start;
@@ -171,7 +191,7 @@ void ArrayState::enter_phase(std::uint32_t pe, std::uint64_t c) {
   ++counters_.mem_requests;
   p.issued = c;
   p.captured = false;
-  log(c, pe, EventKind::MemIssue);
+  log(c, pe, EventKind::MemIssue, 0);
   if (ph.kind == TaskPhase::Kind::Write && cfg_.gmac) {
     p.direct = false;
     set_until(pe, kNever);  // waits for the RTTC and GMAC
@@ -192,7 +212,7 @@ void ArrayState::arbitrate(std::uint32_t pe, std::uint64_t c) {
       ++counters_.write_conflicts;
     else
       ++counters_.read_conflicts;
-    log(c, pe, EventKind::Conflict);
+    log(c, pe, EventKind::Conflict, 1);
     set_until(pe, c + cfg_.conflict_penalty);
     if (on_conflict) on_conflict(c, counters_.read_conflicts + counters_.write_conflicts);
     return;
@@ -200,7 +220,7 @@ void ArrayState::arbitrate(std::uint32_t pe, std::uint64_t c) {
   const std::uint32_t lat =
       ph.kind == TaskPhase::Kind::Write ? cfg_.write_latency : cfg_.read_latency;
   pt.busy_until = c + lat;
-  log(c, pe, EventKind::MemGrant);
+  log(c, pe, EventKind::MemGrant, 1);
   set_until(pe, c + lat);
   set_state(pe, PeState::MemAccess, c);
 }
@@ -211,7 +231,7 @@ void ArrayState::serve_fifo(std::uint64_t c, RttcFifo& fifo) {
   PeSlot& p = pes_[e.pe];
   if (e.kind == RttcKind::Done) {  // GRTS: refresh the PE
     fifo.pop();
-    log(c, e.pe, EventKind::FifoPop);
+    log(c, e.pe, EventKind::FifoPop, 2);
     p.captured = false;
     if (next_task_ < wl_.tasks.size()) {
       assign_next(e.pe, c + cfg_.refresh_latency);
@@ -227,8 +247,8 @@ void ArrayState::serve_fifo(std::uint64_t c, RttcFifo& fifo) {
   Port& pt = port(ph);
   if (pt.busy_until > c) return;
   fifo.pop();
-  log(c, e.pe, EventKind::FifoPop);
-  log(c, e.pe, EventKind::MemGrant);
+  log(c, e.pe, EventKind::FifoPop, 2);
+  log(c, e.pe, EventKind::MemGrant, 2);
   pt.busy_until = c + cfg_.write_latency;
   p.captured = false;
   set_until(e.pe, c + cfg_.write_latency);
@@ -241,7 +261,7 @@ void ArrayState::advance(std::uint32_t pe, std::uint64_t c) {
   switch (p.state) {
     case PeState::Idle:  // a task assigned for this cycle starts
       p.task_start = c;
-      log(c, pe, EventKind::TaskStart);
+      log(c, pe, EventKind::TaskStart, 0);
       enter_phase(pe, c);
       break;
     case PeState::Compute:
@@ -249,7 +269,7 @@ void ArrayState::advance(std::uint32_t pe, std::uint64_t c) {
       enter_phase(pe, c);
       break;
     case PeState::MemAccess: {
-      log(c, pe, EventKind::MemDone);
+      log(c, pe, EventKind::MemDone, 0);
       counters_.mem_access_cycles += c - p.issued;
       const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
       if (ph.kind == TaskPhase::Kind::Write) counters_.write_access_cycles += c - p.issued;
@@ -265,7 +285,7 @@ void ArrayState::advance(std::uint32_t pe, std::uint64_t c) {
 
 void ArrayState::barrier(std::uint64_t c) {
   ++counters_.rounds;
-  log(c, 0, EventKind::RoundStart);
+  log(c, 0, EventKind::RoundStart, 3);
   const auto n = static_cast<std::uint32_t>(pes_.size());
   for (std::uint32_t pe = 0; pe < n; ++pe) {
     if (next_task_ < wl_.tasks.size()) {
@@ -307,6 +327,24 @@ void ArrayState::step(std::uint64_t c, RttcFifo& fifo) {
 // The same cycle, touching only the PEs whose timer is due (from the heap).
 void ArrayState::step_due(std::uint64_t c, RttcFifo& fifo) {
   now_ = c;
+  if (ahead_) {
+    fifo_ = &fifo;
+    // FIFO entries served by now leave it (their effects were applied when captured).
+    while (serve_count_ > 0 && serves_[serve_head_].cycle <= c) {
+      const Serve& sv = serves_[serve_head_];
+      if (sv.log_pop) log(sv.cycle, sv.pe, EventKind::FifoPop, 2);
+      fifo.pop();
+      if (++serve_head_ == serves_.size()) serve_head_ = 0;
+      --serve_count_;
+    }
+    // Direct requests due now, lowest PE first. A report due now sorts after them and stays
+    // for this cycle's inspection (the pointer is at that PE by construction), which re-keys
+    // the PE (capture or drop).
+    while (tree_[1] != kNever && (tree_[1] >> 17) == c && (tree_[1] & kReportBit) == 0)
+      ahead_arbitrate(static_cast<std::uint32_t>(tree_[1] & 0xFFFF), c);
+    ahead_barriers();
+    return;
+  }
   due_.clear();
   while (!heap_.empty() && (heap_.front() >> 16) <= c) {
     const std::uint64_t e = heap_.front();
@@ -334,6 +372,7 @@ void ArrayState::step_due(std::uint64_t c, RttcFifo& fifo) {
 }
 
 std::uint64_t ArrayState::next_report(std::uint64_t c) const {
+  if (ahead_) return kNever;  // pending reports are keys of the tree (next_activity)
   if (!indexed_) return RttcTarget::next_report(c);
   const auto n = static_cast<std::uint32_t>(pes_.size());
   const auto start = static_cast<std::uint32_t>((c + 1) % n);
@@ -355,6 +394,11 @@ std::uint64_t ArrayState::next_report(std::uint64_t c) const {
 
 bool ArrayState::has_report(std::uint32_t pe, RttcKind* kind) const {
   const PeSlot& p = pes_[pe];
+  if (ahead_) {
+    if (report_from_[pe] > now_) return false;
+    *kind = p.state == PeState::Done ? RttcKind::Done : RttcKind::Write;
+    return true;
+  }
   if (p.captured) return false;
   if (cfg_.grts && p.state == PeState::Done) {
     *kind = RttcKind::Done;
@@ -367,20 +411,56 @@ bool ArrayState::has_report(std::uint32_t pe, RttcKind* kind) const {
   return false;
 }
 
-void ArrayState::captured(std::uint32_t pe, RttcKind, std::uint64_t cycle) {
+void ArrayState::captured(std::uint32_t pe, RttcKind kind, std::uint64_t cycle) {
+  if (ahead_) {
+    ahead_capture(pe, kind, cycle);
+    return;
+  }
   pes_[pe].captured = true;
   update_report(pe);
   ++counters_.rttc_captures;
-  log(cycle, pe, EventKind::RttcCapture);
+  log(cycle, pe, EventKind::RttcCapture, 4);
 }
 
 void ArrayState::dropped_full(std::uint32_t pe, RttcKind, std::uint64_t cycle) {
   ++counters_.rttc_full_drops;
-  log(cycle, pe, EventKind::RttcFull);
+  log(cycle, pe, EventKind::RttcFull, 4);
+  if (ahead_) wake(pe, Wake::Report, cycle + pes_.size());  // seen again one rotation later
+}
+
+bool ArrayState::finished() const {
+  if (counters_.tasks_done != wl_.tasks.size()) return false;
+  // Running ahead, the last task's end is known before the RTTC gets there; the run still
+  // ends at that cycle, with every inspection up to it.
+  return !ahead_ || now_ >= counters_.last_done;
+}
+
+const std::vector<LogEvent>& ArrayState::log() const {
+  if (!ahead_) return log_;
+  if (sorted_log_.size() != log_.size()) {  // the log only grows
+    std::vector<std::uint32_t> order(log_.size());
+    for (std::uint32_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [this](std::uint32_t a, std::uint32_t b) {
+      const LogEvent& x = log_[a];
+      const LogEvent& y = log_[b];
+      if (x.cycle != y.cycle) return x.cycle < y.cycle;
+      if (rank_[a] != rank_[b]) return rank_[a] < rank_[b];
+      return x.pe < y.pe;
+    });
+    sorted_log_.clear();
+    for (std::uint32_t i : order) sorted_log_.push_back(log_[i]);
+  }
+  return sorted_log_;
 }
 
 std::uint64_t ArrayState::next_activity(std::uint64_t c, const RttcFifo& fifo) const {
   std::uint64_t next = kNever;
+  if (ahead_) {
+    if (tree_[1] != kNever) next = tree_[1] >> 17;
+    if (counters_.tasks_done == wl_.tasks.size() && counters_.last_done > c)
+      next = std::min(next, counters_.last_done);
+    return next;
+  }
   if (indexed_) {
     // Stale heap entries only make the answer early (a cycle with nothing due): harmless
     // for exactness, and rare.
@@ -400,6 +480,178 @@ std::uint64_t ArrayState::next_activity(std::uint64_t c, const RttcFifo& fifo) c
     next = std::min(next, t);
   }
   return next;
+}
+
+// ---- The run-ahead event-driven level --------------------------------------------------
+// Most of what a PE does concerns only itself: a task starts, a compute phase ends, a granted
+// access completes. Those transitions are computed as soon as the PE's previous global event
+// is known, running ahead of the RTTC, and only the events where PEs meet are visited:
+//   - a direct request (read; write without GMAC) is arbitrated at its cycle, in PE order,
+//     because the port's state depends on the other PEs' requests of that cycle;
+//   - a pending report (a done task under GRTS, a write under GMAC) is visited at the first
+//     cycle the pointer reaches the PE, because the FIFO's occupancy then decides between
+//     capture and drop.
+// A capture also settles the FIFO entry's service: entries are served one per cycle in order,
+// a write only once its bank's write port is free, and under GMAC that port is used by GMAC
+// grants alone, so the entry's service cycle is max(previous service + 1, capture + 1, port
+// free) -- known at the capture. Its effect (the next task, or the write's grant and
+// completion) is applied at once; the entry itself leaves the FIFO at that cycle (step_due),
+// so the FIFO's occupancy at every inspection is the reference's. The barrier (GRTS off)
+// starts the next round at the latest end of the round's tasks once all are known. Every
+// event is logged with the cycle the reference gives it; the log is sorted at the end.
+
+void ArrayState::wake(std::uint32_t pe, Wake w, std::uint64_t cycle) {
+  wake_[pe] = w;
+  std::size_t i = tree_leaves_ + pe;
+  std::uint64_t v = cycle == kNever ? kNever
+                                    : (cycle << 17 | (w == Wake::Report ? kReportBit : 0) | pe);
+  tree_[i] = v;
+  // Every level, no early exit: a fixed trip count the branch predictor gets right, and the
+  // running minimum in a register (reading back the node just stored would chain the levels
+  // through store-to-load forwarding; both measured with perf as most of this level's time).
+  for (; i > 1; i >>= 1) {
+    v = std::min(v, tree_[i ^ 1]);
+    tree_[i >> 1] = v;
+  }
+}
+
+std::uint64_t ArrayState::pointer_at(std::uint32_t pe, std::uint64_t from) const {
+  const std::uint64_t n = pes_.size();
+  const std::uint64_t at = mod_pes_(from);
+  return from + (pe >= at ? pe - at : pe + n - at);
+}
+
+void ArrayState::ahead_start(std::uint32_t pe, std::uint64_t start) {
+  PeSlot& p = pes_[pe];
+  p.phase = 0;
+  p.task_start = start;
+  p.state = PeState::Compute;
+  log(start, pe, EventKind::TaskStart, 0);
+  ahead_run(pe, start);
+}
+
+// From cycle t, at which `pe` enters phase p.phase, up to its next global event.
+void ArrayState::ahead_run(std::uint32_t pe, std::uint64_t t) {
+  PeSlot& p = pes_[pe];
+  const RayTask& task = wl_.tasks[static_cast<std::size_t>(p.task)];
+  while (p.phase < task.phases.size() && task.phases[p.phase].kind == TaskPhase::Kind::Compute) {
+    const std::uint32_t n = std::max<std::uint32_t>(1, task.phases[p.phase].cycles);
+    counters_.compute_cycles += n;
+    t += n;
+    ++p.phase;
+  }
+  if (p.phase == task.phases.size()) {
+    log(t, pe, EventKind::TaskDone, 0);
+    ++counters_.tasks_done;
+    counters_.last_done = std::max(counters_.last_done, t);
+    p.busy += t - p.task_start;
+    --active_;
+    p.state = PeState::Done;
+    if (cfg_.grts) {
+      report_from_[pe] = t;
+      wake(pe, Wake::Report, pointer_at(pe, t));
+    } else {
+      round_max_done_ = std::max(round_max_done_, t);
+      wake(pe, Wake::None, kNever);
+    }
+    return;
+  }
+  const TaskPhase& ph = task.phases[p.phase];
+  ++counters_.mem_requests;
+  p.issued = t;
+  p.state = PeState::MemWait;
+  log(t, pe, EventKind::MemIssue, 0);
+  if (ph.kind == TaskPhase::Kind::Write && cfg_.gmac) {
+    p.direct = false;
+    report_from_[pe] = t;
+    wake(pe, Wake::Report, pointer_at(pe, t));
+  } else {
+    p.direct = true;
+    wake(pe, Wake::Arbitrate, t);
+  }
+}
+
+void ArrayState::ahead_mem_done(std::uint32_t pe, std::uint64_t t) {
+  PeSlot& p = pes_[pe];
+  log(t, pe, EventKind::MemDone, 0);
+  counters_.mem_access_cycles += t - p.issued;
+  const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
+  if (ph.kind == TaskPhase::Kind::Write) counters_.write_access_cycles += t - p.issued;
+  ++p.phase;
+  ahead_run(pe, t);
+}
+
+void ArrayState::ahead_arbitrate(std::uint32_t pe, std::uint64_t c) {
+  PeSlot& p = pes_[pe];
+  const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
+  Port& pt = port(ph);
+  if (pt.busy_until > c) {
+    if (ph.kind == TaskPhase::Kind::Write)
+      ++counters_.write_conflicts;
+    else
+      ++counters_.read_conflicts;
+    log(c, pe, EventKind::Conflict, 1);
+    wake(pe, Wake::Arbitrate, c + cfg_.conflict_penalty);
+    return;
+  }
+  const std::uint32_t lat =
+      ph.kind == TaskPhase::Kind::Write ? cfg_.write_latency : cfg_.read_latency;
+  pt.busy_until = c + lat;
+  log(c, pe, EventKind::MemGrant, 1);
+  p.state = PeState::MemAccess;
+  ahead_mem_done(pe, c + lat);
+}
+
+void ArrayState::ahead_capture(std::uint32_t pe, RttcKind kind, std::uint64_t c) {
+  PeSlot& p = pes_[pe];
+  report_from_[pe] = kNever;
+  ++counters_.rttc_captures;
+  log(c, pe, EventKind::RttcCapture, 4);
+  std::uint64_t s = std::max(last_serve_ + 1, c + 1);
+  Port* pt = nullptr;
+  if (kind == RttcKind::Write) {
+    pt = &port(wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase]);
+    s = std::max(s, pt->busy_until);
+  }
+  last_serve_ = s;
+  if (serves_.size() != fifo_->depth()) serves_.resize(fifo_->depth());
+  std::size_t slot = serve_head_ + serve_count_++;
+  if (slot >= serves_.size()) slot -= serves_.size();
+  Serve& sv = serves_[slot];
+  sv = {s, pe, false};
+  if (kind == RttcKind::Write) {  // GMAC grant
+    log(s, pe, EventKind::FifoPop, 2);
+    log(s, pe, EventKind::MemGrant, 2);
+    pt->busy_until = s + cfg_.write_latency;
+    p.state = PeState::MemAccess;
+    ahead_mem_done(pe, s + cfg_.write_latency);
+  } else if (next_task_ < wl_.tasks.size()) {  // GRTS refresh
+    log(s, pe, EventKind::FifoPop, 2);
+    p.task = static_cast<std::int64_t>(next_task_++);
+    ++active_;
+    ahead_start(pe, s + cfg_.refresh_latency);
+  } else {
+    sv.log_pop = true;
+    p.state = PeState::Idle;
+    wake(pe, Wake::None, kNever);
+  }
+  ahead_barriers();
+}
+
+void ArrayState::ahead_barriers() {
+  while (!cfg_.grts && active_ == 0 && next_task_ < wl_.tasks.size()) {
+    const std::uint64_t b = round_max_done_;
+    ++counters_.rounds;
+    log(b, 0, EventKind::RoundStart, 3);
+    const auto n = static_cast<std::uint32_t>(pes_.size());
+    std::uint32_t assigned = 0;
+    for (; assigned < n && next_task_ < wl_.tasks.size(); ++assigned) {
+      pes_[assigned].task = static_cast<std::int64_t>(next_task_++);
+      ++active_;
+    }
+    for (std::uint32_t pe = assigned; pe < n; ++pe) pes_[pe].state = PeState::Idle;
+    for (std::uint32_t pe = 0; pe < assigned; ++pe) ahead_start(pe, b + cfg_.refresh_latency);
+  }
 }
 
 std::uint32_t ArrayState::writes_in_flight(std::uint32_t bank) const {

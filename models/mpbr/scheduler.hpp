@@ -105,11 +105,16 @@ class ArrayState : public RttcTarget {
   void captured(std::uint32_t pe, RttcKind kind, std::uint64_t cycle) override;
   void dropped_full(std::uint32_t pe, RttcKind kind, std::uint64_t cycle) override;
   std::uint64_t next_activity(std::uint64_t cycle, const RttcFifo& fifo) const override;
-  bool finished() const override { return counters_.tasks_done == wl_.tasks.size(); }
+  bool finished() const override;
 
   const std::vector<PeSlot>& pes() const { return pes_; }
   const SchedCounters& counters() const { return counters_; }
-  const std::vector<LogEvent>& log() const { return log_; }
+  // In cycle order; within a cycle in the reference's order of evaluation (see the order of
+  // one cycle in docs/mpbr-scheduling.md), whichever level ran.
+  const std::vector<LogEvent>& log() const;
+  // Whether the event-skipping level runs ahead (see begin_event_driven in scheduler.cpp):
+  // true unless an observer (trace) is attached.
+  bool runs_ahead() const { return ahead_; }
   const SchedulerConfig& config() const { return cfg_; }
   // Writes in progress on a bank's write port at the current cycle (0 or 1 with GMAC).
   std::uint32_t writes_in_flight(std::uint32_t bank) const;
@@ -124,9 +129,29 @@ class ArrayState : public RttcTarget {
   struct Port {
     std::uint64_t busy_until = 0;  // free at cycles >= busy_until
   };
-  void log(std::uint64_t c, std::uint32_t pe, EventKind k) {
-    if (record_) log_.push_back({c, pe, k});
+  // `rank`: the step of a cycle the event belongs to in the reference (0 PE timers, 1 direct
+  // arbitration, 2 FIFO service, 3 barrier, 4 RTTC inspection); the run-ahead level logs
+  // out of order and sorts by (cycle, rank, PE) at the end, which is the reference's order.
+  void log(std::uint64_t c, std::uint32_t pe, EventKind k, std::uint8_t rank) {
+    if (record_) [[unlikely]]
+      append_log(c, pe, k, rank);
   }
+  void append_log(std::uint64_t c, std::uint32_t pe, EventKind k, std::uint8_t rank);
+  // The run-ahead event-driven level (scheduler.cpp).
+  enum class Wake : std::uint8_t { None, Arbitrate, Report };
+  struct Serve {
+    std::uint64_t cycle;  // when the FIFO entry is served
+    std::uint32_t pe;
+    bool log_pop;  // a refresh with no task left: its pop is logged only if the run gets there
+  };
+  void wake(std::uint32_t pe, Wake w, std::uint64_t cycle);
+  std::uint64_t pointer_at(std::uint32_t pe, std::uint64_t from) const;
+  void ahead_start(std::uint32_t pe, std::uint64_t start);
+  void ahead_run(std::uint32_t pe, std::uint64_t t);
+  void ahead_mem_done(std::uint32_t pe, std::uint64_t t);
+  void ahead_arbitrate(std::uint32_t pe, std::uint64_t c);
+  void ahead_capture(std::uint32_t pe, RttcKind kind, std::uint64_t c);
+  void ahead_barriers();
   void set_state(std::uint32_t pe, PeState s, std::uint64_t c);
   // Every change of a PE's own timer goes through here (indexed when event-driven).
   void set_until(std::uint32_t pe, std::uint64_t t);
@@ -147,16 +172,34 @@ class ArrayState : public RttcTarget {
   std::vector<std::uint64_t> heap_;
   std::vector<std::uint64_t> report_bits_;
   std::vector<std::uint32_t> due_;
+  // Run-ahead state: per PE its next cycle of global interest in a tournament tree of
+  // (cycle << 17 | report << 16 | pe) keys (the minimum at the root: a cycle's direct
+  // requests in PE order, then its report), why, and since when its report is pending; the
+  // FIFO's entries with the cycle each will be served.
+  static constexpr std::uint64_t kReportBit = std::uint64_t{1} << 16;
+  bool ahead_ = false;
+  std::size_t tree_leaves_ = 1;
+  std::vector<std::uint64_t> tree_;
+  std::vector<Wake> wake_;
+  std::vector<std::uint64_t> report_from_;
+  std::vector<Serve> serves_;  // ring parallel to the RTTC FIFO
+  std::size_t serve_head_ = 0, serve_count_ = 0;
+  std::uint64_t last_serve_ = 0;
+  std::uint64_t round_max_done_ = 0;
+  RttcFifo* fifo_ = nullptr;
+  mutable std::vector<LogEvent> sorted_log_;
   std::uint64_t now_ = 0;     // the cycle being stepped
   std::uint32_t active_ = 0;  // PEs with a task assigned and not yet done
   SchedulerConfig cfg_;
   const Workload& wl_;
   std::vector<Port> read_ports_, write_ports_;
+  FastMod mod_pes_, mod_banks_;
   std::size_t next_task_ = 0;
   bool round_pending_ = false;
   SchedCounters counters_;
   bool record_;
   std::vector<LogEvent> log_;
+  std::vector<std::uint8_t> rank_;
 };
 
 }  // namespace rtlm::mpbr
