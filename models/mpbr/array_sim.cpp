@@ -1,7 +1,10 @@
 #include "models/mpbr/array_sim.hpp"
 
 #include <chrono>
+#include <stdexcept>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 namespace rtlm::mpbr {
 
@@ -35,59 +38,148 @@ double ArrayResult::utilisation() const {
   return s / (static_cast<double>(total_cycles) * static_cast<double>(pe_busy.size()));
 }
 
-ArraySim::ArraySim(ModelContext& ctx, const ArrayConfig& cfg, const Workload& wl)
-    : ctx_(ctx),
-      cfg_(cfg),
-      wl_(wl),
-      clock_(cfg.clock_hz, "mpbr.clk"),
-      state_(cfg.pes(), cfg.sched, wl, cfg.banks, cfg.record_log),
-      rttc_(make_rttc(cfg.rttc, cfg.fifo_depth == 0 ? cfg.pes() : cfg.fifo_depth, cfg.pes())) {
+namespace {
+
+void add(SchedCounters& a, const SchedCounters& b) {
+  a.tasks_done += b.tasks_done;
+  a.last_done += b.last_done;  // summed: the runs follow one another
+  a.compute_cycles += b.compute_cycles;
+  a.mem_requests += b.mem_requests;
+  a.mem_access_cycles += b.mem_access_cycles;
+  a.write_access_cycles += b.write_access_cycles;
+  a.read_conflicts += b.read_conflicts;
+  a.write_conflicts += b.write_conflicts;
+  a.rounds += b.rounds;
+  a.rttc_captures += b.rttc_captures;
+  a.rttc_full_drops += b.rttc_full_drops;
+}
+
+}  // namespace
+
+ArraySim::ArraySim(ModelContext& ctx, const ArrayConfig& cfg)
+    : ctx_(ctx), cfg_(cfg), clock_(cfg.clock_hz, "mpbr.clk") {
+  if (cfg.pes() == 0) throw std::invalid_argument("mpbr array: rows and cols must be >= 1");
+  (void)make_rttc(cfg.rttc, 1, 1);  // a bad level fails here, not at the first run
   const std::uint32_t n = cfg.pes();
   if (ctx.vcd != nullptr) {
-    rttc_->trace(ctx.vcd, &clock_);
+    h_rttc_ = Rttc::declare_trace(*ctx.vcd);
     for (std::uint32_t pe = 0; pe < n; ++pe)
       h_pe_.push_back(ctx.vcd->declare_vector("mpbr.pe" + std::to_string(pe) + ".state", 3));
     h_conflicts_ = ctx.vcd->declare_int("mpbr.mem.conflicts");
-    state_.on_state = [this](std::uint32_t pe, PeState s, std::uint64_t c) {
-      ctx_.vcd->change(h_pe_[pe], clock_.cycle_start(c), static_cast<unsigned>(s));
-    };
-    state_.on_conflict = [this](std::uint64_t c, std::uint64_t total) {
-      ctx_.vcd->change(h_conflicts_, clock_.cycle_start(c), total);
-    };
   }
-  if (ctx.perfetto != nullptr) {
+  if (ctx.perfetto != nullptr)
     for (std::uint32_t pe = 0; pe < n; ++pe)
       tracks_.push_back(ctx.perfetto->track("mpbr.pe" + std::to_string(pe)));
-    state_.on_task = [this](std::uint32_t pe, std::int64_t task, std::uint64_t s, std::uint64_t e) {
-      ctx_.perfetto->complete(tracks_[pe], "task " + std::to_string(task), clock_.cycle_start(s),
-                              clock_.cycle_start(e));
+  // Statistics read the counters when dumped: finished runs plus the one in progress.
+  tlm::StatGroup& g = ctx.stats.child("mpbr.array");
+  auto sum = [this](std::uint64_t SchedCounters::*f) {
+    return [this, f] {
+      return static_cast<double>(done_.*f + (live_ != nullptr ? live_->*f : 0));
+    };
+  };
+  g.formula("total_cycles", sum(&SchedCounters::last_done), "cycles",
+            "cycle the last ray task completed (summed over runs)");
+  g.formula("compute_cycles", sum(&SchedCounters::compute_cycles), "cycles",
+            "sum of compute phases");
+  g.formula("mem_access_cycles", sum(&SchedCounters::mem_access_cycles), "cycles",
+            "sum over memory requests of issue to completion");
+  g.formula("mem_requests", sum(&SchedCounters::mem_requests), "requests",
+            "memory requests issued");
+  g.formula("read_conflicts", sum(&SchedCounters::read_conflicts), "conflicts",
+            "reads that found the port taken");
+  g.formula("write_conflicts", sum(&SchedCounters::write_conflicts), "conflicts",
+            "writes that found the port taken (0 with GMAC)");
+  g.formula("rounds", sum(&SchedCounters::rounds), "rounds", "baseline rounds (1 per run with GRTS)");
+  g.formula("rttc_captures", sum(&SchedCounters::rttc_captures), "entries",
+            "reports pushed into the FIFO");
+  g.formula("rttc_full_drops", sum(&SchedCounters::rttc_full_drops), "inspections",
+            "inspections dropped because the FIFO was full");
+  g.formula("tasks_done", sum(&SchedCounters::tasks_done), "tasks", "ray tasks completed");
+  g.formula("runs", [this] { return static_cast<double>(runs_); }, "runs",
+            "workloads run (frames)");
+}
+
+ArraySim::ArraySim(ModelContext& ctx, const ArrayConfig& cfg, const Workload& wl)
+    : ArraySim(ctx, cfg) {
+  prepare(wl);
+  if (wl.tasks.empty()) {  // nothing to run: no process
+    running_ = false;
+    live_ = nullptr;
+    add(done_, state_->counters());
+    ++runs_;
+    return;
+  }
+  ctx.sim.spawn("mpbr.rttc", [this]() { return execute(); });
+}
+
+void ArraySim::prepare(const Workload& wl) {
+  if (running_) throw std::logic_error("mpbr array: run() while a run is in progress");
+  running_ = true;
+  wl_ = &wl;
+  origin_ = ctx_.sim.now();
+  const std::uint32_t n = cfg_.pes();
+  state_ = std::make_unique<ArrayState>(n, cfg_.sched, wl, cfg_.banks, cfg_.record_log);
+  rttc_ = make_rttc(cfg_.rttc, cfg_.fifo_depth == 0 ? n : cfg_.fifo_depth, n);
+  live_ = &state_->counters();
+  if (ctx_.vcd != nullptr) {
+    rttc_->trace(ctx_.vcd, &clock_, h_rttc_, origin_);
+    state_->on_state = [this](std::uint32_t pe, PeState s, Stage st, std::uint64_t c) {
+      ctx_.vcd->change(h_pe_[pe], origin_ + clock_.cycle_start(c), trace_code(s, st));
+    };
+    state_->on_conflict = [this](std::uint64_t c, std::uint64_t total) {
+      ctx_.vcd->change(h_conflicts_, origin_ + clock_.cycle_start(c), conflicts_before_ + total);
+    };
+    // Every PE's state from this run's cycle 0 (a new run starts from idle or its first task).
+    for (std::uint32_t pe = 0; pe < n; ++pe) {
+      const PeSlot& p = state_->pes()[pe];
+      ctx_.vcd->change(h_pe_[pe], origin_, trace_code(p.state, p.stage));
+    }
+  }
+  if (ctx_.perfetto != nullptr) {
+    state_->on_task = [this](std::uint32_t pe, std::int64_t task, std::uint64_t s,
+                             std::uint64_t e) {
+      ctx_.perfetto->complete(tracks_[pe], "task " + std::to_string(task),
+                              origin_ + clock_.cycle_start(s), origin_ + clock_.cycle_start(e),
+                              nlohmann::json{{"task", task}, {"cycles", e - s}, {"run", runs_}});
     };
   }
-  // Statistics read the live counters when dumped.
-  tlm::StatGroup& g = ctx.stats.child("mpbr.array");
-  const SchedCounters& k = state_.counters();
-  auto u64 = [](const std::uint64_t& v) { return [&v] { return static_cast<double>(v); }; };
-  g.formula("total_cycles", u64(k.last_done), "cycles", "cycle the last ray task completed");
-  g.formula("compute_cycles", u64(k.compute_cycles), "cycles", "sum of compute phases");
-  g.formula("mem_access_cycles", u64(k.mem_access_cycles), "cycles",
-            "sum over memory requests of issue to completion");
-  g.formula("mem_requests", u64(k.mem_requests), "requests", "memory requests issued");
-  g.formula("read_conflicts", u64(k.read_conflicts), "conflicts",
-            "reads that found the port taken");
-  g.formula("write_conflicts", u64(k.write_conflicts), "conflicts",
-            "writes that found the port taken (0 with GMAC)");
-  g.formula("rounds", u64(k.rounds), "rounds", "baseline rounds (1 with GRTS)");
-  g.formula("rttc_captures", u64(k.rttc_captures), "entries", "reports pushed into the FIFO");
-  g.formula("rttc_full_drops", u64(k.rttc_full_drops), "inspections",
-            "inspections dropped because the FIFO was full");
-  g.formula("tasks_done", u64(k.tasks_done), "tasks", "ray tasks completed");
-  if (wl.tasks.empty()) return;  // nothing to run: no process
-  ctx.sim.spawn("mpbr.rttc", [this]() { return rttc_->run(ctx_.sim, clock_, state_); });
+}
+
+tlm::Co<void> ArraySim::execute() {
+  co_await rttc_->run(ctx_.sim, clock_, *state_);
+  add(done_, state_->counters());
+  conflicts_before_ += state_->counters().read_conflicts + state_->counters().write_conflicts;
+  live_ = nullptr;
+  running_ = false;
+  ++runs_;
+}
+
+tlm::Co<void> ArraySim::run(const Workload& wl) {
+  prepare(wl);
+  if (wl.tasks.empty()) {
+    add(done_, state_->counters());
+    live_ = nullptr;
+    running_ = false;
+    ++runs_;
+    co_return;
+  }
+  co_await execute();
+}
+
+ArrayState& ArraySim::state() {
+  if (!state_) throw std::logic_error("mpbr array: no run yet");
+  return *state_;
+}
+
+Rttc& ArraySim::rttc() {
+  if (!rttc_) throw std::logic_error("mpbr array: no run yet");
+  return *rttc_;
 }
 
 ArrayResult ArraySim::result() const {
+  if (!state_) throw std::logic_error("mpbr array: no run yet");
   ArrayResult r;
-  const SchedCounters& k = state_.counters();
+  const SchedCounters& k = state_->counters();
   r.rttc_level = rttc_->level();
   r.clock_hz = cfg_.clock_hz;
   r.total_cycles = k.last_done;
@@ -103,11 +195,11 @@ ArrayResult ArraySim::result() const {
   r.fifo_max = rttc_->fifo().max_size();
   r.visited_cycles = rttc_->visited_cycles();
   r.tasks = k.tasks_done;
-  for (const PeSlot& p : state_.pes()) {
+  for (const PeSlot& p : state_->pes()) {
     r.pe_busy.push_back(p.busy);
     r.pe_idle.push_back(r.total_cycles >= p.busy ? r.total_cycles - p.busy : 0);
   }
-  r.log = state_.log();
+  r.log = state_->log();
   return r;
 }
 

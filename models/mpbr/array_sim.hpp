@@ -52,26 +52,47 @@ struct ArrayResult {
   double utilisation() const;  // mean busy / total
 };
 
-// Builds the array in `ctx` (its VCD / Perfetto writers, if any, get the traces) and spawns
-// the RTTC clock process; ctx.sim.run() then runs it, and result() reads the outcome.
+// Builds the array in `ctx` (its VCD / Perfetto writers, if any, get the traces) and runs
+// workloads on it. Statistics under mpbr.array.* in ctx.stats sum over every run.
 class ArraySim {
  public:
+  // One workload: spawns the RTTC clock process here; ctx.sim.run() then runs it, and
+  // result() reads the outcome.
   ArraySim(ModelContext& ctx, const ArrayConfig& cfg, const Workload& wl);
+  // Several workloads one after another (a platform's frames): co_await run(wl) for each.
+  ArraySim(ModelContext& ctx, const ArrayConfig& cfg);
   ArraySim(const ArraySim&) = delete;
   ArraySim& operator=(const ArraySim&) = delete;
+  // Runs `wl` (which must outlive the run) from the current simulated time until its last
+  // task completes: cycle 0 is now. std::logic_error if a run is already in progress.
+  tlm::Co<void> run(const Workload& wl);
+  // The last (or current) run; std::logic_error before the first.
   ArrayResult result() const;
-  ArrayState& state() { return state_; }
-  Rttc& rttc() { return *rttc_; }
+  ArrayState& state();
+  Rttc& rttc();
+  std::uint64_t runs() const { return runs_; }
+  const ArrayConfig& config() const { return cfg_; }
+  const tlm::Clock& clock() const { return clock_; }
 
  private:
+  void prepare(const Workload& wl);
+  tlm::Co<void> execute();
+
   ModelContext& ctx_;
   ArrayConfig cfg_;
-  const Workload& wl_;
+  const Workload* wl_ = nullptr;
   tlm::Clock clock_;
-  ArrayState state_;
+  std::unique_ptr<ArrayState> state_;
   std::unique_ptr<Rttc> rttc_;
+  tlm::Time origin_ = tlm::Time::zero();
+  bool running_ = false;
+  std::uint64_t runs_ = 0;
+  SchedCounters done_;                    // summed over finished runs
+  const SchedCounters* live_ = nullptr;  // the run in progress
+  Rttc::TraceHandles h_rttc_;
   std::vector<tlm::trace::VcdHandle> h_pe_;
   tlm::trace::VcdHandle h_conflicts_;
+  std::uint64_t conflicts_before_ = 0;  // earlier runs' conflicts (the VCD count runs on)
   std::vector<int> tracks_;
 };
 

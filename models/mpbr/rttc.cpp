@@ -47,17 +47,30 @@ Rttc::Rttc(std::size_t fifo_depth, std::uint32_t pes)
   if (pes == 0) throw std::invalid_argument("RTTC needs at least one PE");
 }
 
+Rttc::TraceHandles Rttc::declare_trace(tlm::trace::VcdWriter& vcd) {
+  return {vcd.declare_int("mpbr.rttc.pointer"), vcd.declare_int("mpbr.rttc.fifo_depth")};
+}
+
 void Rttc::trace(tlm::trace::VcdWriter* vcd, const tlm::Clock* clock) {
+  if (vcd == nullptr) {
+    vcd_ = nullptr;
+    return;
+  }
+  trace(vcd, clock, declare_trace(*vcd), tlm::Time::zero());
+}
+
+void Rttc::trace(tlm::trace::VcdWriter* vcd, const tlm::Clock* clock, TraceHandles h,
+                 tlm::Time origin) {
   vcd_ = vcd;
   clock_ = clock;
-  if (vcd_ == nullptr) return;
-  h_ptr_ = vcd_->declare_int("mpbr.rttc.pointer");
-  h_depth_ = vcd_->declare_int("mpbr.rttc.fifo_depth");
+  h_ptr_ = h.pointer;
+  h_depth_ = h.depth;
+  origin_ = origin;
 }
 
 void Rttc::trace_fill(std::uint64_t c) {
   for (std::uint64_t k = traced_ == RttcTarget::kNever ? 0 : traced_ + 1; k <= c; ++k)
-    vcd_->change(h_ptr_, clock_->cycle_start(k), k % pes_);
+    vcd_->change(h_ptr_, origin_ + clock_->cycle_start(k), mod_pes_(k));
   traced_ = c;
 }
 
@@ -74,7 +87,7 @@ void Rttc::inspect(std::uint64_t c, RttcTarget& target) {
       target.captured(pe, kind, c);
     }
   }
-  if (vcd_ != nullptr) vcd_->change(h_depth_, clock_->cycle_start(c), fifo_.size());
+  if (vcd_ != nullptr) vcd_->change(h_depth_, origin_ + clock_->cycle_start(c), fifo_.size());
 }
 
 namespace {

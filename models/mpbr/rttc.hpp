@@ -137,8 +137,16 @@ class Rttc {
   std::uint64_t visited_cycles() const { return visited_; }
   std::uint64_t last_cycle() const { return last_cycle_; }
   // Optional VCD signals: the pointer (every cycle, both levels: the event-skipping level
-  // fills in the cycles it skipped, so traces are identical) and the FIFO depth.
+  // fills in the cycles it skipped, so traces are identical) and the FIFO depth, declared
+  // here as mpbr.rttc.pointer / mpbr.rttc.fifo_depth. Cycle c is at origin + clock start(c).
   void trace(tlm::trace::VcdWriter* vcd, const tlm::Clock* clock);
+  struct TraceHandles {
+    tlm::trace::VcdHandle pointer, depth;
+  };
+  static TraceHandles declare_trace(tlm::trace::VcdWriter& vcd);
+  // With signals declared once (several runs into one file, one after another in time).
+  void trace(tlm::trace::VcdWriter* vcd, const tlm::Clock* clock, TraceHandles h,
+             tlm::Time origin);
 
  protected:
   // The inspection of cycle `c` (pointer = c mod N).
@@ -157,6 +165,7 @@ class Rttc {
   tlm::trace::VcdWriter* vcd_ = nullptr;
   const tlm::Clock* clock_ = nullptr;
   tlm::trace::VcdHandle h_ptr_, h_depth_;
+  tlm::Time origin_ = tlm::Time::zero();
   std::uint64_t traced_ = RttcTarget::kNever;  // last cycle whose pointer was traced
   std::uint64_t quantum_ = 4096;
 };

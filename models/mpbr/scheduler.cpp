@@ -100,10 +100,28 @@ void ArrayState::append_log(std::uint64_t c, std::uint32_t pe, EventKind k, std:
   rank_.push_back(rank);
 }
 
-void ArrayState::set_state(std::uint32_t pe, PeState s, std::uint64_t c) {
-  if (pes_[pe].state == s) return;
-  pes_[pe].state = s;
-  if (on_state) on_state(pe, s, c);
+unsigned trace_code(PeState s, Stage stage) {
+  switch (s) {
+    case PeState::Idle:
+      return 0;
+    case PeState::Compute:
+      return stage == Stage::None ? 7u : static_cast<unsigned>(stage);
+    case PeState::MemWait:
+      return 4;
+    case PeState::MemAccess:
+      return 5;
+    case PeState::Done:
+      return 6;
+  }
+  return 0;
+}
+
+void ArrayState::set_state(std::uint32_t pe, PeState s, std::uint64_t c, Stage stage) {
+  PeSlot& p = pes_[pe];
+  if (p.state == s && p.stage == stage) return;
+  p.state = s;
+  p.stage = stage;
+  if (on_state) on_state(pe, s, stage, c);
 }
 
 void ArrayState::set_until(std::uint32_t pe, std::uint64_t t) {
@@ -185,7 +203,7 @@ void ArrayState::enter_phase(std::uint32_t pe, std::uint64_t c) {
     const std::uint32_t n = std::max<std::uint32_t>(1, ph.cycles);
     counters_.compute_cycles += n;
     set_until(pe, c + n);
-    set_state(pe, PeState::Compute, c);
+    set_state(pe, PeState::Compute, c, ph.stage);
     return;
   }
   ++counters_.mem_requests;

@@ -39,6 +39,10 @@ SchedulerConfig declare_scheduler_params(tlm::ParamRegistry& reg);
 // One PE's scheduling state.
 enum class PeState : std::uint8_t { Idle, Compute, MemWait, MemAccess, Done };
 const char* to_string(PeState s);
+// The value of a PE's state signal in the VCD (3 bits): 0 idle, 1 BBOX evaluation, 2 triangle
+// evaluation, 3 shading, 4 memory wait (port or GMAC), 5 memory access, 6 done (waiting for
+// GRTS or the barrier), 7 compute not split into stages.
+unsigned trace_code(PeState s, Stage stage);
 
 // Things that happen, for the event log (the equality check between RTTC levels).
 enum class EventKind : std::uint8_t {
@@ -66,6 +70,7 @@ struct PeSlot {
   PeState state = PeState::Idle;
   std::int64_t task = -1;                    // index into the workload, -1 when none
   std::uint32_t phase = 0;                   // index into the task's phases
+  Stage stage = Stage::None;                 // Compute: the current phase's stage
   std::uint64_t until = RttcTarget::kNever;  // next cycle this PE changes by itself
   std::uint64_t issued = 0;                  // MemWait/MemAccess: cycle the request was issued
   std::uint64_t task_start = 0;
@@ -120,7 +125,7 @@ class ArrayState : public RttcTarget {
   std::uint32_t writes_in_flight(std::uint32_t bank) const;
 
   // Observers (tracing): a PE changed state at a cycle; a task ran [start, end) on a PE.
-  std::function<void(std::uint32_t pe, PeState s, std::uint64_t cycle)> on_state;
+  std::function<void(std::uint32_t pe, PeState s, Stage stage, std::uint64_t cycle)> on_state;
   std::function<void(std::uint32_t pe, std::int64_t task, std::uint64_t start, std::uint64_t end)>
       on_task;
   std::function<void(std::uint64_t cycle, std::uint64_t conflicts)> on_conflict;
@@ -152,7 +157,7 @@ class ArrayState : public RttcTarget {
   void ahead_arbitrate(std::uint32_t pe, std::uint64_t c);
   void ahead_capture(std::uint32_t pe, RttcKind kind, std::uint64_t c);
   void ahead_barriers();
-  void set_state(std::uint32_t pe, PeState s, std::uint64_t c);
+  void set_state(std::uint32_t pe, PeState s, std::uint64_t c, Stage stage = Stage::None);
   // Every change of a PE's own timer goes through here (indexed when event-driven).
   void set_until(std::uint32_t pe, std::uint64_t t);
   // Keeps the pending-report bitset in step with has_report().

@@ -39,6 +39,20 @@ const char* to_string(TaskShape s) {
   return "?";
 }
 
+const char* to_string(Stage s) {
+  switch (s) {
+    case Stage::None:
+      return "compute";
+    case Stage::Bbox:
+      return "bbox";
+    case Stage::Triangle:
+      return "triangle";
+    case Stage::Shade:
+      return "shade";
+  }
+  return "?";
+}
+
 TaskShape parse_task_shape(const std::string& s) {
   if (s == "uniform") return TaskShape::Uniform;
   if (s == "heavy") return TaskShape::HeavyTailed;
@@ -92,6 +106,39 @@ std::uint32_t draw_length(const WorkloadSpec& s, SplitMix64& rng) {
   return lo;
 }
 
+// Cuts the task's compute timeline at len * bbox_share and len * (bbox + triangle share).
+void split_stages(RayTask& task, std::uint32_t len, const WorkloadSpec& s) {
+  const double b = std::clamp(s.bbox_share, 0.0, 1.0);
+  const double t = std::clamp(s.triangle_share, 0.0, 1.0 - b);
+  const auto end_bbox = static_cast<std::uint64_t>(std::llround(len * b));
+  const auto end_tri = static_cast<std::uint64_t>(std::llround(len * (b + t)));
+  auto stage_at = [&](std::uint64_t pos) {
+    return pos < end_bbox ? Stage::Bbox : pos < end_tri ? Stage::Triangle : Stage::Shade;
+  };
+  std::vector<TaskPhase> out;
+  out.reserve(task.phases.size() + 2);
+  std::uint64_t pos = 0;
+  for (const TaskPhase& ph : task.phases) {
+    if (ph.kind != TaskPhase::Kind::Compute) {
+      out.push_back(ph);
+      continue;
+    }
+    std::uint64_t left = ph.cycles;
+    while (left > 0) {
+      const Stage st = stage_at(pos);
+      const std::uint64_t limit = st == Stage::Bbox ? end_bbox : st == Stage::Triangle ? end_tri : ~0ull;
+      const std::uint64_t n = std::min(left, limit - pos);
+      TaskPhase c;
+      c.cycles = static_cast<std::uint32_t>(n);
+      c.stage = st;
+      out.push_back(c);
+      pos += n;
+      left -= n;
+    }
+  }
+  task.phases = std::move(out);
+}
+
 }  // namespace
 
 Workload make_workload(const WorkloadSpec& spec) {
@@ -131,6 +178,7 @@ Workload make_workload(const WorkloadSpec& spec) {
         task.phases.push_back(m);
       }
     }
+    if (spec.bbox_share > 0 || spec.triangle_share > 0) split_stages(task, len, spec);
     w.tasks.push_back(std::move(task));
   }
   return w;

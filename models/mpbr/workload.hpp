@@ -11,6 +11,12 @@
 
 namespace rtlm::mpbr {
 
+// Which part of the PE's RT controller a compute phase stands for (JSSC 2025 Sec. IV-A,
+// Fig. 13(b)): the BBOX intersection evaluator, the triangle intersection evaluator, or the
+// object shader. None: not split (the scheduling study needs only lengths). Traces show it.
+enum class Stage : std::uint8_t { None, Bbox, Triangle, Shade };
+const char* to_string(Stage s);
+
 // One step of a ray task.
 struct TaskPhase {
   enum class Kind : std::uint8_t { Compute, Read, Write };
@@ -18,6 +24,7 @@ struct TaskPhase {
   std::uint32_t cycles = 0;  // Compute: duration in cycles (>= 1)
   std::uint16_t bank = 0;    // Read/Write: target SRAM bank
   std::uint32_t addr = 0;    // Read/Write: word address inside the bank
+  Stage stage = Stage::None;  // Compute: which evaluator
 };
 
 struct RayTask {
@@ -58,6 +65,12 @@ struct WorkloadSpec {
   // than at random points: PEs that start together then request together, as rays of one
   // round do in the barrier baseline (the conflict case the paper describes).
   bool aligned_requests = false;
+  // Split of each task's compute time into BBOX evaluation, triangle evaluation and shading
+  // (the rest), in that order; compute chunks that straddle a boundary are cut in two. Both 0:
+  // no split. Cutting adds no cycles and draws no random numbers: the same spec with and
+  // without a split schedules identically (tested).
+  double bbox_share = 0;
+  double triangle_share = 0;
   std::uint64_t seed = 1;
 };
 
