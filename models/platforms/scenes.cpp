@@ -2,12 +2,14 @@
 
 #include "models/platforms/cell_platform.hpp"
 #include "models/platforms/example_platform.hpp"
+#include "models/platforms/mpbr_platform.hpp"
 #include "models/platforms/platform.hpp"
 
 namespace rtlm {
 
 const std::vector<PlatformInfo>& platforms() {
-  static const std::vector<PlatformInfo> list = {example_platform_info(), cell_platform_info()};
+  static const std::vector<PlatformInfo> list = {example_platform_info(), cell_platform_info(),
+                                                  mpbr_platform_info()};
   return list;
 }
 
@@ -25,6 +27,13 @@ const std::vector<SceneInfo>& scenes() {
        {{"cell", {{"traffic", {{"pattern", "ring"}}}}}}, 2},
       {"cell-smp", "cell", "2-way SMP: chip 0's SPEs read chip 1's memory across the BIF",
        {{"cell", {{"chips", 2}, {"traffic", {{"pattern", "far-memory"}, {"bytes", 262144}}}}}}, 2},
+      {"mpbr-synthetic", "mpbr", "Mobile-PBR 8x6 array, GRTS + GMAC, 4800 synthetic ray tasks per frame",
+       nlohmann::json::object(), 2},
+      {"mpbr-baseline", "mpbr", "the same tasks under the paper's baseline: barrier rounds, conflicting writes",
+       {{"mpbr", {{"sched", {{"grts", false}, {"gmac", false}}}}}}, 2},
+      {"mpbr-bimodal", "mpbr", "rare very long ray tasks (0.5% of 100k cycles): where GRTS pays most",
+       {{"mpbr", {{"workload", {{"shape", "bimodal"}, {"tasks", 9600}, {"min_cycles", 100}, {"max_cycles", 100000},
+                                 {"long_fraction", 0.005}, {"mem_per_kcycle", 2}}}}}}, 1},
   };
   return list;
 }
