@@ -44,14 +44,11 @@ class MpbrPlatform final : public Platform {
                                          static_cast<int>(cfg_.cols), static_cast<int>(cfg_.banks));
     power_ = std::make_unique<PowerModel>(power_params_);
     supply_v_ = reg.get_double("mpbr.supply_v", facts::kVddNominal, facts::kVddMin, facts::kVddMax, "V",
-                               "supply voltage (Mobile-PBR JSSC 2025 Sec. V-A: 0.6-0.9 V, 148 MHz RT at 0.9 V)");
-    cfg_.clock_hz = static_cast<std::uint64_t>(power_params_.rt_hz);
-    const double fmax = power_->max_hz(Mode::Rt, supply_v_);
-    if (static_cast<double>(cfg_.clock_hz) > fmax * (1 + 1e-12))
-      throw tlm::ConfigError(fmt::format(
-          "mpbr.clock.rt = {} Hz is above the RT f_max of {:.6g} Hz at mpbr.supply_v = {} V "
-          "(models/mpbr/power.hpp V-f law); lower the clock or raise the supply",
-          cfg_.clock_hz, fmax, supply_v_));
+                               "supply voltage; the RT clock follows it (Mobile-PBR JSSC 2025 Sec. V-A, Fig. 16: 0.6-0.9 V, "
+                               "148 MHz RT at 0.9 V)");
+    // mpbr.clock.rt is the clock at the nominal 0.9 V; at a lower supply the array runs at the
+    // V-f law's f_max (models/mpbr/power.hpp), rounded down to a whole hertz.
+    cfg_.clock_hz = static_cast<std::uint64_t>(power_->max_hz(Mode::Rt, supply_v_));
     scan_ = ScanIo::declare(reg, "mpbr");
     scan_bytes_ = static_cast<std::uint64_t>(
         reg.get_int("mpbr.io.bytes_per_frame", facts::kTotalSramBytes, 0, std::int64_t{1} << 32, "bytes",

@@ -226,3 +226,104 @@ TEST(Cli, HelpAndListing) {
   EXPECT_THAT(t, HasSubstr("example.memory.latency"));
   EXPECT_THAT(t, HasSubstr("example.generator.quantum"));
 }
+
+// The Mobile-PBR platform end to end: both scenes give byte-identical traces and statistics
+// on reruns, and the report carries the frame, utilisation, FIFO, energy and scan-I/O fields.
+TEST(Cli, MpbrScenesAreDeterministicAndReportEnergyAndScanIo) {
+  for (const char* scene : {"mpbr-synthetic", "mpbr-baseline"}) {
+    fs::path a = scratch(std::string(scene) + "_a"), b = scratch(std::string(scene) + "_b");
+    const std::string args = std::string("run ") + scene +
+                             " --frames 2 --set mpbr.workload.tasks=960 --trace vcd,perfetto --out ";
+    Result ra = rtlm(args + a.string(), a);
+    ASSERT_EQ(ra.code, 0) << ra.err;
+    ASSERT_EQ(rtlm(args + b.string(), b).code, 0);
+    for (const char* f : {"trace.vcd", "trace.json", "stats.json"}) {
+      std::string x = slurp(a / f), y = slurp(b / f);
+      EXPECT_GT(x.size(), 100u) << scene << " " << f;
+      EXPECT_TRUE(x == y) << scene << ": " << f << " differs between two identical runs";
+    }
+    auto rep = nlohmann::json::parse(slurp(a / "report.json"));
+    EXPECT_EQ(rep["platform"], "mpbr");
+    EXPECT_EQ(rep["fidelity"], "at");
+    EXPECT_EQ(rep["frames"], 2);
+    const auto& s = rep["summary"];
+    ASSERT_EQ(s["frames"].size(), 2u);
+    // The kernel's frame time is the array's cycles at the clock.
+    const double frame_s = s["frame_time_s"].get<double>();
+    EXPECT_NEAR(rep["sim_time_per_frame_s"].get<double>(), frame_s, 1e-12);
+    EXPECT_NEAR(s["frame_cycles"].get<double>() / s["clock_hz"].get<double>(), frame_s, 1e-12);
+    EXPECT_EQ(s["clock_hz"], 148000000);
+    EXPECT_GT(s["pe_utilisation"].get<double>(), 0.3);
+    EXPECT_LE(s["pe_utilisation"].get<double>(), 1.0);
+    EXPECT_EQ(rep["stats"]["mpbr"]["array"]["tasks_done"]["value"], 2 * 960);
+    // Energy and frames per joule from the power model; full load is 55 mW, so a frame's
+    // average power is below that.
+    const double e = s["energy_per_frame_j"].get<double>();
+    EXPECT_GT(e, 0.0);
+    EXPECT_NEAR(s["frames_per_joule"].get<double>() * e, 1.0, 1e-9);
+    EXPECT_GT(s["power_mw"].get<double>(), 5.0);
+    EXPECT_LT(s["power_mw"].get<double>(), 55.0);
+    // Scan I/O apart: 296 kB over a 32-bit port at 50 MHz, not in the frame time.
+    EXPECT_NEAR(s["scan_io"]["time_per_frame_s"].get<double>(), 296.0 * 1024 / 4 / 50e6, 1e-9);
+    EXPECT_LT(s["scan_io"]["fps_including_scan_io"].get<double>(), rep["fps"].get<double>());
+    EXPECT_EQ(s["fifo"]["depth"], 48);
+  }
+}
+
+// GRTS + GMAC against the baseline on the same tasks: shorter frames, no write conflicts;
+// the baseline's writes do conflict.
+TEST(Cli, MpbrGrtsGmacBeatTheBaseline) {
+  fs::path a = scratch("mpbr_fast"), b = scratch("mpbr_base");
+  ASSERT_EQ(rtlm("run mpbr-synthetic --frames 1 --out " + a.string(), a).code, 0);
+  ASSERT_EQ(rtlm("run mpbr-baseline --frames 1 --out " + b.string(), b).code, 0);
+  auto fast = nlohmann::json::parse(slurp(a / "report.json"))["summary"];
+  auto base = nlohmann::json::parse(slurp(b / "report.json"))["summary"];
+  EXPECT_EQ(fast["compute_cycles_per_frame"], base["compute_cycles_per_frame"]);
+  EXPECT_LT(fast["frame_cycles"].get<double>(), base["frame_cycles"].get<double>());
+  EXPECT_GT(fast["pe_utilisation"].get<double>(), base["pe_utilisation"].get<double>());
+  EXPECT_EQ(fast["bank_conflicts"]["write"], 0);
+  EXPECT_GT(base["bank_conflicts"]["write"].get<int>(), 0);
+  EXPECT_EQ(base["fifo"]["captures"], 0);  // nothing for the RTTC to report in the baseline
+}
+
+// --fidelity picks the RTTC level: cycle-stepped and event-skipping give the same frames and
+// the same VCD file, byte for byte.
+TEST(Cli, MpbrCycleAndAtLevelsAgree) {
+  fs::path a = scratch("mpbr_at"), c = scratch("mpbr_cycle");
+  const std::string args = " --frames 2 --set mpbr.workload.tasks=480 --trace vcd --out ";
+  ASSERT_EQ(rtlm("run mpbr-synthetic --fidelity at" + args + a.string(), a).code, 0);
+  Result rc = rtlm("run mpbr-synthetic --fidelity cycle" + args + c.string(), c);
+  ASSERT_EQ(rc.code, 0) << rc.err;
+  auto x = nlohmann::json::parse(slurp(a / "report.json"));
+  auto y = nlohmann::json::parse(slurp(c / "report.json"));
+  EXPECT_EQ(y["fidelity"], "cycle");
+  EXPECT_EQ(x["summary"]["frames"], y["summary"]["frames"]);
+  EXPECT_EQ(x["sim_time_s"], y["sim_time_s"]);
+  EXPECT_LT(x["summary"]["rttc_visited_cycles"].get<double>(), y["summary"]["rttc_visited_cycles"].get<double>());
+  EXPECT_TRUE(slurp(a / "trace.vcd") == slurp(c / "trace.vcd"));
+}
+
+TEST(Cli, MpbrConfigErrorsNameTheProblem) {
+  fs::path d = scratch("mpbr_cfgerr");
+  Result r = rtlm("run mpbr-synthetic --fidelity lt --out " + d.string(), d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("offers: at, cycle"));
+  r = rtlm("run mpbr-synthetic --fidelity cycle --set mpbr.rttc.fidelity=at --out " + d.string(), d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("mpbr.rttc.fidelity"));
+  r = rtlm("run mpbr-synthetic --set mpbr.workload.min_cycles=600 --out " + d.string(), d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("mpbr.workload.max_cycles = 500 is below mpbr.workload.min_cycles = 600"));
+  r = rtlm("run mpbr-synthetic --set mpbr.workload.bbox_share=0.7 --out " + d.string(), d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("bbox_share + triangle_share"));
+  r = rtlm("run mpbr-synthetic --set mpbr.supply_v=1.2 --out " + d.string(), d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("mpbr.supply_v"));
+  r = rtlm("run mpbr-synthetic --set mpbr.array.rows=0 --out " + d.string(), d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("mpbr.array.rows"));
+  r = rtlm("run mpbr-synthetic --set mpbr.workload.shape=gaussian --out " + d.string(), d);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("uniform, heavy, bimodal"));
+}
