@@ -129,6 +129,7 @@ void ArraySim::prepare(const Workload& wl) {
     state_->on_conflict = [this](std::uint64_t c, std::uint64_t total) {
       ctx_.vcd->change(h_conflicts_, origin_ + clock_.cycle_start(c), conflicts_before_ + total);
     };
+    ctx_.vcd->change(h_conflicts_, origin_, conflicts_before_);
     // Every PE's state from this run's cycle 0 (a new run starts from idle or its first task).
     for (std::uint32_t pe = 0; pe < n; ++pe) {
       const PeSlot& p = state_->pes()[pe];

@@ -249,9 +249,9 @@ TEST(RttcEquality, SkippingEqualsCycleOnFull8x6Arrays) {
   }
 }
 
-// PEs busy for hundreds of cycles per task: the skipping level evaluates fewer cycles (48
-// PEs finishing a ~600-cycle task every ~12 cycles between them bound the skip; the host-time
-// ratio, which also counts the per-cycle cost of the reference, is measured by bench_mpbr).
+// PEs busy for hundreds of cycles per task: the skipping level evaluates only the cycles where
+// PEs meet -- an RTTC capture, a direct request's arbitration -- not a PE's own phase changes
+// (the host-time ratio is measured by bench_mpbr).
 TEST(RttcEquality, SkippingVisitsFewCyclesOnLongTasks) {
   WorkloadSpec s;
   s.tasks = 480;
@@ -265,7 +265,40 @@ TEST(RttcEquality, SkippingVisitsFewCyclesOnLongTasks) {
   const ArrayResult b = simulate_array(c, make_workload(s));
   EXPECT_EQ(a.total_cycles, b.total_cycles);
   EXPECT_EQ(a.visited_cycles, a.total_cycles + 1);
-  EXPECT_LT(b.visited_cycles * 2, a.visited_cycles);
+  EXPECT_LT(b.visited_cycles * 4, a.visited_cycles);
+  // Without memory requests: one evaluated cycle per capture (a task's end; those at the
+  // very end are never captured: the run is over), plus the first and the last cycle.
+  s.mem_per_kcycle = 0;
+  const ArrayResult d = simulate_array(c, make_workload(s));
+  EXPECT_GE(d.rttc_captures, 480u - 48);
+  EXPECT_LE(d.visited_cycles, d.rttc_captures + 2);
+}
+
+// The event-skipping level runs PEs ahead only without observers; with one (a trace) it
+// steps from event to event in time order. Both equal the cycle-stepped reference.
+TEST(RttcEquality, RunAheadAndSteppingSkippersAgree) {
+  for (std::uint64_t seed = 2001; seed <= 2060; ++seed) {
+    RandomCase rc = random_case(seed, seed % 10 == 0);
+    rc.cfg.rttc = "cycle";
+    const ArrayResult ref = simulate_array(rc.cfg, rc.wl);
+    rc.cfg.rttc = "at";
+    const ArrayResult ahead = simulate_array(rc.cfg, rc.wl);
+    tlm::Simulation sim;
+    tlm::ParamRegistry reg;
+    tlm::StatGroup st;
+    ModelContext ctx{sim, reg, st, nullptr, nullptr};
+    ArraySim a(ctx, rc.cfg, rc.wl);
+    std::uint64_t slices = 0;
+    a.state().on_task = [&](std::uint32_t, std::int64_t, std::uint64_t, std::uint64_t) { ++slices; };
+    sim.run();
+    EXPECT_FALSE(a.state().runs_ahead());
+    const ArrayResult stepped = a.result();
+    EXPECT_EQ(slices, rc.wl.tasks.size());
+    expect_identical(ref, ahead, seed);
+    expect_identical(ref, stepped, seed);
+    if (::testing::Test::HasFatalFailure()) return;
+    EXPECT_LE(ahead.visited_cycles, stepped.visited_cycles) << "seed " << seed;
+  }
 }
 
 TEST(RttcEquality, Deterministic) {
