@@ -124,6 +124,7 @@ class SkippingRttc final : public Rttc {
       target.step_due(c, fifo_);
       inspect(c, target);
       if (target.finished()) break;
+      target.settle(c);
       const std::uint64_t next = std::min(target.next_activity(c, fifo_), target.next_report(c));
       if (next == RttcTarget::kNever)
         throw tlm::SimulationError("RTTC: the array is not finished but nothing can happen");

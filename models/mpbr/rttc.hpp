@@ -111,6 +111,10 @@ class RttcTarget {
   virtual std::uint64_t next_activity(std::uint64_t cycle, const RttcFifo& fifo) const = 0;
   // The run is over (checked after each inspected cycle).
   virtual bool finished() const = 0;
+  // Event-skipping level, after the inspection of `cycle`: the target may process, ahead of
+  // the RTTC, anything that happens before the next cycle at which the RTTC has something to
+  // inspect, provided no RTTC evaluation of those cycles could see or change it.
+  virtual void settle(std::uint64_t cycle) { (void)cycle; }
 };
 
 // The rotating-register token checker (interface; implementations "cycle" and "at").

@@ -446,6 +446,21 @@ void ArrayState::dropped_full(std::uint32_t pe, RttcKind, std::uint64_t cycle) {
   if (ahead_) wake(pe, Wake::Report, cycle + pes_.size());  // seen again one rotation later
 }
 
+// Direct requests due before the next report: arbitrated now, in (cycle, PE) order. Only an
+// arbitration's own consequences (later than itself) can create earlier events, so the order
+// is the reference's; the RTTC's inspections of those cycles would find nothing to report
+// (a pending report is a key of the tree, and the root is not one), and the ports they use
+// are not the FIFO's (reads; writes only without GMAC).
+void ArrayState::settle(std::uint64_t) {
+  if (!ahead_) return;
+  while (tree_[1] != kNever && (tree_[1] & kReportBit) == 0) {
+    const std::uint64_t x = tree_[1] >> 17;
+    now_ = x;
+    ahead_arbitrate(static_cast<std::uint32_t>(tree_[1] & 0xFFFF), x);
+    ahead_barriers();
+  }
+}
+
 bool ArrayState::finished() const {
   if (counters_.tasks_done != wl_.tasks.size()) return false;
   // Running ahead, the last task's end is known before the RTTC gets there; the run still

@@ -111,6 +111,7 @@ class ArrayState : public RttcTarget {
   void dropped_full(std::uint32_t pe, RttcKind kind, std::uint64_t cycle) override;
   std::uint64_t next_activity(std::uint64_t cycle, const RttcFifo& fifo) const override;
   bool finished() const override;
+  void settle(std::uint64_t cycle) override;
 
   const std::vector<PeSlot>& pes() const { return pes_; }
   const SchedCounters& counters() const { return counters_; }

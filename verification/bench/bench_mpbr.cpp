@@ -7,6 +7,7 @@
 //   3. FIFO depth and array size sweeps.
 //   bench_mpbr [--quick] [--json FILE]
 // Exit status 1 when the RTTC levels disagree (the quick run is the CTest bench_mpbr.quick).
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -198,10 +199,19 @@ bool equality(bool quick) {
     ArrayConfig a;
     a.rows = sp.rows;
     a.cols = sp.cols;
-    a.rttc = "cycle";
-    const ArrayResult x = simulate_array(a, w);
-    a.rttc = "at";
-    const ArrayResult y = simulate_array(a, w);
+    // Host time: the best of several runs of each level (the cores are shared: a run that
+    // lasts a few milliseconds is easily doubled by one descheduling).
+    auto best = [&](const char* level, int reps) {
+      a.rttc = level;
+      ArrayResult r = simulate_array(a, w);
+      for (int k = 1; k < reps; ++k) {
+        const ArrayResult again = simulate_array(a, w);
+        r.host_seconds = std::min(r.host_seconds, again.host_seconds);
+      }
+      return r;
+    };
+    const ArrayResult x = best("cycle", quick ? 1 : 3);
+    const ArrayResult y = best("at", quick ? 1 : 9);
     const bool same = x.total_cycles == y.total_cycles && x.pe_busy == y.pe_busy &&
                       x.mem_access_cycles == y.mem_access_cycles;
     if (!same) ++mismatches;
