@@ -7,7 +7,6 @@
 //   3. FIFO depth and array size sweeps.
 //   bench_mpbr [--quick] [--json FILE]
 // Exit status 1 when the RTTC levels disagree (the quick run is the CTest bench_mpbr.quick).
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -199,19 +198,27 @@ bool equality(bool quick) {
     ArrayConfig a;
     a.rows = sp.rows;
     a.cols = sp.cols;
-    // Host time: the best of several runs of each level (the cores are shared: a run that
-    // lasts a few milliseconds is easily doubled by one descheduling).
-    auto best = [&](const char* level, int reps) {
-      a.rttc = level;
-      ArrayResult r = simulate_array(a, w);
-      for (int k = 1; k < reps; ++k) {
-        const ArrayResult again = simulate_array(a, w);
-        r.host_seconds = std::min(r.host_seconds, again.host_seconds);
+    // Host time per run, averaged over at least ~0.1 s of runs of each level, the two levels
+    // alternating, so both see the same load on the shared cores (a single run of the
+    // skipping level lasts milliseconds: one descheduling would double it).
+    a.rttc = "cycle";
+    ArrayResult x = simulate_array(a, w);
+    a.rttc = "at";
+    ArrayResult y = simulate_array(a, w);
+    double tx = x.host_seconds, ty = y.host_seconds;
+    int nx = 1, ny = 1;
+    const double budget = quick ? 0.0 : 0.1;
+    while (tx < budget || ty < budget) {
+      if (tx < budget) {
+        a.rttc = "cycle";
+        tx += simulate_array(a, w).host_seconds;
+        ++nx;
       }
-      return r;
-    };
-    const ArrayResult x = best("cycle", quick ? 1 : 3);
-    const ArrayResult y = best("at", quick ? 1 : 9);
+      a.rttc = "at";
+      for (int k = 0; k < 4 && ty < budget; ++k, ++ny) ty += simulate_array(a, w).host_seconds;
+    }
+    x.host_seconds = tx / nx;
+    y.host_seconds = ty / ny;
     const bool same = x.total_cycles == y.total_cycles && x.pe_busy == y.pe_busy &&
                       x.mem_access_cycles == y.mem_access_cycles;
     if (!same) ++mismatches;
