@@ -64,7 +64,7 @@ def rttc_speed(rows, path):
     visited = [s[n]["visited_ratio"] for n in names]
     fig, ax = plt.subplots(figsize=(9, 4.5))
     y = range(len(names))
-    ax.barh([i - 0.2 for i in y], host, height=0.4, label="host time, cycle / at (best of runs)")
+    ax.barh([i - 0.2 for i in y], host, height=0.4, label="host time, cycle / at (mean over >= 0.1 s of runs)")
     ax.barh([i + 0.2 for i in y], visited, height=0.4, label="cycles evaluated, cycle / at (exact)")
     ax.axvline(20, color="r", ls="--", lw=1, label="goal: 20x")
     ax.set_xscale("log")
@@ -73,7 +73,7 @@ def rttc_speed(rows, path):
     ax.invert_yaxis()
     ax.set_xlabel("event-skipping RTTC speed-up over cycle-stepped (log)")
     ax.set_title("RTTC levels: identical results, host-time ratio (GRTS + GMAC)")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -90,6 +90,9 @@ def fifo_depth(rows, path):
     ax.set_xticklabels([str(d) for d in depth])
     ax.set_xlabel("RTTC FIFO depth (entries; the chip has 48)")
     ax.set_ylabel("ray tasks per 1000 cycles")
+    ax.set_ylim(0, max(tput) * 1.15)  # from zero: the dependence on depth is small
+    ax.set_zorder(2)
+    ax.patch.set_visible(False)
     ax2 = ax.twinx()
     ax2.bar(depth, drops, width=[d * 0.3 for d in depth], color="C1", alpha=0.4, label="full-FIFO drops")
     ax2.set_ylabel("inspections dropped (FIFO full)")
