@@ -4,6 +4,7 @@
 #include <bit>
 #include <functional>
 #include <stdexcept>
+#include <string>
 
 namespace rtlm::mpbr {
 
@@ -534,6 +535,9 @@ std::uint64_t ArrayState::next_activity(std::uint64_t c, const RttcFifo& fifo) c
 // event is logged with the cycle the reference gives it; the log is sorted at the end.
 
 void ArrayState::wake(std::uint32_t pe, Wake w, std::uint64_t cycle) {
+  if (cycle != kNever && cycle >= std::uint64_t{1} << 47) [[unlikely]]
+    throw tlm::SimulationError("mpbr array: cycle " + std::to_string(cycle) +
+                               " beyond the event-skipping level's 2^47-cycle range");
   wake_[pe] = w;
   std::size_t i = tree_leaves_ + pe;
   std::uint64_t v = cycle == kNever ? kNever
