@@ -152,7 +152,6 @@ void ArrayState::begin_event_driven() {
     const auto n = static_cast<std::uint32_t>(pes_.size());
     while (tree_leaves_ < n) tree_leaves_ *= 2;
     tree_.assign(2 * tree_leaves_, kNever);
-    wake_.assign(n, Wake::None);
     report_from_.assign(n, kNever);
     for (std::uint32_t pe = 0; pe < n; ++pe)
       if (pes_[pe].task >= 0) ahead_start(pe, pes_[pe].until);
@@ -538,14 +537,13 @@ void ArrayState::wake(std::uint32_t pe, Wake w, std::uint64_t cycle) {
   if (cycle != kNever && cycle >= std::uint64_t{1} << 47) [[unlikely]]
     throw tlm::SimulationError("mpbr array: cycle " + std::to_string(cycle) +
                                " beyond the event-skipping level's 2^47-cycle range");
-  wake_[pe] = w;
   std::size_t i = tree_leaves_ + pe;
   std::uint64_t v = cycle == kNever ? kNever
                                     : (cycle << 17 | (w == Wake::Report ? kReportBit : 0) | pe);
   tree_[i] = v;
   // Every level, no early exit: a fixed trip count the branch predictor gets right, and the
   // running minimum in a register (reading back the node just stored would chain the levels
-  // through store-to-load forwarding; both measured with perf as most of this level's time).
+  // through store-to-load forwarding; perf put a third of this level's samples here before).
   for (; i > 1; i >>= 1) {
     v = std::min(v, tree_[i ^ 1]);
     tree_[i >> 1] = v;

@@ -186,7 +186,6 @@ class ArrayState : public RttcTarget {
   bool ahead_ = false;
   std::size_t tree_leaves_ = 1;
   std::vector<std::uint64_t> tree_;
-  std::vector<Wake> wake_;
   std::vector<std::uint64_t> report_from_;
   std::vector<Serve> serves_;  // ring parallel to the RTTC FIFO
   std::size_t serve_head_ = 0, serve_count_ = 0;
