@@ -44,8 +44,8 @@ class MpbrPlatform final : public Platform {
                                          static_cast<int>(cfg_.cols), static_cast<int>(cfg_.banks));
     power_ = std::make_unique<PowerModel>(power_params_);
     supply_v_ = reg.get_double("mpbr.supply_v", facts::kVddNominal, facts::kVddMin, facts::kVddMax, "V",
-                               "supply voltage; the RT clock follows it (Mobile-PBR JSSC 2025 Sec. V-A, Fig. 16: 0.6-0.9 V, "
-                               "148 MHz RT at 0.9 V)");
+                               "supply voltage; the RT clock follows it (Mobile-PBR JSSC 2025 Sec. V-A, "
+                               "Fig. 16: 0.6-0.9 V, 148 MHz RT at 0.9 V)");
     // mpbr.clock.rt is the clock at the nominal 0.9 V; at a lower supply the array runs at the
     // V-f law's f_max (models/mpbr/power.hpp), rounded down to a whole hertz.
     cfg_.clock_hz = static_cast<std::uint64_t>(power_->max_hz(Mode::Rt, supply_v_));
@@ -63,9 +63,11 @@ class MpbrPlatform final : public Platform {
     spec_.tasks = static_cast<std::uint32_t>(reg.get_int(
         w + "tasks", 4800, 0, 100'000'000, "tasks", "ray tasks per frame (assumed: 100 per PE of the 8x6 array)"));
     spec_.min_cycles = static_cast<std::uint32_t>(reg.get_int(
-        w + "min_cycles", 100, 1, 100'000'000, "cycles", "shortest task (uniform/heavy) or the short mode (bimodal); assumed"));
+        w + "min_cycles", 100, 1, 100'000'000, "cycles",
+        "shortest task (uniform/heavy) or the short mode (bimodal); assumed"));
     spec_.max_cycles = static_cast<std::uint32_t>(reg.get_int(
-        w + "max_cycles", 500, 1, 100'000'000, "cycles", "longest task (uniform/heavy cap) or the long mode (bimodal); assumed"));
+        w + "max_cycles", 500, 1, 100'000'000, "cycles",
+        "longest task (uniform/heavy cap) or the long mode (bimodal); assumed"));
     if (spec_.max_cycles < spec_.min_cycles)
       throw tlm::ConfigError(fmt::format("mpbr.workload.max_cycles = {} is below mpbr.workload.min_cycles = {}",
                                          spec_.max_cycles, spec_.min_cycles));
@@ -75,14 +77,16 @@ class MpbrPlatform final : public Platform {
     spec_.jitter = reg.get_double(w + "jitter", 0.1, 0.0, 0.99, "", "bimodal: relative jitter of each mode (assumed)");
     spec_.mem_per_kcycle = reg.get_double(w + "mem_per_kcycle", 10.0, 0.0, 1000.0, "requests/kcycle",
                                           "memory requests per 1000 compute cycles (assumed)");
-    spec_.write_fraction = reg.get_double(w + "write_fraction", 0.5, 0.0, 1.0, "", "share of requests that are writes (assumed)");
+    spec_.write_fraction =
+        reg.get_double(w + "write_fraction", 0.5, 0.0, 1.0, "", "share of requests that are writes (assumed)");
     spec_.aligned_requests = reg.get_bool(w + "aligned", false,
                                           "requests at fixed fractions of each task (PEs that start together "
                                           "request together) instead of random points");
     spec_.words_per_bank = static_cast<std::uint32_t>(
         reg.get_int(w + "words_per_bank", 1024, 1, 1 << 24, "words", "address range per bank (assumed)"));
     spec_.bbox_share = reg.get_double(w + "bbox_share", 0.25, 0.0, 1.0, "",
-                                      "share of a task's compute in BBOX evaluation (assumed; the paper gives no split)");
+                                      "share of a task's compute in BBOX evaluation (assumed; the paper "
+                                      "gives no split)");
     spec_.triangle_share = reg.get_double(w + "triangle_share", 0.5, 0.0, 1.0, "",
                                           "share in triangle evaluation, the rest is shading (assumed)");
     if (spec_.bbox_share + spec_.triangle_share > 1.0 + 1e-12)
@@ -169,7 +173,8 @@ class MpbrPlatform final : public Platform {
     j["bank_conflicts"] = {{"read", conflicts_r}, {"write", conflicts_w}, {"total", conflicts_r + conflicts_w}};
     j["memory"] = {{"requests", requests},
                    {"access_cycles", mem_cycles},
-                   {"mean_access_cycles", requests ? static_cast<double>(mem_cycles) / static_cast<double>(requests) : 0.0}};
+                   {"mean_access_cycles",
+                    requests ? static_cast<double>(mem_cycles) / static_cast<double>(requests) : 0.0}};
     j["fifo"] = {{"depth", cfg_.fifo_depth == 0 ? cfg_.pes() : cfg_.fifo_depth},
                  {"max_occupancy", fifo_max},
                  {"captures", captures},
