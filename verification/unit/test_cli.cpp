@@ -301,6 +301,18 @@ TEST(Cli, MpbrCycleAndAtLevelsAgree) {
   EXPECT_EQ(x["sim_time_s"], y["sim_time_s"]);
   EXPECT_LT(x["summary"]["rttc_visited_cycles"].get<double>(), y["summary"]["rttc_visited_cycles"].get<double>());
   EXPECT_TRUE(slurp(a / "trace.vcd") == slurp(c / "trace.vcd"));
+  // Without a trace the at level runs PEs ahead instead of stepping: the same frames again.
+  for (const char* scene : {"mpbr-synthetic", "mpbr-baseline"}) {
+    fs::path p = scratch(std::string(scene) + "_noat"), q = scratch(std::string(scene) + "_nocycle");
+    const std::string rest = " --frames 2 --set mpbr.workload.tasks=480 --out ";
+    ASSERT_EQ(rtlm(std::string("run ") + scene + " --fidelity at" + rest + p.string(), p).code, 0);
+    ASSERT_EQ(rtlm(std::string("run ") + scene + " --fidelity cycle" + rest + q.string(), q).code, 0);
+    auto u = nlohmann::json::parse(slurp(p / "report.json"));
+    auto v = nlohmann::json::parse(slurp(q / "report.json"));
+    EXPECT_EQ(u["summary"]["frames"], v["summary"]["frames"]) << scene;
+    EXPECT_EQ(u["summary"]["fifo"], v["summary"]["fifo"]) << scene;
+    EXPECT_EQ(u["stats"]["mpbr"], v["stats"]["mpbr"]) << scene;
+  }
 }
 
 TEST(Cli, MpbrConfigErrorsNameTheProblem) {
