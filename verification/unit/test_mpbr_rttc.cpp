@@ -301,6 +301,47 @@ TEST(RttcEquality, RunAheadAndSteppingSkippersAgree) {
   }
 }
 
+// Tasks the generators never make: empty tasks, tasks that start or end with a memory request,
+// back-to-back requests, long runs of compute phases.
+TEST(RttcEquality, SkippingEqualsCycleOnIrregularTasks) {
+  for (std::uint64_t seed = 1; seed <= 150; ++seed) {
+    SplitMix64 rng(seed * 104729 + 3);
+    Workload w;
+    const auto ntasks = rng.uniform(1, 40);
+    for (std::uint64_t t = 0; t < ntasks; ++t) {
+      RayTask task;
+      const auto nphases = rng.uniform(0, 7);
+      for (std::uint64_t k = 0; k < nphases; ++k) {
+        TaskPhase ph;
+        const auto kind = rng.uniform(0, 2);
+        ph.kind = kind == 0 ? K::Compute : kind == 1 ? K::Read : K::Write;
+        ph.cycles = static_cast<std::uint32_t>(rng.uniform(0, 40));  // 0 counts as 1
+        ph.bank = static_cast<std::uint16_t>(rng.uniform(0, 3));
+        task.phases.push_back(ph);
+      }
+      w.tasks.push_back(task);
+    }
+    ArrayConfig c;
+    c.rows = static_cast<std::uint32_t>(rng.uniform(1, 3));
+    c.cols = static_cast<std::uint32_t>(rng.uniform(1, 3));
+    c.fifo_depth = static_cast<std::uint32_t>(rng.uniform(0, 2));
+    c.banks = static_cast<std::uint32_t>(rng.uniform(1, 3));
+    c.sched.grts = rng.uniform(0, 1) == 1;
+    c.sched.gmac = rng.uniform(0, 1) == 1;
+    c.sched.refresh_latency = static_cast<std::uint32_t>(rng.uniform(1, 3));
+    c.sched.write_latency = static_cast<std::uint32_t>(rng.uniform(1, 4));
+    c.sched.conflict_penalty = static_cast<std::uint32_t>(rng.uniform(1, 5));
+    c.record_log = true;
+    c.rttc = "cycle";
+    const ArrayResult a = simulate_array(c, w);
+    c.rttc = "at";
+    const ArrayResult b = simulate_array(c, w);
+    EXPECT_EQ(a.tasks, w.tasks.size());
+    expect_identical(a, b, seed);
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+}
+
 TEST(RttcEquality, Deterministic) {
   RandomCase rc = random_case(77, true);
   const ArrayResult a = simulate_array(rc.cfg, rc.wl);
