@@ -34,6 +34,25 @@
 
 namespace rtlm::mpbr {
 
+// x mod d by a multiplication instead of a division (Lemire, Kaser & Kurz, "Faster remainder
+// by direct computation", 2019): exact for x < 2^32, a plain % above. The RTTC takes a cycle
+// modulo the PE count on every evaluated cycle, where a 64-bit division would be a large
+// share of the event-skipping level's cost.
+class FastMod {
+ public:
+  explicit FastMod(std::uint32_t d) : d_(d), m_(~std::uint64_t{0} / d + 1) {}
+  std::uint32_t divisor() const { return d_; }
+  std::uint64_t operator()(std::uint64_t x) const {
+    if (x > 0xFFFF'FFFFu) return x % d_;
+    __extension__ using U128 = unsigned __int128;
+    return static_cast<std::uint64_t>((static_cast<U128>(m_ * x) * d_) >> 64);
+  }
+
+ private:
+  std::uint32_t d_;
+  std::uint64_t m_;
+};
+
 // What a FIFO entry tells the consumers.
 enum class RttcKind : std::uint8_t {
   Done,   // for GRTS: the PE finished its ray task and waits for a refresh
@@ -92,6 +111,10 @@ class RttcTarget {
   virtual std::uint64_t next_activity(std::uint64_t cycle, const RttcFifo& fifo) const = 0;
   // The run is over (checked after each inspected cycle).
   virtual bool finished() const = 0;
+  // Event-skipping level, after the inspection of `cycle`: the target may process, ahead of
+  // the RTTC, anything that happens before the next cycle at which the RTTC has something to
+  // inspect, provided no RTTC evaluation of those cycles could see or change it.
+  virtual void settle(std::uint64_t cycle) { (void)cycle; }
 };
 
 // The rotating-register token checker (interface; implementations "cycle" and "at").
@@ -118,22 +141,35 @@ class Rttc {
   std::uint64_t visited_cycles() const { return visited_; }
   std::uint64_t last_cycle() const { return last_cycle_; }
   // Optional VCD signals: the pointer (every cycle, both levels: the event-skipping level
-  // fills in the cycles it skipped, so traces are identical) and the FIFO depth.
+  // fills in the cycles it skipped, so traces are identical) and the FIFO depth, declared
+  // here as mpbr.rttc.pointer / mpbr.rttc.fifo_depth. Cycle c is at origin + clock start(c).
   void trace(tlm::trace::VcdWriter* vcd, const tlm::Clock* clock);
+  struct TraceHandles {
+    tlm::trace::VcdHandle pointer, depth;
+  };
+  static TraceHandles declare_trace(tlm::trace::VcdWriter& vcd);
+  // With signals declared once (several runs into one file, one after another in time).
+  void trace(tlm::trace::VcdWriter* vcd, const tlm::Clock* clock, TraceHandles h,
+             tlm::Time origin);
 
  protected:
   // The inspection of cycle `c` (pointer = c mod N).
   void inspect(std::uint64_t c, RttcTarget& target);
   // Pointer/FIFO trace for every cycle in (traced_, c].
-  void trace_upto(std::uint64_t c);
+  void trace_upto(std::uint64_t c) {
+    if (vcd_ != nullptr) trace_fill(c);
+  }
+  void trace_fill(std::uint64_t c);
 
   RttcFifo fifo_;
   std::uint32_t pes_;
+  FastMod mod_pes_;
   std::uint64_t visited_ = 0;
   std::uint64_t last_cycle_ = 0;
   tlm::trace::VcdWriter* vcd_ = nullptr;
   const tlm::Clock* clock_ = nullptr;
   tlm::trace::VcdHandle h_ptr_, h_depth_;
+  tlm::Time origin_ = tlm::Time::zero();
   std::uint64_t traced_ = RttcTarget::kNever;  // last cycle whose pointer was traced
   std::uint64_t quantum_ = 4096;
 };

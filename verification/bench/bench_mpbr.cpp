@@ -198,10 +198,27 @@ bool equality(bool quick) {
     ArrayConfig a;
     a.rows = sp.rows;
     a.cols = sp.cols;
+    // Host time per run, averaged over at least ~0.1 s of runs of each level, the two levels
+    // alternating, so both see the same load on the shared cores (a single run of the
+    // skipping level lasts milliseconds: one descheduling would double it).
     a.rttc = "cycle";
-    const ArrayResult x = simulate_array(a, w);
+    ArrayResult x = simulate_array(a, w);
     a.rttc = "at";
-    const ArrayResult y = simulate_array(a, w);
+    ArrayResult y = simulate_array(a, w);
+    double tx = x.host_seconds, ty = y.host_seconds;
+    int nx = 1, ny = 1;
+    const double budget = quick ? 0.0 : 0.1;
+    while (tx < budget || ty < budget) {
+      if (tx < budget) {
+        a.rttc = "cycle";
+        tx += simulate_array(a, w).host_seconds;
+        ++nx;
+      }
+      a.rttc = "at";
+      for (int k = 0; k < 4 && ty < budget; ++k, ++ny) ty += simulate_array(a, w).host_seconds;
+    }
+    x.host_seconds = tx / nx;
+    y.host_seconds = ty / ny;
     const bool same = x.total_cycles == y.total_cycles && x.pe_busy == y.pe_busy &&
                       x.mem_access_cycles == y.mem_access_cycles;
     if (!same) ++mismatches;

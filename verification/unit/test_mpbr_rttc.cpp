@@ -249,9 +249,9 @@ TEST(RttcEquality, SkippingEqualsCycleOnFull8x6Arrays) {
   }
 }
 
-// PEs busy for hundreds of cycles per task: the skipping level evaluates fewer cycles (48
-// PEs finishing a ~600-cycle task every ~12 cycles between them bound the skip; the host-time
-// ratio, which also counts the per-cycle cost of the reference, is measured by bench_mpbr).
+// PEs busy for hundreds of cycles per task: the skipping level evaluates only the cycles where
+// PEs meet -- an RTTC capture, a direct request's arbitration -- not a PE's own phase changes
+// (the host-time ratio is measured by bench_mpbr).
 TEST(RttcEquality, SkippingVisitsFewCyclesOnLongTasks) {
   WorkloadSpec s;
   s.tasks = 480;
@@ -265,7 +265,81 @@ TEST(RttcEquality, SkippingVisitsFewCyclesOnLongTasks) {
   const ArrayResult b = simulate_array(c, make_workload(s));
   EXPECT_EQ(a.total_cycles, b.total_cycles);
   EXPECT_EQ(a.visited_cycles, a.total_cycles + 1);
-  EXPECT_LT(b.visited_cycles * 2, a.visited_cycles);
+  EXPECT_LT(b.visited_cycles * 4, a.visited_cycles);
+  // Without memory requests: one evaluated cycle per capture (a task's end; those at the
+  // very end are never captured: the run is over), plus the first and the last cycle.
+  s.mem_per_kcycle = 0;
+  const ArrayResult d = simulate_array(c, make_workload(s));
+  EXPECT_GE(d.rttc_captures, 480u - 48);
+  EXPECT_LE(d.visited_cycles, d.rttc_captures + 2);
+}
+
+// The event-skipping level runs PEs ahead only without observers; with one (a trace) it
+// steps from event to event in time order. Both equal the cycle-stepped reference.
+TEST(RttcEquality, RunAheadAndSteppingSkippersAgree) {
+  for (std::uint64_t seed = 2001; seed <= 2060; ++seed) {
+    RandomCase rc = random_case(seed, seed % 10 == 0);
+    rc.cfg.rttc = "cycle";
+    const ArrayResult ref = simulate_array(rc.cfg, rc.wl);
+    rc.cfg.rttc = "at";
+    const ArrayResult ahead = simulate_array(rc.cfg, rc.wl);
+    tlm::Simulation sim;
+    tlm::ParamRegistry reg;
+    tlm::StatGroup st;
+    ModelContext ctx{sim, reg, st, nullptr, nullptr};
+    ArraySim a(ctx, rc.cfg, rc.wl);
+    std::uint64_t slices = 0;
+    a.state().on_task = [&](std::uint32_t, std::int64_t, std::uint64_t, std::uint64_t) { ++slices; };
+    sim.run();
+    EXPECT_FALSE(a.state().runs_ahead());
+    const ArrayResult stepped = a.result();
+    EXPECT_EQ(slices, rc.wl.tasks.size());
+    expect_identical(ref, ahead, seed);
+    expect_identical(ref, stepped, seed);
+    if (::testing::Test::HasFatalFailure()) return;
+    EXPECT_LE(ahead.visited_cycles, stepped.visited_cycles) << "seed " << seed;
+  }
+}
+
+// Tasks the generators never make: empty tasks, tasks that start or end with a memory request,
+// back-to-back requests, long runs of compute phases.
+TEST(RttcEquality, SkippingEqualsCycleOnIrregularTasks) {
+  for (std::uint64_t seed = 1; seed <= 150; ++seed) {
+    SplitMix64 rng(seed * 104729 + 3);
+    Workload w;
+    const auto ntasks = rng.uniform(1, 40);
+    for (std::uint64_t t = 0; t < ntasks; ++t) {
+      RayTask task;
+      const auto nphases = rng.uniform(0, 7);
+      for (std::uint64_t k = 0; k < nphases; ++k) {
+        TaskPhase ph;
+        const auto kind = rng.uniform(0, 2);
+        ph.kind = kind == 0 ? K::Compute : kind == 1 ? K::Read : K::Write;
+        ph.cycles = static_cast<std::uint32_t>(rng.uniform(0, 40));  // 0 counts as 1
+        ph.bank = static_cast<std::uint16_t>(rng.uniform(0, 3));
+        task.phases.push_back(ph);
+      }
+      w.tasks.push_back(task);
+    }
+    ArrayConfig c;
+    c.rows = static_cast<std::uint32_t>(rng.uniform(1, 3));
+    c.cols = static_cast<std::uint32_t>(rng.uniform(1, 3));
+    c.fifo_depth = static_cast<std::uint32_t>(rng.uniform(0, 2));
+    c.banks = static_cast<std::uint32_t>(rng.uniform(1, 3));
+    c.sched.grts = rng.uniform(0, 1) == 1;
+    c.sched.gmac = rng.uniform(0, 1) == 1;
+    c.sched.refresh_latency = static_cast<std::uint32_t>(rng.uniform(1, 3));
+    c.sched.write_latency = static_cast<std::uint32_t>(rng.uniform(1, 4));
+    c.sched.conflict_penalty = static_cast<std::uint32_t>(rng.uniform(1, 5));
+    c.record_log = true;
+    c.rttc = "cycle";
+    const ArrayResult a = simulate_array(c, w);
+    c.rttc = "at";
+    const ArrayResult b = simulate_array(c, w);
+    EXPECT_EQ(a.tasks, w.tasks.size());
+    expect_identical(a, b, seed);
+    if (::testing::Test::HasFatalFailure()) return;
+  }
 }
 
 TEST(RttcEquality, Deterministic) {
