@@ -3,5 +3,5 @@
 file(GLOB_RECURSE RTLM_SCENE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(rtlm_scenes STATIC ${RTLM_SCENE_SOURCES})
 target_include_directories(rtlm_scenes PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(rtlm_scenes PUBLIC rtlm_tlm glm::glm OpenImageIO::OpenImageIO
-                      PRIVATE rtlm_warnings)
+target_link_libraries(rtlm_scenes PUBLIC rtlm_tlm rtlm_models glm::glm OpenImageIO::OpenImageIO
+                      PRIVATE TinyGLTF::TinyGLTF rtlm_warnings)
