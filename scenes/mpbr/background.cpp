@@ -222,7 +222,8 @@ void write_background(const BackgroundFiles& f, const BackgroundMaps& m) {
 
 float srgb_encode(float x) {
   const float c = std::clamp(x, 0.0f, 1.0f);
-  return c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
+  if (c >= 1.0f) return 1.0f;  // exactly white (1.055 - 0.055 is not 1 in float)
+  return std::min(1.0f, c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f);
 }
 
 float srgb_decode(float v) {
