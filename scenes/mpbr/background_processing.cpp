@@ -190,7 +190,7 @@ std::vector<std::uint32_t> split(const AxisFeatures& a, double scale, int max_cl
   return o;
 }
 
-// The smallest factor >= 1 (to 2^-24 relative, by bisection) whose split fits max_clusters.
+// The smallest factor >= 1 (to 2^-16 relative, by bisection) whose split fits max_clusters.
 std::vector<std::uint32_t> fit_axis(const AxisFeatures& a, int max_clusters, double& scale) {
   std::vector<std::uint32_t> best = split(a, 1.0, max_clusters);
   scale = 1.0;
@@ -203,7 +203,7 @@ std::vector<std::uint32_t> fit_axis(const AxisFeatures& a, int max_clusters, dou
     hi *= 2.0;
     if (hi > 1e30) throw std::logic_error("fit_axis: no factor fits");  // 1 cluster always fits
   }
-  for (int it = 0; it < 24; ++it) {
+  for (int it = 0; it < 16; ++it) {
     const double mid = 0.5 * (lo + hi);
     auto o = split(a, mid, max_clusters);
     if (o.empty()) {

@@ -230,6 +230,11 @@ TEST(MpbrLighting, LightsAtTheScenesLights) {
     ASSERT_NE(best, nullptr);
     for (const auto& smp : l.samples) ASSERT_GT(glm::dot(smp.normal, -glm::normalize(smp.position)),
                                                 0.0);
+    std::printf("light %s: true (%.3f %.3f %.3f) radiance %.1f; recovered (%.3f %.3f %.3f) "
+                "intensity %.3f area %.4f m^2 from %d pixels\n",
+                t.kind == SyntheticLight::Kind::Area ? "area" : "point", t.position.x,
+                t.position.y, t.position.z, t.radiance.x, best->position.x, best->position.y,
+                best->position.z, best->intensity.x, best->area, best->pixels);
     if (t.kind == SyntheticLight::Kind::Area) {
       // The panel is seen whole: its centroid, facing, area and intensity L x A.
       const double area = 4.0 * glm::length(t.u) * glm::length(t.v);

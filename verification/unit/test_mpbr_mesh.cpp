@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -382,6 +383,10 @@ TEST(MpbrPlacement, TableIIBunnyOnTheFloorFoundInTheMaps) {
   const Mesh bunny = load_obj(f);
   const Placement pl = place_object(bunny, floor, s.maps.camera, 640, 480);
   expect_placed(pl, floor, s.maps.camera, 640, 480, PlacementParams{}.view_share);
+  std::printf("bunny: scale %.4f, anchor (%.3f %.3f %.3f), screen (%.1f %.1f)-(%.1f %.1f), "
+              "share %.4f\n",
+              pl.scale, pl.anchor.x, pl.anchor.y, pl.anchor.z, pl.screen_lo.x, pl.screen_lo.y,
+              pl.screen_hi.x, pl.screen_hi.y, pl.share);
   EXPECT_EQ(pl.mesh.triangle_count(), bunny.triangle_count());
 }
 
