@@ -298,11 +298,16 @@ Mesh load_obj(const fs::path& path, const ObjOptions& opt) {
 
 namespace {
 
-double ext_number(const tinygltf::Material& mat, const char* ext, const char* key, double def) {
+// A number in a material extension: `def` when the extension or the key is absent (the glTF
+// default), an error naming the key when it is present but not a number.
+double ext_number(const tinygltf::Material& mat, const char* ext, const char* key, double def,
+                  const fs::path& path) {
   const auto it = mat.extensions.find(ext);
   if (it == mat.extensions.end() || !it->second.IsObject() || !it->second.Has(key)) return def;
   const tinygltf::Value& v = it->second.Get(key);
-  if (!v.IsNumber() && !v.IsInt()) return def;
+  if (!v.IsNumber() && !v.IsInt())
+    throw std::runtime_error(fmt::format("gltf '{}': material '{}' {}.{} is not a number",
+                                         path.string(), mat.name, ext, key));
   return v.GetNumberAsDouble();
 }
 
@@ -319,12 +324,12 @@ Material from_gltf(const tinygltf::Material& g, const fs::path& path) {
   Material m;
   m.name = g.name.empty() ? "gltf" : g.name;
   // glTF 2.0 KHR_materials_ior: default 1.5; KHR_materials_transmission: default 0.
-  m.refractive_index = static_cast<float>(ext_number(g, "KHR_materials_ior", "ior", 1.5));
+  m.refractive_index = static_cast<float>(ext_number(g, "KHR_materials_ior", "ior", 1.5, path));
   if (m.refractive_index < 1.0f)
     throw std::runtime_error(fmt::format("gltf '{}': material '{}' ior {} below 1", path.string(),
                                          m.name, m.refractive_index));
   m.transmission = std::clamp(
-      static_cast<float>(ext_number(g, "KHR_materials_transmission", "transmissionFactor", 0.0)),
+      static_cast<float>(ext_number(g, "KHR_materials_transmission", "transmissionFactor", 0.0, path)),
       0.0f, 1.0f) * (1.0f - metal);
   // Dielectric reflectance at normal incidence from the ior, ((n-1)/(n+1))^2 (0.04 at 1.5, the
   // glTF specification's value); metals reflect with their base colour.
@@ -392,7 +397,7 @@ struct AccessorReader {
         acc.count == 0 ? 0
                        : start + stride * (acc.count - 1) +
                              static_cast<std::size_t>(comp_size) * static_cast<std::size_t>(nc);
-    if (need > buf.data.size() || acc.byteOffset + (need - start) > bv.byteLength + acc.byteOffset)
+    if (need > buf.data.size() || (acc.count > 0 && acc.byteOffset + (need - start) > bv.byteLength))
       throw std::runtime_error(fmt::format(
           "gltf '{}': {} accessor {} reads {} bytes past its buffer ({} bytes)", path.string(),
           what, index, need, buf.data.size()));

@@ -92,6 +92,14 @@ TEST(MpbrObj, FaceFormsNegativeIndicesAndFans) {
   EXPECT_TRUE(m.warnings.empty());
 }
 
+TEST(MpbrObj, CrlfLinesAndTabs) {
+  const fs::path d = out_dir("crlf");
+  write_text(d / "a.obj", "v 0 0 0\r\nv\t1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\nf 1 2 x\r\n");
+  expect_error<std::runtime_error>([&] { load_obj(d / "a.obj"); }, {"a.obj:5"});
+  write_text(d / "b.obj", "v 0 0 0\r\nv\t1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n");
+  EXPECT_EQ(load_obj(d / "b.obj").triangle_count(), 1u);
+}
+
 TEST(MpbrObj, MaterialsFromMtl) {
   const fs::path d = out_dir("mtl");
   write_text(d / "m.mtl",
@@ -174,14 +182,25 @@ TEST(MpbrObj, ErrorsNameFileAndLine) {
 
 // A quad (4 vertices, 6 uint16 indices) in tri.bin, two nodes (parent translation, child
 // scale), a third root node with a matrix drawing the same vertices as a strip, two materials.
-void write_gltf(const fs::path& dir, const std::string& extra_index = "") {
+nlohmann::json gltf_json(bool external_buffer);
+
+// The 60-byte buffer: 4 float3 positions, 6 uint16 indices (the last one 9 when `bad`).
+std::string gltf_bin(bool bad) {
   const float pos[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
   std::uint16_t idx[6] = {0, 1, 2, 0, 2, 3};
-  if (!extra_index.empty()) idx[5] = 9;  // out of range
-  std::vector<char> bin(60);
+  if (bad) idx[5] = 9;  // out of range
+  std::string bin(60, '\0');
   std::memcpy(bin.data(), pos, 48);
   std::memcpy(bin.data() + 48, idx, 12);
-  std::ofstream(dir / "tri.bin", std::ios::binary).write(bin.data(), 60);
+  return bin;
+}
+
+void write_gltf(const fs::path& dir, const std::string& extra_index = "") {
+  write_text(dir / "tri.bin", gltf_bin(!extra_index.empty()));
+  write_text(dir / "scene.gltf", gltf_json(true).dump(1));
+}
+
+nlohmann::json gltf_json(bool external_buffer) {
   nlohmann::json j = {
       {"asset", {{"version", "2.0"}}},
       {"extensionsUsed", {"KHR_materials_ior", "KHR_materials_transmission"}},
@@ -215,7 +234,8 @@ void write_gltf(const fs::path& dir, const std::string& extra_index = "") {
        {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
         {{"buffer", 0}, {"byteOffset", 48}, {"byteLength", 12}}}},
       {"buffers", {{{"byteLength", 60}, {"uri", "tri.bin"}}}}};
-  write_text(dir / "scene.gltf", j.dump(1));
+  if (!external_buffer) j["buffers"][0].erase("uri");
+  return j;
 }
 
 TEST(MpbrGltf, NodesPrimitivesAndMaterials) {
@@ -254,6 +274,35 @@ TEST(MpbrGltf, NodesPrimitivesAndMaterials) {
   EXPECT_EQ(mt.transmission, 0.0f);
 }
 
+// The same scene as a binary .glb: header, JSON chunk, BIN chunk (glTF 2.0 spec, sec. 4.4).
+TEST(MpbrGltf, BinaryGlb) {
+  const fs::path d = out_dir("glb");
+  write_gltf(d);
+  std::string json = gltf_json(false).dump();
+  while (json.size() % 4) json += ' ';
+  std::string bin = gltf_bin(false);
+  while (bin.size() % 4) bin += '\0';
+  auto u32 = [](std::string& o, std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) o += static_cast<char>((v >> (8 * i)) & 0xff);
+  };
+  std::string glb;
+  u32(glb, 0x46546C67);  // "glTF"
+  u32(glb, 2);
+  u32(glb, static_cast<std::uint32_t>(12 + 8 + json.size() + 8 + bin.size()));
+  u32(glb, static_cast<std::uint32_t>(json.size()));
+  u32(glb, 0x4E4F534A);  // "JSON"
+  glb += json;
+  u32(glb, static_cast<std::uint32_t>(bin.size()));
+  u32(glb, 0x004E4942);  // "BIN"
+  glb += bin;
+  write_text(d / "scene.glb", glb);
+  const Mesh g = load_mesh(d / "scene.glb");
+  const Mesh t = load_gltf(d / "scene.gltf");
+  EXPECT_EQ(g.positions, t.positions);
+  EXPECT_EQ(g.triangles, t.triangles);
+  EXPECT_EQ(g.material_of, t.material_of);
+}
+
 TEST(MpbrGltf, Errors) {
   const fs::path d = out_dir("gltf_errors");
   write_gltf(d, "bad");
@@ -263,6 +312,15 @@ TEST(MpbrGltf, Errors) {
   expect_error<std::runtime_error>([&] { load_gltf(d / "broken.gltf"); }, {"broken.gltf"});
   expect_error<std::runtime_error>([&] { load_gltf(d / "none.gltf"); },
                                    {"none.gltf", "no such file"});
+  nlohmann::json j = gltf_json(true);
+  j["materials"][0]["extensions"]["KHR_materials_ior"]["ior"] = "high";
+  write_text(d / "ior.gltf", j.dump());
+  expect_error<std::runtime_error>([&] { load_gltf(d / "ior.gltf"); },
+                                   {"ior.gltf", "KHR_materials_ior.ior", "not a number"});
+  j = gltf_json(true);
+  j["accessors"][0]["count"] = 40;
+  write_text(d / "count.gltf", j.dump());
+  expect_error<std::runtime_error>([&] { load_gltf(d / "count.gltf"); }, {"count.gltf"});
   fs::remove(d / "tri.bin");
   expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); }, {"scene.gltf"});
 }
