@@ -30,7 +30,9 @@ glm::dvec3 CameraIntrinsics::ray(double x, double y, int width, int height) cons
   return {(x + 0.5 - 0.5 * width) / f, -(y + 0.5 - 0.5 * height) / f, -1.0};
 }
 
-double Plane::distance(const glm::dvec3& p) const { return glm::dot(normal, p) - offset; }
+double Plane::distance(const glm::dvec3& p) const {
+  return glm::dot(normal, p) - offset;
+}
 
 glm::dvec3 BackgroundMaps::point(int x, int y) const {
   return static_cast<double>(depth_at(x, y)) * camera.ray(x, y, width, height);
@@ -48,8 +50,8 @@ void BackgroundMaps::validate() const {
                                               im.width, im.height, width, height));
     for (std::size_t i = 0; i < im.rgb.size(); ++i)
       if (!std::isfinite(im.rgb[i]))
-        throw std::invalid_argument(fmt::format("background {} map: pixel {} is not finite", name,
-                                                i / 3));
+        throw std::invalid_argument(
+            fmt::format("background {} map: pixel {} is not finite", name, i / 3));
   };
   check_img(albedo, "albedo");
   check_img(normal, "normal");
@@ -66,10 +68,9 @@ void BackgroundMaps::validate() const {
     const float* n = normal.rgb.data() + 3 * i;
     const double len = std::sqrt(double{n[0]} * n[0] + double{n[1]} * n[1] + double{n[2]} * n[2]);
     if (std::abs(len - 1.0) > 1e-2)
-      throw std::invalid_argument(
-          fmt::format("background normal map: pixel ({}, {}) has length {}, not 1",
-                      i % static_cast<std::size_t>(width), i / static_cast<std::size_t>(width),
-                      len));
+      throw std::invalid_argument(fmt::format(
+          "background normal map: pixel ({}, {}) has length {}, not 1",
+          i % static_cast<std::size_t>(width), i / static_cast<std::size_t>(width), len));
   }
 }
 
@@ -126,10 +127,9 @@ Image rgb_of(const Raw& r, const fs::path& path, const char* what) {
     for (std::size_t c = 0; c < 3; ++c) {
       const float v = r.px[i * nc + c];
       if (!std::isfinite(v))
-        throw std::runtime_error(fmt::format("background {} '{}': pixel ({}, {}) is not finite",
-                                             what, path.string(),
-                                             i % static_cast<std::size_t>(r.width),
-                                             i / static_cast<std::size_t>(r.width)));
+        throw std::runtime_error(fmt::format(
+            "background {} '{}': pixel ({}, {}) is not finite", what, path.string(),
+            i % static_cast<std::size_t>(r.width), i / static_cast<std::size_t>(r.width)));
       im.rgb[3 * i + c] = v;
     }
   return im;
@@ -176,8 +176,8 @@ BackgroundMaps load_background(const BackgroundFiles& f, const CameraIntrinsics&
           "background normal '{}': pixel ({}, {}) has length {} (not a normal)", f.normal.string(),
           i % static_cast<std::size_t>(w), i / static_cast<std::size_t>(w), len));
     v /= len;
-    for (int c = 0; c < 3; ++c) m.normal.rgb[3 * i + static_cast<std::size_t>(c)] =
-        static_cast<float>(v[c]);
+    for (int c = 0; c < 3; ++c)
+      m.normal.rgb[3 * i + static_cast<std::size_t>(c)] = static_cast<float>(v[c]);
   }
 
   Raw d = read_raw(f.depth, "depth");
@@ -202,10 +202,10 @@ BackgroundMaps load_background(const BackgroundFiles& f, const CameraIntrinsics&
   try {
     m.validate();
   } catch (const std::invalid_argument& e) {
-    throw std::runtime_error(fmt::format("{} (files: albedo '{}', normal '{}', depth '{}', "
-                                         "lighting '{}')",
-                                         e.what(), f.albedo.string(), f.normal.string(),
-                                         f.depth.string(), f.lighting.string()));
+    throw std::runtime_error(fmt::format(
+        "{} (files: albedo '{}', normal '{}', depth '{}', "
+        "lighting '{}')",
+        e.what(), f.albedo.string(), f.normal.string(), f.depth.string(), f.lighting.string()));
   }
   return m;
 }
@@ -259,7 +259,7 @@ struct Box {
 struct Hit {
   double t = std::numeric_limits<double>::infinity();
   glm::dvec3 normal{0.0};
-  int box = -1;  // -1: the room's shell
+  int box = -1;   // -1: the room's shell
   int face = -1;  // shell face: 0 floor, 1 ceiling, 2..5 walls
 };
 
@@ -289,7 +289,7 @@ bool hit_box(const Box& b, const glm::dvec3& o, const glm::dvec3& d, double tmax
 }
 
 struct Room {
-  glm::dvec3 lo, hi;  // interior
+  glm::dvec3 lo, hi;                 // interior
   std::array<glm::dvec3, 6> albedo;  // floor, ceiling, x-, x+, z-, z+
   double plank = 0.2;
   std::uint64_t seed = 0;
@@ -356,8 +356,8 @@ SyntheticScene synthetic_indoor(const SyntheticParams& p) {
     throw std::invalid_argument(
         fmt::format("synthetic_indoor: size {}x{} outside 16..8192", p.width, p.height));
   if (p.area_light_samples < 1 || p.area_light_samples > 64)
-    throw std::invalid_argument(fmt::format(
-        "synthetic_indoor: area_light_samples {} outside 1..64", p.area_light_samples));
+    throw std::invalid_argument(
+        fmt::format("synthetic_indoor: area_light_samples {} outside 1..64", p.area_light_samples));
   if (!(p.camera.vfov_deg >= 20.0 && p.camera.vfov_deg <= 120.0))
     throw std::invalid_argument(
         fmt::format("synthetic_indoor: vfov {} outside 20..120 degrees", p.camera.vfov_deg));
@@ -368,7 +368,8 @@ SyntheticScene synthetic_indoor(const SyntheticParams& p) {
   const double W = rng.uniform(4.0, 5.5), D = rng.uniform(5.5, 7.0), H = rng.uniform(2.5, 3.0);
   room.lo = {-0.5 * W, 0.0, -D + 1.0};
   room.hi = {0.5 * W, H, 1.0};
-  const glm::dvec3 floor_tone(rng.uniform(0.45, 0.6), rng.uniform(0.3, 0.4), rng.uniform(0.18, 0.26));
+  const glm::dvec3 floor_tone(rng.uniform(0.45, 0.6), rng.uniform(0.3, 0.4),
+                              rng.uniform(0.18, 0.26));
   const glm::dvec3 wall(rng.uniform(0.55, 0.8), rng.uniform(0.55, 0.8), rng.uniform(0.55, 0.8));
   const glm::dvec3 accent(rng.uniform(0.3, 0.7), rng.uniform(0.3, 0.7), rng.uniform(0.3, 0.7));
   room.albedo = {floor_tone, glm::dvec3(0.85), wall, wall, accent, wall};
@@ -380,12 +381,13 @@ SyntheticScene synthetic_indoor(const SyntheticParams& p) {
   const double tx = side * rng.uniform(1.0, 0.5 * W - 0.5 * tw - 0.2);
   const double tz = rng.uniform(-4.0, -3.2);
   const glm::dvec3 wood(rng.uniform(0.35, 0.5), rng.uniform(0.22, 0.3), rng.uniform(0.12, 0.18));
-  room.boxes.push_back({{tx - 0.5 * tw, th - 0.04, tz - 0.5 * td}, {tx + 0.5 * tw, th, tz + 0.5 * td},
-                        wood});
+  room.boxes.push_back(
+      {{tx - 0.5 * tw, th - 0.04, tz - 0.5 * td}, {tx + 0.5 * tw, th, tz + 0.5 * td}, wood});
   for (int lx = -1; lx <= 1; lx += 2)
     for (int lz = -1; lz <= 1; lz += 2) {
       const double cx = tx + lx * (0.5 * tw - 0.06), cz = tz + lz * (0.5 * td - 0.06);
-      room.boxes.push_back({{cx - 0.025, 0.0, cz - 0.025}, {cx + 0.025, th - 0.04, cz + 0.025}, wood});
+      room.boxes.push_back(
+          {{cx - 0.025, 0.0, cz - 0.025}, {cx + 0.025, th - 0.04, cz + 0.025}, wood});
     }
   // Two boxes on the floor on the other side, against the back half of the room.
   for (int b = 0; b < 2; ++b) {
@@ -398,7 +400,8 @@ SyntheticScene synthetic_indoor(const SyntheticParams& p) {
   // Ceiling area light (a panel flush with the ceiling, facing down) in the visible back half.
   const double lw = rng.uniform(0.4, 0.6), ld = rng.uniform(0.3, 0.5);
   room.area.kind = SyntheticLight::Kind::Area;
-  room.area.position = {rng.uniform(-0.5, 0.5), H - 1e-3, rng.uniform(room.lo.z + 1.2, room.lo.z + 2.0)};
+  room.area.position = {rng.uniform(-0.5, 0.5), H - 1e-3,
+                        rng.uniform(room.lo.z + 1.2, room.lo.z + 2.0)};
   room.area.u = {0.5 * lw, 0.0, 0.0};
   room.area.v = {0.0, 0.0, 0.5 * ld};
   // Radiance so the floor below gets irradiance ~1-2 (L A / r^2 with A ~ 0.2 m^2, r ~ 2.7 m).
@@ -551,9 +554,9 @@ Plane floor_from_maps(const BackgroundMaps& m, double max_tilt_deg, int min_pixe
     if (k >= floor_bin - 1 && k <= floor_bin + 1) sel.push_back(&c), nsum += c.n;
   }
   if (static_cast<int>(sel.size()) < min_pixels)
-    throw std::runtime_error(fmt::format(
-        "floor_from_maps: the lowest level holds {} pixels, at least {} needed", sel.size(),
-        min_pixels));
+    throw std::runtime_error(
+        fmt::format("floor_from_maps: the lowest level holds {} pixels, at least {} needed",
+                    sel.size(), min_pixels));
   Plane pl;
   pl.normal = glm::normalize(nsum);
   double off = 0.0;

@@ -41,7 +41,7 @@ struct Plane {
 };
 
 struct BackgroundMaps {
-  int width = 640, height = 480;  // IR resolution 480 x 640 (Mobile-PBR Sec. V-B)
+  int width = 640, height = 480;   // IR resolution 480 x 640 (Mobile-PBR Sec. V-B)
   Image albedo, normal, lighting;  // normal's rgb holds x, y, z
   std::vector<float> depth;        // width * height, row-major
   CameraIntrinsics camera;
@@ -87,15 +87,15 @@ struct SyntheticParams {
 
 struct SyntheticLight {
   enum class Kind { Area, Point } kind = Kind::Area;
-  glm::dvec3 position{0.0};           // camera frame; the area light's centre
-  glm::dvec3 u{0.0}, v{0.0};          // area light: half-edge vectors (camera frame)
-  glm::dvec3 radiance{0.0};           // area: emitted radiance; point: intensity (W/sr-like)
+  glm::dvec3 position{0.0};   // camera frame; the area light's centre
+  glm::dvec3 u{0.0}, v{0.0};  // area light: half-edge vectors (camera frame)
+  glm::dvec3 radiance{0.0};   // area: emitted radiance; point: intensity (W/sr-like)
 };
 
 struct SyntheticScene {
-  BackgroundMaps maps;   // exact maps (one ray per pixel centre)
-  Image camera_image;    // sRGB display values of clamp(albedo x lighting, 0, 1)
-  Plane floor;           // the room's floor in the camera frame
+  BackgroundMaps maps;  // exact maps (one ray per pixel centre)
+  Image camera_image;   // sRGB display values of clamp(albedo x lighting, 0, 1)
+  Plane floor;          // the room's floor in the camera frame
   std::vector<SyntheticLight> lights;
   std::string description;  // room size, furniture, lights
 };

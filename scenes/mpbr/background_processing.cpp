@@ -35,8 +35,8 @@ LightingMap3D build_lighting_map(const BackgroundMaps& maps, float t) {
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const float* l = maps.lighting.pixel(x, y);
-      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
-                            static_cast<std::size_t>(x);
+      const std::size_t i =
+          static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
       if (std::max({l[0], l[1], l[2]}) < t) {
         ++out.skipped;  // dark: the lighting mapping step is skipped
         continue;
@@ -119,11 +119,11 @@ AxisFeatures axis_features(const BackgroundMaps& maps, const ProcessingParams& p
   a.m = along_x ? h : w;
   const std::size_t nm = static_cast<std::size_t>(a.n) * static_cast<std::size_t>(a.m);
   std::vector<float> raw(nm * kChannels);
-  const std::array<float, kChannels> inv{
-      1.0f / p.albedo_tol,       1.0f / p.albedo_tol,       1.0f / p.albedo_tol,
-      1.0f / p.normal_tol,       1.0f / p.normal_tol,       1.0f / p.normal_tol,
-      1.0f / p.depth_log_tol,    1.0f / p.lighting_log_tol, 1.0f / p.lighting_log_tol,
-      1.0f / p.lighting_log_tol};
+  const std::array<float, kChannels> inv{1.0f / p.albedo_tol,       1.0f / p.albedo_tol,
+                                         1.0f / p.albedo_tol,       1.0f / p.normal_tol,
+                                         1.0f / p.normal_tol,       1.0f / p.normal_tol,
+                                         1.0f / p.depth_log_tol,    1.0f / p.lighting_log_tol,
+                                         1.0f / p.lighting_log_tol, 1.0f / p.lighting_log_tol};
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const std::size_t i = static_cast<std::size_t>(along_x ? x : y);
@@ -132,9 +132,16 @@ AxisFeatures axis_features(const BackgroundMaps& maps, const ProcessingParams& p
       const float* al = maps.albedo.pixel(x, y);
       const float* no = maps.normal.pixel(x, y);
       const float* li = maps.lighting.pixel(x, y);
-      const float v[kChannels] = {al[0], al[1], al[2], no[0], no[1], no[2],
-                                  std::log(maps.depth_at(x, y)), std::log(li[0] + 0.01f),
-                                  std::log(li[1] + 0.01f), std::log(li[2] + 0.01f)};
+      const float v[kChannels] = {al[0],
+                                  al[1],
+                                  al[2],
+                                  no[0],
+                                  no[1],
+                                  no[2],
+                                  std::log(maps.depth_at(x, y)),
+                                  std::log(li[0] + 0.01f),
+                                  std::log(li[1] + 0.01f),
+                                  std::log(li[2] + 0.01f)};
       for (int c = 0; c < kChannels; ++c) o[c] = v[c] * inv[static_cast<std::size_t>(c)];
     }
   // Average filter along the axis (filter_taps wide, shortened at the borders).
@@ -223,14 +230,13 @@ void check_params(const BackgroundMaps& maps, const ProcessingParams& p) {
     if (!(t > 0.0f) || !std::isfinite(t))
       throw std::invalid_argument(fmt::format("clustering tolerance {} must be > 0", t));
   if (p.filter_taps < 1 || p.filter_taps % 2 == 0 || p.filter_taps > 63)
-    throw std::invalid_argument(
-        fmt::format("filter_taps = {} must be odd, 1..63", p.filter_taps));
+    throw std::invalid_argument(fmt::format("filter_taps = {} must be odd, 1..63", p.filter_taps));
   if (p.ppcd.max_clusters < 1)
     throw std::invalid_argument(fmt::format("max_clusters = {} must be >= 1", p.ppcd.max_clusters));
   if (maps.width != p.ppcd.map_width || maps.height != p.ppcd.map_height)
-    throw tlm::ConfigError(fmt::format("background maps are {}x{}, the PPCD is programmed for {}x{}",
-                                       maps.width, maps.height, p.ppcd.map_width,
-                                       p.ppcd.map_height));
+    throw tlm::ConfigError(
+        fmt::format("background maps are {}x{}, the PPCD is programmed for {}x{}", maps.width,
+                    maps.height, p.ppcd.map_width, p.ppcd.map_height));
   for (std::size_t i = 0; i < maps.lighting.rgb.size(); ++i)
     if (maps.lighting.rgb[i] < 0.0f)
       throw std::invalid_argument(
@@ -266,8 +272,8 @@ void encode_entry(PaMap m, const glm::vec3& v, float depth_unit, std::uint8_t* o
     case PaMap::Depth: {
       const long q = std::lround(v.x / depth_unit);
       if (q > 65535)
-        throw tlm::ConfigError(fmt::format("depth {} m exceeds 65535 units of {} m", v.x,
-                                           depth_unit));
+        throw tlm::ConfigError(
+            fmt::format("depth {} m exceeds 65535 units of {} m", v.x, depth_unit));
       const auto d = static_cast<std::uint16_t>(std::max(1L, q));
       out[0] = static_cast<std::uint8_t>(d & 0xff);
       out[1] = static_cast<std::uint8_t>(d >> 8);
@@ -283,7 +289,8 @@ void encode_entry(PaMap m, const glm::vec3& v, float depth_unit, std::uint8_t* o
       const float mant = std::frexp(mx, &e);  // mx = mant * 2^e, mant in [0.5, 1)
       const float scale = mant * 256.0f / mx;
       for (int c = 0; c < 3; ++c)
-        out[c] = static_cast<std::uint8_t>(std::min(255.0f, std::floor(std::max(0.0f, v[c]) * scale)));
+        out[c] =
+            static_cast<std::uint8_t>(std::min(255.0f, std::floor(std::max(0.0f, v[c]) * scale)));
       out[3] = static_cast<std::uint8_t>(std::clamp(e + 128, 1, 255));
       return;
     }
@@ -336,8 +343,8 @@ CompressedMaps compress_background(const BackgroundMaps& maps, const ProcessingP
   c.height = h;
   c.program = fit.program;
   const std::uint32_t nx = c.program.nx(), ny = c.program.ny();
-  c.layout = rtlm::mpbr::Uac::pack(nx, ny, p.ppcd.entry_bytes,
-                                   std::numeric_limits<std::uint64_t>::max());
+  c.layout =
+      rtlm::mpbr::Uac::pack(nx, ny, p.ppcd.entry_bytes, std::numeric_limits<std::uint64_t>::max());
   c.pamem.assign(c.layout.total_bytes, 0);
   const float dmax = *std::max_element(maps.depth.begin(), maps.depth.end());
   c.depth_unit = p.depth_unit > 0.0f ? p.depth_unit : dmax / 65535.0f;

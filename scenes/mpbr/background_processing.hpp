@@ -32,11 +32,11 @@ struct ProcessingParams {
   // Assumed defaults, about one 8-bit step of each map's encoding x 8; they are scaled up
   // (the same factor for every map, separately per axis) until the clusters fit the PPCD's
   // comparators.
-  float albedo_tol = 0.03f;     // albedo units
-  float normal_tol = 0.05f;     // normal components
-  float depth_log_tol = 0.03f;  // ln(depth): 3 % relative
+  float albedo_tol = 0.03f;       // albedo units
+  float normal_tol = 0.05f;       // normal components
+  float depth_log_tol = 0.03f;    // ln(depth): 3 % relative
   float lighting_log_tol = 0.1f;  // ln(lighting + 0.01)
-  int filter_taps = 3;          // average filter width along the axis (odd, >= 1)
+  int filter_taps = 3;            // average filter width along the axis (odd, >= 1)
   // Map size, comparators per axis and PAMEM entry sizes: the PPCD/UAC model's parameters.
   rtlm::mpbr::PpcdParams ppcd;
   // PAMEM capacity: rtlm::mpbr::SramParams::defaults(SramKind::Pamem).bytes (64 kB, assumed in
@@ -77,13 +77,13 @@ struct StorageReport {
   std::uint32_t nx = 0, ny = 0;
   std::uint64_t clusters = 0;
   std::array<std::uint64_t, rtlm::mpbr::kPaMaps> map_bytes{};  // clustered, per map
-  std::uint64_t compressed_bytes = 0;  // all four maps in PAMEM
-  std::uint64_t raw_bytes = 0;         // one entry per pixel, same encodings
+  std::uint64_t compressed_bytes = 0;                          // all four maps in PAMEM
+  std::uint64_t raw_bytes = 0;  // one entry per pixel, same encodings
   std::uint64_t pamem_bytes = 0;
-  double ratio = 0.0;                  // raw / compressed
+  double ratio = 0.0;  // raw / compressed
   bool fits = false;
-  std::uint64_t program_words = 0;     // scan-I/O words to program PPCD/UAC: nx + ny + 4
-  double x_scale = 1.0, y_scale = 1.0; // tolerance factor each axis needed to fit
+  std::uint64_t program_words = 0;      // scan-I/O words to program PPCD/UAC: nx + ny + 4
+  double x_scale = 1.0, y_scale = 1.0;  // tolerance factor each axis needed to fit
   // Mean absolute error of the clustered (decoded) maps against the originals: albedo and
   // normal components, depth (m), lighting (relative: |L' - L| / (L + 0.01)).
   std::array<double, rtlm::mpbr::kPaMaps> mean_abs_error{};
@@ -119,8 +119,7 @@ CompressedMaps compress_background(const BackgroundMaps& maps, const ProcessingP
 //   depth    uint16 round(d / depth_unit), at least 1                           2 bytes
 //   lighting RGBE (Ward 1991): 8-bit mantissas with a shared exponent           4 bytes
 inline constexpr std::array<int, rtlm::mpbr::kPaMaps> kEncodedBytes{3, 3, 2, 4};
-void encode_entry(rtlm::mpbr::PaMap m, const glm::vec3& value, float depth_unit,
-                  std::uint8_t* out);
+void encode_entry(rtlm::mpbr::PaMap m, const glm::vec3& value, float depth_unit, std::uint8_t* out);
 // Decodes one entry (depth in .x, the other components 0).
 glm::vec3 decode_entry(rtlm::mpbr::PaMap m, const std::uint8_t* in, float depth_unit);
 

@@ -48,7 +48,9 @@ namespace {
 
 // ---------------------------------------------------------------- OBJ / MTL tokenising
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
+}
 
 // Splits a line into whitespace-separated tokens (views into the line).
 void tokenize(std::string_view line, std::vector<std::string_view>& out) {
@@ -146,8 +148,8 @@ void read_mtl(const fs::path& path, std::vector<Material>& mats,
   auto finish = [&] {
     // Ray-traced reflection models (illum 3-7, MTL specification) reflect with Ks's strength.
     if (cur && illum >= 3 && illum <= 7)
-      cur->reflectivity = std::clamp(std::max({cur->specular.r, cur->specular.g, cur->specular.b}),
-                                     0.0f, 1.0f);
+      cur->reflectivity =
+          std::clamp(std::max({cur->specular.r, cur->specular.g, cur->specular.b}), 0.0f, 1.0f);
   };
   for_each_line(text, [&](std::size_t line, const std::vector<std::string_view>& tok) {
     const Where w{&path, line};
@@ -218,7 +220,8 @@ std::uint32_t face_vertex(std::string_view s, std::size_t nv, std::size_t nt, st
     }
     const long i = parse_int(p, w, "face index");
     const long n = static_cast<long>(count[static_cast<std::size_t>(k)]);
-    if (i == 0) fail(w, fmt::format("face vertex '{}': {} index 0 (OBJ counts from 1)", s, what[k]));
+    if (i == 0)
+      fail(w, fmt::format("face vertex '{}': {} index 0 (OBJ counts from 1)", s, what[k]));
     const long r = i > 0 ? i - 1 : n + i;
     if (r < 0 || r >= n)
       fail(w, fmt::format("face vertex '{}': {} index {} out of range (1..{} or -1..-{} here)", s,
@@ -281,8 +284,8 @@ Mesh load_obj(const fs::path& path, const ObjOptions& opt) {
       if (tok.size() < 2) fail(w, "usemtl without a name");
       const auto it = by_name.find(tok[1]);
       if (it == by_name.end()) {
-        const std::string msg = fmt::format("{}: usemtl '{}' names no material read", w.str(),
-                                            tok[1]);
+        const std::string msg =
+            fmt::format("{}: usemtl '{}' names no material read", w.str(), tok[1]);
         if (opt.strict_materials) throw std::runtime_error(msg);
         m.warnings.push_back(msg + "; the default material is used");
         cur_mat = 0;
@@ -328,9 +331,10 @@ Material from_gltf(const tinygltf::Material& g, const fs::path& path) {
   if (m.refractive_index < 1.0f)
     throw std::runtime_error(fmt::format("gltf '{}': material '{}' ior {} below 1", path.string(),
                                          m.name, m.refractive_index));
-  m.transmission = std::clamp(
-      static_cast<float>(ext_number(g, "KHR_materials_transmission", "transmissionFactor", 0.0, path)),
-      0.0f, 1.0f) * (1.0f - metal);
+  m.transmission = std::clamp(static_cast<float>(ext_number(g, "KHR_materials_transmission",
+                                                            "transmissionFactor", 0.0, path)),
+                              0.0f, 1.0f) *
+                   (1.0f - metal);
   // Dielectric reflectance at normal incidence from the ior, ((n-1)/(n+1))^2 (0.04 at 1.5, the
   // glTF specification's value); metals reflect with their base colour.
   const float f = (m.refractive_index - 1.0f) / (m.refractive_index + 1.0f);
@@ -344,9 +348,9 @@ Material from_gltf(const tinygltf::Material& g, const fs::path& path) {
   // Mirror reflection for smooth surfaces: F0's strength fading out with roughness.
   m.reflectivity =
       std::clamp(std::max({f0.r, f0.g, f0.b}) * (1.0f - rough) * (1.0f - rough), 0.0f, 1.0f);
-  m.opacity = g.alphaMode == "OPAQUE" ? 1.0f
-                                      : std::clamp(static_cast<float>(pbr.baseColorFactor[3]),
-                                                   0.0f, 1.0f);
+  m.opacity = g.alphaMode == "OPAQUE"
+                  ? 1.0f
+                  : std::clamp(static_cast<float>(pbr.baseColorFactor[3]), 0.0f, 1.0f);
   return m;
 }
 
@@ -375,11 +379,11 @@ struct AccessorReader {
   AccessorReader(const tinygltf::Model& m, int index, const fs::path& path, const char* what)
       : model(m), acc(checked(m, index, path, what)) {
     if (acc.sparse.isSparse)
-      throw std::runtime_error(
-          fmt::format("gltf '{}': sparse {} accessor {} not supported", path.string(), what, index));
-    if (acc.bufferView < 0 || acc.bufferView >= static_cast<int>(m.bufferViews.size()))
-      throw std::runtime_error(fmt::format("gltf '{}': {} accessor {} has no buffer view",
+      throw std::runtime_error(fmt::format("gltf '{}': sparse {} accessor {} not supported",
                                            path.string(), what, index));
+    if (acc.bufferView < 0 || acc.bufferView >= static_cast<int>(m.bufferViews.size()))
+      throw std::runtime_error(
+          fmt::format("gltf '{}': {} accessor {} has no buffer view", path.string(), what, index));
     const auto& bv = m.bufferViews[static_cast<std::size_t>(acc.bufferView)];
     if (bv.buffer < 0 || bv.buffer >= static_cast<int>(m.buffers.size()))
       throw std::runtime_error(
@@ -397,10 +401,11 @@ struct AccessorReader {
         acc.count == 0 ? 0
                        : start + stride * (acc.count - 1) +
                              static_cast<std::size_t>(comp_size) * static_cast<std::size_t>(nc);
-    if (need > buf.data.size() || (acc.count > 0 && acc.byteOffset + (need - start) > bv.byteLength))
-      throw std::runtime_error(fmt::format(
-          "gltf '{}': {} accessor {} reads {} bytes past its buffer ({} bytes)", path.string(),
-          what, index, need, buf.data.size()));
+    if (need > buf.data.size() ||
+        (acc.count > 0 && acc.byteOffset + (need - start) > bv.byteLength))
+      throw std::runtime_error(
+          fmt::format("gltf '{}': {} accessor {} reads {} bytes past its buffer ({} bytes)",
+                      path.string(), what, index, need, buf.data.size()));
     base = buf.data.data() + start;
   }
   static const tinygltf::Accessor& checked(const tinygltf::Model& m, int index,
@@ -442,9 +447,10 @@ void add_primitive(const tinygltf::Model& model, const tinygltf::Primitive& prim
   const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
   if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
       mode != TINYGLTF_MODE_TRIANGLE_FAN) {
-    out.warnings.push_back(fmt::format("gltf '{}': mesh {} primitive {} has mode {} (not triangles);"
-                                       " skipped",
-                                       path.string(), mesh_index, prim_index, mode));
+    out.warnings.push_back(
+        fmt::format("gltf '{}': mesh {} primitive {} has mode {} (not triangles);"
+                    " skipped",
+                    path.string(), mesh_index, prim_index, mode));
     return;
   }
   const auto pos_it = prim.attributes.find("POSITION");
@@ -453,12 +459,13 @@ void add_primitive(const tinygltf::Model& model, const tinygltf::Primitive& prim
                                          path.string(), mesh_index, prim_index));
   AccessorReader pos(model, pos_it->second, path, "POSITION");
   if (pos.acc.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT || pos.acc.type != TINYGLTF_TYPE_VEC3)
-    throw std::runtime_error(fmt::format("gltf '{}': mesh {} primitive {} POSITION is not float VEC3",
-                                         path.string(), mesh_index, prim_index));
+    throw std::runtime_error(
+        fmt::format("gltf '{}': mesh {} primitive {} POSITION is not float VEC3", path.string(),
+                    mesh_index, prim_index));
   const auto first = static_cast<std::uint32_t>(out.positions.size());
   for (std::size_t i = 0; i < pos.acc.count; ++i) {
-    const glm::dvec4 p = xf * glm::dvec4(pos.component(i, 0), pos.component(i, 1),
-                                         pos.component(i, 2), 1.0);
+    const glm::dvec4 p =
+        xf * glm::dvec4(pos.component(i, 0), pos.component(i, 1), pos.component(i, 2), 1.0);
     out.positions.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y),
                                static_cast<float>(p.z));
   }
@@ -469,15 +476,15 @@ void add_primitive(const tinygltf::Model& model, const tinygltf::Primitive& prim
         (ind.acc.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
          ind.acc.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
          ind.acc.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT))
-      throw std::runtime_error(fmt::format(
-          "gltf '{}': mesh {} primitive {} indices are not unsigned scalars", path.string(),
-          mesh_index, prim_index));
+      throw std::runtime_error(
+          fmt::format("gltf '{}': mesh {} primitive {} indices are not unsigned scalars",
+                      path.string(), mesh_index, prim_index));
     for (std::size_t i = 0; i < ind.acc.count; ++i) {
       const auto v = static_cast<std::uint64_t>(ind.component(i, 0));
       if (v >= pos.acc.count)
-        throw std::runtime_error(fmt::format(
-            "gltf '{}': mesh {} primitive {} index {} = {} out of range (0..{})", path.string(),
-            mesh_index, prim_index, i, v, pos.acc.count - 1));
+        throw std::runtime_error(
+            fmt::format("gltf '{}': mesh {} primitive {} index {} = {} out of range (0..{})",
+                        path.string(), mesh_index, prim_index, i, v, pos.acc.count - 1));
       idx.push_back(static_cast<std::uint32_t>(v));
     }
   } else {
@@ -486,9 +493,10 @@ void add_primitive(const tinygltf::Model& model, const tinygltf::Primitive& prim
   std::uint16_t mat = 0;
   if (prim.material >= 0) {
     if (prim.material >= static_cast<int>(model.materials.size()))
-      throw std::runtime_error(fmt::format("gltf '{}': mesh {} primitive {} material {} does not "
-                                           "exist",
-                                           path.string(), mesh_index, prim_index, prim.material));
+      throw std::runtime_error(
+          fmt::format("gltf '{}': mesh {} primitive {} material {} does not "
+                      "exist",
+                      path.string(), mesh_index, prim_index, prim.material));
     mat = static_cast<std::uint16_t>(prim.material + 1);  // 0 is the default material
   }
   // A mirroring transform flips the winding; keep triangles front-facing as authored.
@@ -500,9 +508,10 @@ void add_primitive(const tinygltf::Model& model, const tinygltf::Primitive& prim
   };
   if (mode == TINYGLTF_MODE_TRIANGLES) {
     if (idx.size() % 3 != 0)
-      throw std::runtime_error(fmt::format("gltf '{}': mesh {} primitive {} has {} indices, not a "
-                                           "multiple of 3",
-                                           path.string(), mesh_index, prim_index, idx.size()));
+      throw std::runtime_error(
+          fmt::format("gltf '{}': mesh {} primitive {} has {} indices, not a "
+                      "multiple of 3",
+                      path.string(), mesh_index, prim_index, idx.size()));
     for (std::size_t i = 0; i + 2 < idx.size(); i += 3) emit(idx[i], idx[i + 1], idx[i + 2]);
   } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
     for (std::size_t i = 0; i + 2 < idx.size(); ++i)
@@ -557,8 +566,8 @@ Mesh load_gltf(const fs::path& path) {
     throw std::runtime_error(fmt::format("gltf '{}': {}", path.string(), err.empty() ? warn : err));
   Mesh out;
   if (model.materials.size() >= 65535)
-    throw std::runtime_error(
-        fmt::format("gltf '{}': {} materials, at most 65534", path.string(), model.materials.size()));
+    throw std::runtime_error(fmt::format("gltf '{}': {} materials, at most 65534", path.string(),
+                                         model.materials.size()));
   for (const auto& gm : model.materials) out.materials.push_back(from_gltf(gm, path));
   if (!warn.empty()) out.warnings.push_back(fmt::format("gltf '{}': {}", path.string(), warn));
   std::vector<int> roots;

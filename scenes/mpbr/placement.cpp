@@ -95,8 +95,8 @@ Placement place_object(const Mesh& mesh, const Plane& floor_in, const CameraIntr
   };
 
   // Start from the share at the anchor's distance, then correct for perspective.
-  const double view_h = 2.0 * std::tan(0.5 * camera.vfov_deg * 3.14159265358979323846 / 180.0) *
-                        -anchor.z;
+  const double view_h =
+      2.0 * std::tan(0.5 * camera.vfov_deg * 3.14159265358979323846 / 180.0) * -anchor.z;
   double s = p.view_share * view_h / std::max({size.x, size.y, size.z});
   for (int it = 0; it < 12; ++it) {
     const Screen sc = screen(make(s));
@@ -107,8 +107,7 @@ Placement place_object(const Mesh& mesh, const Plane& floor_in, const CameraIntr
     s *= p.view_share / sc.share;
   }
   auto inside = [&](const Screen& sc) {
-    return sc.in_front && sc.lo.x >= 0.0 && sc.lo.y >= 0.0 && sc.hi.x <= width &&
-           sc.hi.y <= height;
+    return sc.in_front && sc.lo.x >= 0.0 && sc.lo.y >= 0.0 && sc.hi.x <= width && sc.hi.y <= height;
   };
   int shrink = 0;
   while (!inside(screen(make(s)))) {

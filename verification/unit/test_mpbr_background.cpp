@@ -90,7 +90,7 @@ TEST(MpbrSynthetic, MapsAreConsistent) {
         if (l > 20.0f) ++lit_emitters;
       }
     }
-  EXPECT_GT(saturated, 0);     // the lights are visible
+  EXPECT_GT(saturated, 0);  // the lights are visible
   EXPECT_GT(lit_emitters, 30);
   EXPECT_FALSE(s.description.empty());
   ASSERT_EQ(s.lights.size(), 2u);
@@ -138,7 +138,7 @@ TEST(MpbrBackgroundFiles, RoundTripThroughPngAndExr) {
   write_background(f, scene().maps);
   const BackgroundMaps r = load_background(f);
   const BackgroundMaps& m = scene().maps;
-  EXPECT_EQ(r.depth, m.depth);              // float EXR: exact
+  EXPECT_EQ(r.depth, m.depth);  // float EXR: exact
   EXPECT_EQ(r.lighting.rgb, m.lighting.rgb);
   for (std::size_t i = 0; i < m.albedo.rgb.size(); ++i)
     ASSERT_NEAR(r.albedo.rgb[i], m.albedo.rgb[i], 0.5f / 255.0f + 1e-6f);
@@ -228,13 +228,14 @@ TEST(MpbrLighting, LightsAtTheScenesLights) {
       if (!best || glm::length(r.position - t.position) < glm::length(best->position - t.position))
         best = &r;
     ASSERT_NE(best, nullptr);
-    for (const auto& smp : l.samples) ASSERT_GT(glm::dot(smp.normal, -glm::normalize(smp.position)),
-                                                0.0);
-    std::printf("light %s: true (%.3f %.3f %.3f) radiance %.1f; recovered (%.3f %.3f %.3f) "
-                "intensity %.3f area %.4f m^2 from %d pixels\n",
-                t.kind == SyntheticLight::Kind::Area ? "area" : "point", t.position.x,
-                t.position.y, t.position.z, t.radiance.x, best->position.x, best->position.y,
-                best->position.z, best->intensity.x, best->area, best->pixels);
+    for (const auto& smp : l.samples)
+      ASSERT_GT(glm::dot(smp.normal, -glm::normalize(smp.position)), 0.0);
+    std::printf(
+        "light %s: true (%.3f %.3f %.3f) radiance %.1f; recovered (%.3f %.3f %.3f) "
+        "intensity %.3f area %.4f m^2 from %d pixels\n",
+        t.kind == SyntheticLight::Kind::Area ? "area" : "point", t.position.x, t.position.y,
+        t.position.z, t.radiance.x, best->position.x, best->position.y, best->position.z,
+        best->intensity.x, best->area, best->pixels);
     if (t.kind == SyntheticLight::Kind::Area) {
       // The panel is seen whole: its centroid, facing, area and intensity L x A.
       const double area = 4.0 * glm::length(t.u) * glm::length(t.v);
@@ -265,9 +266,9 @@ rtlm::mpbr::PamemPath path_for(const CompressedMaps& c, const ProcessingParams& 
 TEST(MpbrClustering, PpcdUacDecodeGivesBackTheClusteredMaps) {
   const ProcessingParams p;
   // The PAMEM size the project's SRAM model uses.
-  EXPECT_EQ(p.pamem_bytes, static_cast<std::uint64_t>(rtlm::mpbr::SramParams::defaults(
-                                                          rtlm::mpbr::SramKind::Pamem)
-                                                          .bytes));
+  EXPECT_EQ(p.pamem_bytes,
+            static_cast<std::uint64_t>(
+                rtlm::mpbr::SramParams::defaults(rtlm::mpbr::SramKind::Pamem).bytes));
   const CompressedMaps c = compress_background(scene().maps, p);
   const rtlm::mpbr::PamemPath path = path_for(c, p);
   EXPECT_EQ(path.layout().total_bytes, c.pamem.size());
@@ -284,10 +285,11 @@ TEST(MpbrClustering, PpcdUacDecodeGivesBackTheClusteredMaps) {
         ASSERT_TRUE(f.cx + 1 == xo.size() || xo[f.cx + 1] > static_cast<std::uint32_t>(x));
         ASSERT_LE(yo[f.cy], static_cast<std::uint32_t>(y));
         ASSERT_TRUE(f.cy + 1 == yo.size() || yo[f.cy + 1] > static_cast<std::uint32_t>(y));
-        ASSERT_LT(f.addr + static_cast<std::uint64_t>(p.ppcd.entry_bytes[static_cast<std::size_t>(m)]),
-                  c.pamem.size() + 1);
-        const glm::vec3 v = decode_entry(static_cast<PaMap>(m), c.pamem.data() + f.addr,
-                                         c.depth_unit);
+        ASSERT_LT(
+            f.addr + static_cast<std::uint64_t>(p.ppcd.entry_bytes[static_cast<std::size_t>(m)]),
+            c.pamem.size() + 1);
+        const glm::vec3 v =
+            decode_entry(static_cast<PaMap>(m), c.pamem.data() + f.addr, c.depth_unit);
         switch (static_cast<PaMap>(m)) {
           case PaMap::Albedo:
             for (int k = 0; k < 3; ++k) ASSERT_EQ(v[k], e.albedo.at(x, y, k));
@@ -354,9 +356,9 @@ TEST(MpbrClustering, StorageAgainstPamem) {
       "scales x %.2f y %.2f, MAE albedo %.4f normal %.4f depth %.4f m lighting %.3f, shading "
       "PSNR %.2f dB\n",
       s.nx, s.ny, static_cast<unsigned long long>(s.compressed_bytes),
-      static_cast<unsigned long long>(s.pamem_bytes), s.ratio, s.fits ? 1 : 0, s.x_scale,
-      s.y_scale, s.mean_abs_error[0], s.mean_abs_error[1], s.mean_abs_error[2],
-      s.mean_abs_error[3], s.shading_psnr_db);
+      static_cast<unsigned long long>(s.pamem_bytes), s.ratio, s.fits ? 1 : 0, s.x_scale, s.y_scale,
+      s.mean_abs_error[0], s.mean_abs_error[1], s.mean_abs_error[2], s.mean_abs_error[3],
+      s.shading_psnr_db);
   // More comparators than PAMEM can hold: reported, and the model refuses the layout.
   ProcessingParams big;
   big.ppcd.max_clusters = 200;
@@ -442,11 +444,11 @@ TEST(MpbrClustering, EncodingsAndErrors) {
   ProcessingParams p;
   p.ppcd.entry_bytes[2] = 1;
   expect_error<tlm::ConfigError>([&] { compress_background(scene().maps, p); },
-                                       {"depth", "1 bytes", "needs 2"});
+                                 {"depth", "1 bytes", "needs 2"});
   p = {};
   p.ppcd.map_width = 320;
   expect_error<tlm::ConfigError>([&] { compress_background(scene().maps, p); },
-                                       {"640x480", "320x480"});
+                                 {"640x480", "320x480"});
   p = {};
   p.filter_taps = 2;
   expect_error<std::invalid_argument>([&] { compress_background(scene().maps, p); },

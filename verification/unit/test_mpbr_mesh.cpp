@@ -68,9 +68,9 @@ TEST(MpbrObj, FaceFormsNegativeIndicesAndFans) {
              "f 1/1 3/2 4/3\n"
              "f 1//1 2//1 3//1\n"
              "f 1/1/1 2/2/1 3/3/1\n"
-             "f -5 -4 -3 -2\n"       // quad with relative indices: 1 2 3 4
-             "f 1 2 3 5 4\n"         // pentagon
-             "v 2 2 2 2\n"           // homogeneous w
+             "f -5 -4 -3 -2\n"  // quad with relative indices: 1 2 3 4
+             "f 1 2 3 5 4\n"    // pentagon
+             "v 2 2 2 2\n"      // homogeneous w
              "f -1 1 2\n");
   const Mesh m = load_obj(d / "a.obj");
   ASSERT_EQ(m.positions.size(), 6u);
@@ -211,24 +211,30 @@ nlohmann::json gltf_json(bool external_buffer) {
         {{"scale", {2, 2, 2}}, {"mesh", 0}},
         {{"matrix", {0, 1, 0, 0, -1, 0, 0, 0, 0, 0, 1, 0, 5, 0, 0, 1}}, {"mesh", 1}}}},
       {"meshes",
-       {{{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}, {"material", 0},
-                          {"mode", 4}}}}},
+       {{{"primitives",
+          {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}, {"material", 0}, {"mode", 4}}}}},
         {{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"material", 1}, {"mode", 5}}}}}}},
       {"materials",
        {{{"name", "glass"},
          {"pbrMetallicRoughness",
-          {{"baseColorFactor", {0.9, 0.8, 0.7, 1.0}}, {"metallicFactor", 0.0},
+          {{"baseColorFactor", {0.9, 0.8, 0.7, 1.0}},
+           {"metallicFactor", 0.0},
            {"roughnessFactor", 0.0}}},
          {"extensions",
           {{"KHR_materials_ior", {{"ior", 1.33}}},
            {"KHR_materials_transmission", {{"transmissionFactor", 0.9}}}}}},
         {{"name", "metal"},
          {"pbrMetallicRoughness",
-          {{"baseColorFactor", {1.0, 0.5, 0.2, 1.0}}, {"metallicFactor", 1.0},
+          {{"baseColorFactor", {1.0, 0.5, 0.2, 1.0}},
+           {"metallicFactor", 1.0},
            {"roughnessFactor", 0.5}}}}}},
       {"accessors",
-       {{{"bufferView", 0}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"},
-         {"min", {0, 0, 0}}, {"max", {1, 1, 0}}},
+       {{{"bufferView", 0},
+         {"componentType", 5126},
+         {"count", 4},
+         {"type", "VEC3"},
+         {"min", {0, 0, 0}},
+         {"max", {1, 1, 0}}},
         {{"bufferView", 1}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}}},
       {"bufferViews",
        {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", 48}},
@@ -334,18 +340,23 @@ TEST(MpbrMesh, LoadMeshAndFindAsset) {
   write_text(d / "b" / "t.ply", "ply\n");
   EXPECT_EQ(load_mesh(d / "b" / "t.obj").triangle_count(), 1u);
   EXPECT_EQ(load_mesh(d / "b" / "scene.gltf").triangle_count(), 4u);
-  expect_error<std::runtime_error>([&] { load_mesh(d / "b" / "t.ply"); }, {"t.ply", ".ply", ".obj"});
+  expect_error<std::runtime_error>([&] { load_mesh(d / "b" / "t.ply"); },
+                                   {"t.ply", ".ply", ".obj"});
   EXPECT_EQ(find_asset("t.obj", {d / "a", d / "b"}), d / "b" / "t.obj");
   EXPECT_EQ(find_asset((d / "b" / "t.obj").string(), {}), d / "b" / "t.obj");
-  expect_error<std::runtime_error>([&] { find_asset("x.obj", {d / "a", d / "b"}); },
-                                   {"x.obj", (d / "a" / "x.obj").string(),
-                                    (d / "b" / "x.obj").string()});
+  expect_error<std::runtime_error>(
+      [&] {
+        find_asset("x.obj", {d / "a", d / "b"});
+      },
+      {"x.obj", (d / "a" / "x.obj").string(), (d / "b" / "x.obj").string()});
   expect_error<std::runtime_error>([&] { find_asset("x.obj", {}); }, {"--assets"});
 }
 
 // ---- Table II meshes ----------------------------------------------------------------------
 
-fs::path models_dir() { return fs::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models"; }
+fs::path models_dir() {
+  return fs::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models";
+}
 
 TEST(MpbrTableII, MeshesLoadWithTheReadmeCounts) {
   const fs::path dir = models_dir();
@@ -355,8 +366,8 @@ TEST(MpbrTableII, MeshesLoadWithTheReadmeCounts) {
   std::string line;
   int checked = 0;
   nlohmann::json pub =
-      nlohmann::json::parse(std::ifstream(fs::path(RTLM_SOURCE_DIR) / ".." / "shared" /
-                                          "targets" / "published.json"))["mpbr"]["table_ii_fps"];
+      nlohmann::json::parse(std::ifstream(fs::path(RTLM_SOURCE_DIR) / ".." / "shared" / "targets" /
+                                          "published.json"))["mpbr"]["table_ii_fps"];
   while (std::getline(in, line)) {
     std::smatch mm;
     if (!std::regex_search(line, mm, row)) continue;
@@ -393,9 +404,9 @@ void expect_placed(const Placement& pl, const Plane& floor, const CameraIntrinsi
       ASSERT_LE(px.x, w);
       ASSERT_GE(px.y, 0.0);
       ASSERT_LE(px.y, h);
-      lowest = std::min(lowest, std::abs(floor.offset) > 0 ? floor.distance(p) *
-                                                                 (floor.offset < 0 ? 1 : -1)
-                                                           : 0.0);
+      lowest = std::min(lowest, std::abs(floor.offset) > 0
+                                    ? floor.distance(p) * (floor.offset < 0 ? 1 : -1)
+                                    : 0.0);
     }
   // Rests on the floor: the lowest vertex touches it (1 mm), nothing below.
   EXPECT_NEAR(lowest, 0.0, 1e-3);
@@ -426,7 +437,8 @@ TEST(MpbrPlacement, OnTheSyntheticFloorInsideTheView) {
   bad = {};
   bad.anchor_row = 0.1;  // above the horizon: the ray misses the floor
   expect_error<std::runtime_error>(
-      [&] { place_object(box, s.floor, s.maps.camera, 640, 480, bad); }, {"does not meet the floor"});
+      [&] { place_object(box, s.floor, s.maps.camera, 640, 480, bad); },
+      {"does not meet the floor"});
   expect_error<std::invalid_argument>(
       [&] { place_object(Mesh{}, s.floor, s.maps.camera, 640, 480); }, {"no triangles"});
 }
@@ -441,10 +453,11 @@ TEST(MpbrPlacement, TableIIBunnyOnTheFloorFoundInTheMaps) {
   const Mesh bunny = load_obj(f);
   const Placement pl = place_object(bunny, floor, s.maps.camera, 640, 480);
   expect_placed(pl, floor, s.maps.camera, 640, 480, PlacementParams{}.view_share);
-  std::printf("bunny: scale %.4f, anchor (%.3f %.3f %.3f), screen (%.1f %.1f)-(%.1f %.1f), "
-              "share %.4f\n",
-              pl.scale, pl.anchor.x, pl.anchor.y, pl.anchor.z, pl.screen_lo.x, pl.screen_lo.y,
-              pl.screen_hi.x, pl.screen_hi.y, pl.share);
+  std::printf(
+      "bunny: scale %.4f, anchor (%.3f %.3f %.3f), screen (%.1f %.1f)-(%.1f %.1f), "
+      "share %.4f\n",
+      pl.scale, pl.anchor.x, pl.anchor.y, pl.anchor.z, pl.screen_lo.x, pl.screen_lo.y,
+      pl.screen_hi.x, pl.screen_hi.y, pl.share);
   EXPECT_EQ(pl.mesh.triangle_count(), bunny.triangle_count());
 }
 
