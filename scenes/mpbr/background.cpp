@@ -365,7 +365,7 @@ SyntheticScene synthetic_indoor(const SyntheticParams& p) {
   Room room;
   room.seed = p.seed;
   // Room: a living-room scale box (metres), the camera 1 m from the front wall.
-  const double W = rng.uniform(4.0, 5.5), D = rng.uniform(5.5, 7.0), H = rng.uniform(2.5, 3.0);
+  const double W = rng.uniform(4.0, 5.5), D = rng.uniform(6.5, 7.5), H = rng.uniform(2.5, 3.0);
   room.lo = {-0.5 * W, 0.0, -D + 1.0};
   room.hi = {0.5 * W, H, 1.0};
   const glm::dvec3 floor_tone(rng.uniform(0.45, 0.6), rng.uniform(0.3, 0.4),
@@ -375,11 +375,13 @@ SyntheticScene synthetic_indoor(const SyntheticParams& p) {
   room.albedo = {floor_tone, glm::dvec3(0.85), wall, wall, accent, wall};
   room.plank = rng.uniform(0.15, 0.25);
 
-  // Table to one side of the view's centre (the object goes in the middle), top 0.72-0.78 m.
+  // The furniture keeps clear of where the canonical placement (placement.hpp defaults) puts
+  // an object: the view's centre column, 2.5-4.3 m in front of the camera. Table to one side,
+  // near the back wall (its front edge beyond 4.4 m), top 0.72-0.78 m.
   const double side = rng.uniform(0.0, 1.0) < 0.5 ? -1.0 : 1.0;
   const double tw = rng.uniform(1.0, 1.3), td = rng.uniform(0.6, 0.8), th = rng.uniform(0.72, 0.78);
   const double tx = side * rng.uniform(1.0, 0.5 * W - 0.5 * tw - 0.2);
-  const double tz = rng.uniform(-4.0, -3.2);
+  const double tz = room.lo.z + 0.3 + 0.5 * td + rng.uniform(0.0, 0.2);
   const glm::dvec3 wood(rng.uniform(0.35, 0.5), rng.uniform(0.22, 0.3), rng.uniform(0.12, 0.18));
   room.boxes.push_back(
       {{tx - 0.5 * tw, th - 0.04, tz - 0.5 * td}, {tx + 0.5 * tw, th, tz + 0.5 * td}, wood});
@@ -389,10 +391,10 @@ SyntheticScene synthetic_indoor(const SyntheticParams& p) {
       room.boxes.push_back(
           {{cx - 0.025, 0.0, cz - 0.025}, {cx + 0.025, th - 0.04, cz + 0.025}, wood});
     }
-  // Two boxes on the floor on the other side, against the back half of the room.
+  // Two boxes on the floor on the other side, at least 1.2 m off the centre line.
   for (int b = 0; b < 2; ++b) {
     const double s = rng.uniform(0.3, 0.55), h = rng.uniform(0.3, 0.6);
-    const double bx = -side * rng.uniform(1.0, 0.5 * W - s - 0.1);
+    const double bx = -side * rng.uniform(1.2 + 0.5 * s, 0.5 * W - 0.5 * s - 0.1);
     const double bz = room.lo.z + 0.4 + b * rng.uniform(0.8, 1.4);
     const glm::dvec3 c(rng.uniform(0.2, 0.8), rng.uniform(0.2, 0.8), rng.uniform(0.2, 0.8));
     room.boxes.push_back({{bx - 0.5 * s, 0.0, bz - 0.5 * s}, {bx + 0.5 * s, h, bz + 0.5 * s}, c});
@@ -412,7 +414,7 @@ SyntheticScene synthetic_indoor(const SyntheticParams& p) {
                         room.area.radiance, false});
   // Point light: a bulb 0.45 m above the table; the bulb is a small cube of side `bs` whose
   // radiance makes its intensity (radiance x projected area ~ bs^2) the light's intensity.
-  const double bs = 0.06;
+  const double bs = 0.08;
   room.point.kind = SyntheticLight::Kind::Point;
   room.point.position = {tx, th + 0.45, tz};
   room.point.radiance = rng.uniform(1.0, 1.6) * glm::dvec3(1.0, 0.85, 0.6);

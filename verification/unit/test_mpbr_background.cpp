@@ -243,15 +243,37 @@ TEST(MpbrLighting, LightsAtTheScenesLights) {
       EXPECT_GT(glm::dot(best->normal, glm::normalize(glm::cross(t.u, t.v))) *
                     glm::dot(best->normal, glm::normalize(glm::cross(t.u, t.v))),
                 0.999);
-      EXPECT_NEAR(best->area / area, 1.0, 0.05);
-      EXPECT_NEAR(best->intensity.x / (t.radiance.x * area), 1.0, 0.05);
+      // 10 %: the panel is ~500 pixels at ~5 m, sampled at pixel centres.
+      EXPECT_NEAR(best->area / area, 1.0, 0.1);
+      EXPECT_NEAR(best->intensity.x / (t.radiance.x * area), 1.0, 0.1);
     } else {
-      // The bulb cube (side 0.06 m): centroid within the cube, intensity radiance x visible
-      // surface, between one and three faces' worth of the light's intensity.
-      EXPECT_LT(glm::length(best->position - t.position), 0.06);
-      EXPECT_GE(best->intensity.x / t.radiance.x, 0.9);
-      EXPECT_LE(best->intensity.x / t.radiance.x, 3.1);
+      // The bulb cube (side 0.08 m, a few pixels across): centroid within the cube, intensity
+      // radiance x visible surface, one to three faces' worth of the light's intensity, with
+      // 20 % for sampling a cube a few pixels wide at pixel centres.
+      EXPECT_LT(glm::length(best->position - t.position), 0.08);
+      EXPECT_GE(best->intensity.x / t.radiance.x, 0.8);
+      EXPECT_LE(best->intensity.x / t.radiance.x, 3.6);
     }
+  }
+}
+
+TEST(MpbrLighting, OtherSeedsTwoLightsFloorAndFit) {
+  for (std::uint64_t seed = 2; seed <= 5; ++seed) {
+    SyntheticParams sp;
+    sp.seed = seed;
+    sp.area_light_samples = 1;
+    const SyntheticScene s = synthetic_indoor(sp);
+    const LightingMap3D l = build_lighting_map(s.maps, ProcessingParams{}.light_threshold);
+    ASSERT_EQ(l.lights.size(), 2u) << seed;
+    double nearest = 1e9;
+    for (const Light3D& r : l.lights)
+      nearest = std::min(nearest, glm::length(r.position - s.lights[0].position));
+    EXPECT_LT(nearest, 0.02) << seed;  // the ceiling panel's centre
+    const Plane f = floor_from_maps(s.maps);
+    EXPECT_NEAR(f.offset, s.floor.offset, 1e-3) << seed;
+    const CompressedMaps c = compress_background(s.maps);
+    EXPECT_TRUE(c.storage.fits) << seed;
+    EXPECT_GT(c.storage.shading_psnr_db, 30.0) << seed;
   }
 }
 
