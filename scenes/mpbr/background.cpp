@@ -511,7 +511,7 @@ SyntheticScene synthetic_indoor(const SyntheticParams& p) {
   s.description = fmt::format(
       "room {:.2f} x {:.2f} x {:.2f} m, camera 1.4 m high pitched {:.1f} deg down; table "
       "{:.2f} x {:.2f} m at ({:.2f}, {:.2f}); 2 boxes; ceiling light {:.2f} x {:.2f} m radiance "
-      "{:.1f}; point light {:.2f} above the table",
+      "{:.1f}; point light of intensity {:.2f}, 0.45 m above the table",
       W, D, H, pitch * 180.0 / kPi, tw, td, tx, tz, lw, ld, le, room.point.radiance.x);
   return s;
 }
