@@ -129,3 +129,22 @@ TEST(TreCli, BadParametersAreNamed) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(TreCli, TwoWaySmpUsesFifteenRaySpesAndRendersFaster) {
+  const fs::path up = scratch("up"), smp = scratch("smp");
+  std::string err;
+  const std::string common = " --frames 3 --fidelity lt --set cell.clock=2400000000 --set tre.g5.enable=false" + kSmall;
+  ASSERT_EQ(rtlm("run tre-default --out " + up.string() + common, up, &err), 0) << err;
+  ASSERT_EQ(rtlm("run tre-default --out " + smp.string() + common + " --set cell.chips=2", smp, &err), 0) << err;
+  const auto su = report(up)["summary"], ss = report(smp)["summary"];
+  EXPECT_EQ(su["ray_spes"].get<int>(), 7);
+  EXPECT_EQ(ss["ray_spes"].get<int>(), 15);
+  EXPECT_EQ(ss["chips"].get<int>(), 2);
+  const double fu = su["pipeline"]["throughput_fps"].get<double>(), fs2 = ss["pipeline"]["throughput_fps"].get<double>();
+  EXPECT_GT(fs2, 1.3 * fu) << "15 ray SPEs against 7";
+  EXPECT_LT(fs2, 15.0 / 7.0 * fu * 1.05);
+}
+
+}  // namespace
