@@ -1,0 +1,336 @@
+#include "firmware/mpbr/bbox_partition.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <glm/common.hpp>
+
+namespace rtlm::mpbr {
+
+namespace {
+
+using Tri = std::array<std::uint32_t, 3>;
+
+// Closed-interval overlap of the interiors, where a zero-length interval counts as solid (a
+// flat mesh's boxes are flat along one axis).
+bool overlap1(double a0, double a1, double b0, double b1) {
+  if (a0 < b1 && b0 < a1) return true;
+  return (a0 == a1 || b0 == b1) && a0 <= b1 && b0 <= a1;
+}
+
+bool overlaps(const Aabb& a, const Aabb& b) {
+  for (int k = 0; k < 3; ++k)
+    if (!overlap1(a.lo[k], a.hi[k], b.lo[k], b.hi[k])) return false;
+  return true;
+}
+
+// Half the surface area; the ratio of two of these is the chance that a random ray hitting the
+// outer box also hits the inner one (and stays meaningful for flat boxes).
+double half_area(const Aabb& b) {
+  const glm::dvec3 e = b.hi - b.lo;
+  return e.x * e.y + e.y * e.z + e.z * e.x;
+}
+
+class Builder {
+ public:
+  Builder(std::span<const glm::vec3> pos, std::span<const Tri> tris, const PartitionParams& p,
+          std::size_t cap, Partition& out)
+      : pos_(pos), tris_(tris), p_(p), cap_(cap), out_(out) {
+    centroid_.resize(tris.size());
+    for (std::size_t i = 0; i < tris.size(); ++i) {
+      const Tri& t = tris[i];
+      // Three times the centroid: only the order matters.
+      centroid_[i] = glm::dvec3(pos[t[0]]) + glm::dvec3(pos[t[1]]) + glm::dvec3(pos[t[2]]);
+    }
+  }
+
+  // Builds node `id` over tri_order[b, e) with `depth_left` layers below it.
+  void build(std::int32_t id, std::size_t b, std::size_t e, int depth_left) {
+    out_.nodes[static_cast<std::size_t>(id)].box = bounds(b, e);
+    const std::size_t n = e - b;
+    const std::size_t m = (n + cap_ - 1) / cap_;  // leaves needed
+    if (m <= 1) {
+      if (n > cap_)
+        throw std::logic_error("partition: a leaf holds more triangles than a segment takes");
+      make_leaf(id, b, e);
+      return;
+    }
+    if (depth_left == 0) throw std::logic_error("partition: out of layers");
+    std::size_t limit = 1;  // leaves a child subtree may hold
+    for (int i = 1; i < depth_left; ++i) limit *= static_cast<std::size_t>(p_.fanout);
+    std::vector<Group> groups;
+    bisect(b, e, m, limit, groups);
+    const int layer = out_.nodes[static_cast<std::size_t>(id)].layer + 1;
+    for (const Group& g : groups) {
+      const auto child = static_cast<std::int32_t>(out_.nodes.size());
+      BboxNode c;
+      c.layer = layer;
+      c.parent = id;
+      out_.nodes.push_back(std::move(c));
+      out_.nodes[static_cast<std::size_t>(id)].children.push_back(child);
+      build(child, g.b, g.e, depth_left - 1);
+    }
+    add_empties(id);
+  }
+
+ private:
+  struct Group {
+    std::size_t b, e;
+  };
+
+  Aabb bounds(std::size_t b, std::size_t e) const {
+    Aabb box{glm::dvec3(INFINITY), glm::dvec3(-INFINITY)};
+    for (std::size_t i = b; i < e; ++i)
+      for (std::uint32_t v : tris_[out_.tri_order[i]]) {
+        box.lo = glm::min(box.lo, glm::dvec3(pos_[v]));
+        box.hi = glm::max(box.hi, glm::dvec3(pos_[v]));
+      }
+    return box;
+  }
+
+  // Count-balanced median bisection into groups of at most `limit` leaves; the left half takes
+  // ceil(m / 2) full leaves.
+  void bisect(std::size_t b, std::size_t e, std::size_t m, std::size_t limit,
+              std::vector<Group>& out) {
+    if (m <= limit) {
+      out.push_back({b, e});
+      return;
+    }
+    glm::dvec3 lo(INFINITY), hi(-INFINITY);
+    for (std::size_t i = b; i < e; ++i) {
+      lo = glm::min(lo, centroid_[out_.tri_order[i]]);
+      hi = glm::max(hi, centroid_[out_.tri_order[i]]);
+    }
+    const glm::dvec3 ext = hi - lo;
+    const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : (ext.y >= ext.z ? 1 : 2);
+    const auto first = out_.tri_order.begin() + static_cast<std::ptrdiff_t>(b);
+    const auto last = out_.tri_order.begin() + static_cast<std::ptrdiff_t>(e);
+    std::sort(first, last, [&](std::uint32_t x, std::uint32_t y) {
+      const double cx = centroid_[x][axis], cy = centroid_[y][axis];
+      return cx < cy || (cx == cy && x < y);
+    });
+    const std::size_t ml = (m + 1) / 2;
+    const std::size_t mid = b + ml * cap_;  // n > (m - 1) cap >= ml cap: both halves non-empty
+    bisect(b, mid, ml, limit, out);
+    bisect(mid, e, m - ml, limit, out);
+  }
+
+  void make_leaf(std::int32_t id, std::size_t b, std::size_t e) {
+    Segment s;
+    s.leaf = id;
+    s.first = static_cast<std::uint32_t>(b);
+    s.count = static_cast<std::uint32_t>(e - b);
+    for (std::int32_t n = id; n >= 0; n = out_.nodes[static_cast<std::size_t>(n)].parent)
+      s.chain.push_back(n);
+    std::reverse(s.chain.begin(), s.chain.end());
+    s.bytes = p_.reserved_bytes + static_cast<std::int64_t>(s.chain.size()) * p_.bbox_bytes +
+              static_cast<std::int64_t>(s.count) * p_.triangle_bytes;
+    out_.nodes[static_cast<std::size_t>(id)].segment =
+        static_cast<std::int32_t>(out_.segments.size());
+    out_.segments.push_back(std::move(s));
+  }
+
+  // EBBOX candidates of parent `id`: for each child box and each of its six faces, the slab
+  // from that face out to the parent's face, cut back at every other child box it would enter.
+  // Every triangle of the parent lies inside some child box, the slab lies outside its own child
+  // and outside the interiors of the others: no triangle enters it.
+  void add_empties(std::int32_t id) {
+    const Aabb parent = out_.nodes[static_cast<std::size_t>(id)].box;
+    const std::vector<std::int32_t> kids = out_.nodes[static_cast<std::size_t>(id)].children;
+    const double parent_area = half_area(parent);
+    struct Cand {
+      Aabb box;
+      double area;
+      std::size_t order;
+    };
+    std::vector<Cand> cands;
+    for (std::int32_t c : kids) {
+      const Aabb cb = out_.nodes[static_cast<std::size_t>(c)].box;
+      for (int axis = 0; axis < 3; ++axis) {
+        for (int side = 0; side < 2; ++side) {
+          Aabb e = cb;
+          if (side == 0) {
+            e.lo[axis] = parent.lo[axis];
+            e.hi[axis] = cb.lo[axis];
+          } else {
+            e.lo[axis] = cb.hi[axis];
+            e.hi[axis] = parent.hi[axis];
+          }
+          bool changed = true;
+          while (changed && e.lo[axis] < e.hi[axis]) {
+            changed = false;
+            for (std::int32_t d : kids) {
+              if (d == c) continue;
+              const Aabb& db = out_.nodes[static_cast<std::size_t>(d)].box;
+              if (!overlaps(e, db)) continue;
+              if (side == 0)
+                e.lo[axis] = std::max(e.lo[axis], db.hi[axis]);
+              else
+                e.hi[axis] = std::min(e.hi[axis], db.lo[axis]);
+              changed = true;
+              if (!(e.lo[axis] < e.hi[axis])) break;
+            }
+          }
+          if (!(e.lo[axis] < e.hi[axis])) continue;
+          const double a = half_area(e);
+          if (parent_area > 0 && a >= p_.ebbox_min_area_fraction * parent_area)
+            cands.push_back({e, a, cands.size()});
+        }
+      }
+    }
+    std::sort(cands.begin(), cands.end(), [](const Cand& x, const Cand& y) {
+      return x.area > y.area || (x.area == y.area && x.order < y.order);
+    });
+    std::vector<Aabb> kept;
+    for (const Cand& k : cands) {
+      if (static_cast<int>(kept.size()) >= p_.max_ebbox_per_node) break;
+      const bool dup = std::any_of(kept.begin(), kept.end(), [&](const Aabb& x) {
+        return x.lo == k.box.lo && x.hi == k.box.hi;
+      });
+      if (dup) continue;
+      kept.push_back(k.box);
+    }
+    const int layer = out_.nodes[static_cast<std::size_t>(id)].layer + 1;
+    for (const Aabb& b : kept) {
+      BboxNode n;
+      n.kind = BoxKind::Empty;
+      n.layer = layer;
+      n.parent = id;
+      n.box = b;
+      const auto eid = static_cast<std::int32_t>(out_.nodes.size());
+      out_.nodes.push_back(std::move(n));
+      out_.nodes[static_cast<std::size_t>(id)].empties.push_back(eid);
+    }
+  }
+
+  std::span<const glm::vec3> pos_;
+  std::span<const Tri> tris_;
+  const PartitionParams& p_;
+  std::size_t cap_;
+  Partition& out_;
+  std::vector<glm::dvec3> centroid_;
+};
+
+void check_params(const PartitionParams& p) {
+  auto bad = [](const std::string& what) {
+    throw std::invalid_argument("partition_mesh: " + what);
+  };
+  if (p.objmem_bytes <= 0) bad(fmt::format("objmem_bytes = {} must be positive", p.objmem_bytes));
+  if (p.triangle_bytes <= 0 || p.bbox_bytes <= 0 || p.reserved_bytes < 0)
+    bad(fmt::format("record sizes triangle {} / bbox {} must be positive, reserved {} >= 0",
+                    p.triangle_bytes, p.bbox_bytes, p.reserved_bytes));
+  if (p.fanout < 2 || p.fanout > 64 || (p.fanout & (p.fanout - 1)) != 0)
+    bad(fmt::format("fanout = {} must be a power of two in [2, 64]", p.fanout));
+  if (!(p.ebbox_min_area_fraction >= 0.0 && p.ebbox_min_area_fraction <= 1.0))
+    bad(fmt::format("ebbox_min_area_fraction = {} must be in [0, 1]", p.ebbox_min_area_fraction));
+  if (p.max_ebbox_per_node < 0)
+    bad(fmt::format("max_ebbox_per_node = {} must be >= 0", p.max_ebbox_per_node));
+}
+
+}  // namespace
+
+const char* to_string(BoxKind k) {
+  return k == BoxKind::Target ? "TBBOX" : "EBBOX";
+}
+
+PartitionParams PartitionParams::from_objmem(const ObjMemParams& o, int materials) {
+  if (materials < 0)
+    throw std::invalid_argument(fmt::format("PartitionParams: materials = {} < 0", materials));
+  PartitionParams p;
+  p.objmem_bytes = o.bytes;
+  p.triangle_bytes = o.triangle_bytes();
+  p.bbox_bytes = o.bbox_bytes();
+  p.reserved_bytes = materials * o.material_bytes();
+  return p;
+}
+
+Partition partition_mesh(std::span<const glm::vec3> positions,
+                         std::span<const std::array<std::uint32_t, 3>> triangles,
+                         const PartitionParams& p) {
+  check_params(p);
+  if (triangles.empty()) throw std::invalid_argument("partition_mesh: the mesh has no triangles");
+  for (std::size_t i = 0; i < positions.size(); ++i)
+    if (!std::isfinite(positions[i].x) || !std::isfinite(positions[i].y) ||
+        !std::isfinite(positions[i].z))
+      throw std::invalid_argument(fmt::format("partition_mesh: position {} is not finite", i));
+  for (std::size_t i = 0; i < triangles.size(); ++i)
+    for (std::uint32_t v : triangles[i])
+      if (v >= positions.size())
+        throw std::invalid_argument(
+            fmt::format("partition_mesh: triangle {} uses vertex {}, the mesh has {} positions", i,
+                        v, positions.size()));
+
+  // Layers: a leaf at layer L-1 carries a chain of L BBOXes, which leaves room for `cap`
+  // triangles; L grows until fanout^(L-1) leaves of `cap` hold the mesh.
+  const std::size_t n = triangles.size();
+  int layers = 1;
+  std::size_t cap = 0;
+  for (;;) {
+    const std::int64_t room = p.objmem_bytes - p.reserved_bytes - layers * p.bbox_bytes;
+    if (room < p.triangle_bytes)
+      throw std::invalid_argument(fmt::format(
+          "partition_mesh: an OBJMEM of {} bytes cannot hold one {}-byte triangle beside {} "
+          "bytes of materials and a chain of {} BBOXes x {} bytes ({} triangles need {} layers)",
+          p.objmem_bytes, p.triangle_bytes, p.reserved_bytes, layers, p.bbox_bytes, n, layers));
+    cap = static_cast<std::size_t>(room / p.triangle_bytes);
+    const std::size_t leaves = (n + cap - 1) / cap;
+    int need = 1;
+    for (std::size_t reach = 1; reach < leaves; reach *= static_cast<std::size_t>(p.fanout))
+      ++need;
+    if (need <= layers) break;
+    layers = need;
+  }
+
+  Partition out;
+  out.tri_order.resize(n);
+  for (std::size_t i = 0; i < n; ++i) out.tri_order[i] = static_cast<std::uint32_t>(i);
+  out.nodes.emplace_back();
+  Builder(positions, triangles, p, cap, out).build(0, 0, n, layers - 1);
+
+  PartitionStats& s = out.stats;
+  s.triangles = n;
+  s.capacity_triangles = cap;
+  s.segments = out.segments.size();
+  // Layers count TBBOX layers (an EBBOX sits one layer below its parent, never below a leaf).
+  for (const BboxNode& nd : out.nodes) {
+    if (nd.kind == BoxKind::Target) {
+      ++s.tbboxes;
+      if (nd.leaf()) ++s.leaf_tbboxes;
+      s.layers = std::max(s.layers, nd.layer + 1);
+    } else {
+      ++s.ebboxes;
+    }
+  }
+  for (const Segment& g : out.segments) {
+    s.max_segment_triangles = std::max<std::size_t>(s.max_segment_triangles, g.count);
+    s.max_segment_bytes = std::max(s.max_segment_bytes, g.bytes);
+    s.chain_bytes += static_cast<std::int64_t>(g.chain.size()) * p.bbox_bytes;
+  }
+  s.triangle_bytes = static_cast<std::int64_t>(n) * p.triangle_bytes;
+  s.bbox_bytes = static_cast<std::int64_t>(s.tbboxes + s.ebboxes) * p.bbox_bytes;
+  s.bbox_overhead = static_cast<double>(s.bbox_bytes) / static_cast<double>(s.triangle_bytes);
+  s.load_overhead = static_cast<double>(s.chain_bytes) / static_cast<double>(s.triangle_bytes);
+  return out;
+}
+
+nlohmann::json to_json(const PartitionStats& s) {
+  return {{"layers", s.layers},
+          {"triangles", s.triangles},
+          {"segments", s.segments},
+          {"tbboxes", s.tbboxes},
+          {"leaf_tbboxes", s.leaf_tbboxes},
+          {"ebboxes", s.ebboxes},
+          {"capacity_triangles", s.capacity_triangles},
+          {"max_segment_triangles", s.max_segment_triangles},
+          {"max_segment_bytes", s.max_segment_bytes},
+          {"triangle_bytes", s.triangle_bytes},
+          {"bbox_bytes", s.bbox_bytes},
+          {"bbox_overhead", s.bbox_overhead},
+          {"chain_bytes", s.chain_bytes},
+          {"load_overhead", s.load_overhead},
+          {"paper_bbox_overhead", 0.056}};
+}
+
+}  // namespace rtlm::mpbr
