@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -43,7 +44,9 @@ class Builder {
       const Tri& t = tris[i];
       // Three times the centroid: only the order matters.
       centroid_[i] = glm::dvec3(pos[t[0]]) + glm::dvec3(pos[t[1]]) + glm::dvec3(pos[t[2]]);
+      box_.push_back(tri_box(static_cast<std::uint32_t>(i)));
     }
+    while ((1 << levels_) < p.fanout) ++levels_;
   }
 
   // Builds node `id` over tri_order[b, e) with `depth_left` layers below it.
@@ -61,7 +64,7 @@ class Builder {
     std::size_t limit = 1;  // leaves a child subtree may hold
     for (int i = 1; i < depth_left; ++i) limit *= static_cast<std::size_t>(p_.fanout);
     std::vector<Group> groups;
-    bisect(b, e, m, limit, groups);
+    bisect(b, e, m, limit, levels_, groups);
     const int layer = out_.nodes[static_cast<std::size_t>(id)].layer + 1;
     for (const Group& g : groups) {
       const auto child = static_cast<std::int32_t>(out_.nodes.size());
@@ -72,7 +75,7 @@ class Builder {
       out_.nodes[static_cast<std::size_t>(id)].children.push_back(child);
       build(child, g.b, g.e, depth_left - 1);
     }
-    add_empties(id);
+    add_candidates(id);
   }
 
  private:
@@ -90,31 +93,61 @@ class Builder {
     return box;
   }
 
-  // Count-balanced median bisection into groups of at most `limit` leaves; the left half takes
-  // ceil(m / 2) full leaves.
-  void bisect(std::size_t b, std::size_t e, std::size_t m, std::size_t limit,
+  // Bisection into groups of at most `limit` leaves, `levels` bisections deep at most (so at
+  // most 2^levels = fanout groups). The cut is a position in centroid order along an axis that
+  // leaves each half within reach (ceil(n_half / cap) <= limit 2^(levels-1) leaves), chosen by a
+  // surface-area heuristic counted in segments, SA(left) ceil(n_l / cap) + SA(right)
+  // ceil(n_r / cap): a ray that enters a box pays for the segments under it. Ties go to the
+  // lower axis, then the earlier cut.
+  void bisect(std::size_t b, std::size_t e, std::size_t m, std::size_t limit, int levels,
               std::vector<Group>& out) {
     if (m <= limit) {
       out.push_back({b, e});
       return;
     }
-    glm::dvec3 lo(INFINITY), hi(-INFINITY);
-    for (std::size_t i = b; i < e; ++i) {
-      lo = glm::min(lo, centroid_[out_.tri_order[i]]);
-      hi = glm::max(hi, centroid_[out_.tri_order[i]]);
-    }
-    const glm::dvec3 ext = hi - lo;
-    const int axis = ext.x >= ext.y && ext.x >= ext.z ? 0 : (ext.y >= ext.z ? 1 : 2);
+    if (levels <= 0) throw std::logic_error("partition: bisection out of levels");
+    const std::size_t n = e - b;
+    const std::size_t half = (limit << (levels - 1)) * cap_;  // triangles a half may take
+    const std::size_t c_lo = n > half ? n - half : 1, c_hi = std::min(n - 1, half);
+    if (c_lo > c_hi) throw std::logic_error("partition: no cut within reach");
     const auto first = out_.tri_order.begin() + static_cast<std::ptrdiff_t>(b);
     const auto last = out_.tri_order.begin() + static_cast<std::ptrdiff_t>(e);
-    std::sort(first, last, [&](std::uint32_t x, std::uint32_t y) {
-      const double cx = centroid_[x][axis], cy = centroid_[y][axis];
-      return cx < cy || (cx == cy && x < y);
-    });
-    const std::size_t ml = (m + 1) / 2;
-    const std::size_t mid = b + ml * cap_;  // n > (m - 1) cap >= ml cap: both halves non-empty
-    bisect(b, mid, ml, limit, out);
-    bisect(mid, e, m - ml, limit, out);
+    auto by_axis = [&](int axis) {
+      return [this, axis](std::uint32_t x, std::uint32_t y) {
+        const double cx = centroid_[x][axis], cy = centroid_[y][axis];
+        return cx < cy || (cx == cy && x < y);
+      };
+    };
+    auto segs = [&](std::size_t k) { return static_cast<double>((k + cap_ - 1) / cap_); };
+    int best_axis = 0;
+    std::size_t best_cut = 0;
+    double best_cost = INFINITY;
+    std::vector<std::uint32_t> order(first, last);
+    std::vector<Aabb> suffix(n + 1);
+    for (int axis = 0; axis < 3; ++axis) {
+      std::sort(order.begin(), order.end(), by_axis(axis));
+      suffix[n] = Aabb{glm::dvec3(INFINITY), glm::dvec3(-INFINITY)};
+      for (std::size_t i = n; i-- > 0;) suffix[i] = merge(suffix[i + 1], box_[order[i]]);
+      Aabb prefix{glm::dvec3(INFINITY), glm::dvec3(-INFINITY)};
+      for (std::size_t i = 0; i < c_lo; ++i) prefix = merge(prefix, box_[order[i]]);
+      for (std::size_t cut = c_lo; cut <= c_hi; ++cut) {
+        const double cost = half_area(prefix) * segs(cut) + half_area(suffix[cut]) * segs(n - cut);
+        if (cost < best_cost) {
+          best_cost = cost;
+          best_cut = cut;
+          best_axis = axis;
+        }
+        prefix = merge(prefix, box_[order[cut]]);
+      }
+    }
+    std::sort(first, last, by_axis(best_axis));
+    const std::size_t mid = b + best_cut;
+    bisect(b, mid, (best_cut + cap_ - 1) / cap_, limit, levels - 1, out);
+    bisect(mid, e, (n - best_cut + cap_ - 1) / cap_, limit, levels - 1, out);
+  }
+
+  static Aabb merge(const Aabb& a, const Aabb& b) {
+    return {glm::min(a.lo, b.lo), glm::max(a.hi, b.hi)};
   }
 
   void make_leaf(std::int32_t id, std::size_t b, std::size_t e) {
@@ -133,10 +166,10 @@ class Builder {
   }
 
   // EBBOX candidates of parent `id`: for each child box and each of its six faces, the slab
-  // from that face out to the parent's face, cut back at every other child box it would enter.
-  // Every triangle of the parent lies inside some child box, the slab lies outside its own child
-  // and outside the interiors of the others: no triangle enters it.
-  void add_empties(std::int32_t id) {
+  // from that face out to the parent's face, cut back at every other child box it would enter
+  // (so no triangle of the parent enters it), largest first. Whether the rest of the object
+  // stays out too is checked by certify() once the tree is complete.
+  void add_candidates(std::int32_t id) {
     const Aabb parent = out_.nodes[static_cast<std::size_t>(id)].box;
     const std::vector<std::int32_t> kids = out_.nodes[static_cast<std::size_t>(id)].children;
     const double parent_area = half_area(parent);
@@ -165,10 +198,13 @@ class Builder {
               if (d == c) continue;
               const Aabb& db = out_.nodes[static_cast<std::size_t>(d)].box;
               if (!overlaps(e, db)) continue;
+              const glm::dvec3 before_lo = e.lo, before_hi = e.hi;
               if (side == 0)
                 e.lo[axis] = std::max(e.lo[axis], db.hi[axis]);
               else
                 e.hi[axis] = std::min(e.hi[axis], db.lo[axis]);
+              // A flat box on the slab's face overlaps it without being cut away: give up.
+              if (e.lo == before_lo && e.hi == before_hi) e.hi[axis] = e.lo[axis];
               changed = true;
               if (!(e.lo[axis] < e.hi[axis])) break;
             }
@@ -183,34 +219,90 @@ class Builder {
     std::sort(cands.begin(), cands.end(), [](const Cand& x, const Cand& y) {
       return x.area > y.area || (x.area == y.area && x.order < y.order);
     });
-    std::vector<Aabb> kept;
+    auto& list = candidates_[id];
     for (const Cand& k : cands) {
-      if (static_cast<int>(kept.size()) >= p_.max_ebbox_per_node) break;
-      const bool dup = std::any_of(kept.begin(), kept.end(), [&](const Aabb& x) {
+      const bool dup = std::any_of(list.begin(), list.end(), [&](const Aabb& x) {
         return x.lo == k.box.lo && x.hi == k.box.hi;
       });
-      if (dup) continue;
-      kept.push_back(k.box);
-    }
-    const int layer = out_.nodes[static_cast<std::size_t>(id)].layer + 1;
-    for (const Aabb& b : kept) {
-      BboxNode n;
-      n.kind = BoxKind::Empty;
-      n.layer = layer;
-      n.parent = id;
-      n.box = b;
-      const auto eid = static_cast<std::int32_t>(out_.nodes.size());
-      out_.nodes.push_back(std::move(n));
-      out_.nodes[static_cast<std::size_t>(id)].empties.push_back(eid);
+      if (!dup) list.push_back(k.box);
     }
   }
 
+ public:
+  // Keeps, per parent, the first max_ebbox_per_node candidates that no triangle of the whole
+  // object enters (sibling subtrees' boxes overlap, so a parent's empty space need not be the
+  // object's), and appends them as EBBOX nodes.
+  void certify() {
+    for (auto& [id, list] : candidates_) {
+      std::vector<Aabb> kept;
+      for (const Aabb& e : list) {
+        if (static_cast<int>(kept.size()) >= p_.max_ebbox_per_node) break;
+        if (!entered(0, e)) kept.push_back(e);
+      }
+      const int layer = out_.nodes[static_cast<std::size_t>(id)].layer + 1;
+      for (const Aabb& b : kept) {
+        BboxNode n;
+        n.kind = BoxKind::Empty;
+        n.layer = layer;
+        n.parent = id;
+        n.box = b;
+        const auto eid = static_cast<std::int32_t>(out_.nodes.size());
+        out_.nodes.push_back(std::move(n));
+        out_.nodes[static_cast<std::size_t>(id)].empties.push_back(eid);
+      }
+    }
+  }
+
+ private:
+  // Does a triangle under TBBOX `node` enter the interior of `e` (by its bounding box)?
+  bool entered(std::int32_t node, const Aabb& e) const {
+    const BboxNode& n = out_.nodes[static_cast<std::size_t>(node)];
+    if (!touches(n.box, e)) return false;
+    if (n.leaf()) {
+      const Segment& s = out_.segments[static_cast<std::size_t>(n.segment)];
+      for (std::uint32_t i = s.first; i < s.first + s.count; ++i)
+        if (enters(box_[out_.tri_order[i]], e)) return true;
+      return false;
+    }
+    for (std::int32_t c : n.children)
+      if (entered(c, e)) return true;
+    return false;
+  }
+
+  Aabb tri_box(std::uint32_t t) const {
+    Aabb b{glm::dvec3(pos_[tris_[t][0]]), glm::dvec3(pos_[tris_[t][0]])};
+    for (std::uint32_t v : tris_[t]) {
+      b.lo = glm::min(b.lo, glm::dvec3(pos_[v]));
+      b.hi = glm::max(b.hi, glm::dvec3(pos_[v]));
+    }
+    return b;
+  }
+
+  // Closed boxes intersect (touching counts).
+  static bool touches(const Aabb& a, const Aabb& b) {
+    for (int k = 0; k < 3; ++k)
+      if (a.hi[k] < b.lo[k] || b.hi[k] < a.lo[k]) return false;
+    return true;
+  }
+  // Box t enters e's interior: overlap of open intervals, closed where either is flat.
+  static bool enters(const Aabb& t, const Aabb& e) {
+    for (int k = 0; k < 3; ++k) {
+      const bool flat = e.lo[k] == e.hi[k] || t.lo[k] == t.hi[k];
+      if (flat ? (t.hi[k] < e.lo[k] || t.lo[k] > e.hi[k]) : (t.hi[k] <= e.lo[k] || t.lo[k] >= e.hi[k]))
+        return false;
+    }
+    return true;
+  }
+
+  std::map<std::int32_t, std::vector<Aabb>> candidates_;
   std::span<const glm::vec3> pos_;
   std::span<const Tri> tris_;
   const PartitionParams& p_;
   std::size_t cap_;
   Partition& out_;
   std::vector<glm::dvec3> centroid_;
+  std::vector<Aabb> box_;  // per triangle
+  int levels_ = 0;         // log2(fanout)
 };
 
 void check_params(const PartitionParams& p) {
@@ -287,7 +379,9 @@ Partition partition_mesh(std::span<const glm::vec3> positions,
   out.tri_order.resize(n);
   for (std::size_t i = 0; i < n; ++i) out.tri_order[i] = static_cast<std::uint32_t>(i);
   out.nodes.emplace_back();
-  Builder(positions, triangles, p, cap, out).build(0, 0, n, layers - 1);
+  Builder builder(positions, triangles, p, cap, out);
+  builder.build(0, 0, n, layers - 1);
+  builder.certify();
 
   PartitionStats& s = out.stats;
   s.triangles = n;
