@@ -288,8 +288,9 @@ class Builder {
   static bool enters(const Aabb& t, const Aabb& e) {
     for (int k = 0; k < 3; ++k) {
       const bool flat = e.lo[k] == e.hi[k] || t.lo[k] == t.hi[k];
-      if (flat ? (t.hi[k] < e.lo[k] || t.lo[k] > e.hi[k]) : (t.hi[k] <= e.lo[k] || t.lo[k] >= e.hi[k]))
-        return false;
+      const bool apart = flat ? (t.hi[k] < e.lo[k] || t.lo[k] > e.hi[k])
+                              : (t.hi[k] <= e.lo[k] || t.lo[k] >= e.hi[k]);
+      if (apart) return false;
     }
     return true;
   }

@@ -253,13 +253,15 @@ TriHit tie(Pcu& pcu, const FixedRay& ray, const FixedTriangle& tri) {
   // Vertices relative to the origin, sheared into ray space.
   std::array<std::int64_t, 3> x{}, y{}, z{};
   for (int i = 0; i < 3; ++i) {
-    const auto& v = tri.v[static_cast<std::size_t>(i)];
-    const std::int64_t rx = op.sub(v[static_cast<std::size_t>(kx)], ray.org[static_cast<std::size_t>(kx)]);
-    const std::int64_t ry = op.sub(v[static_cast<std::size_t>(ky)], ray.org[static_cast<std::size_t>(ky)]);
-    z[static_cast<std::size_t>(i)] =
-        op.sub(v[static_cast<std::size_t>(kz)], ray.org[static_cast<std::size_t>(kz)]);
-    x[static_cast<std::size_t>(i)] = op.mac(rx, ray.sx, z[static_cast<std::size_t>(i)]);
-    y[static_cast<std::size_t>(i)] = op.mac(ry, ray.sy, z[static_cast<std::size_t>(i)]);
+    const auto j = static_cast<std::size_t>(i);
+    const auto& v = tri.v[j];
+    const auto ux = static_cast<std::size_t>(kx), uy = static_cast<std::size_t>(ky),
+               uz = static_cast<std::size_t>(kz);
+    const std::int64_t rx = op.sub(v[ux], ray.org[ux]);
+    const std::int64_t ry = op.sub(v[uy], ray.org[uy]);
+    z[j] = op.sub(v[uz], ray.org[uz]);
+    x[j] = op.mac(rx, ray.sx, z[j]);
+    y[j] = op.mac(ry, ray.sy, z[j]);
   }
   const std::int64_t ax = x[0], ay = y[0], bx = x[1], by = y[1], cx = x[2], cy = y[2];
   // Edge functions: E(F, S) = Fx Sy - Fy Sx; U = E(C, B), V = E(A, C), W = E(B, A).

@@ -98,7 +98,7 @@ EmbreeTriangles::EmbreeTriangles(const EmbreeDevice& dev, std::span<const glm::v
       geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), tri_.size()));
   dev.check("rtcSetNewGeometryBuffer(INDEX)");
   for (std::size_t i = 0; i < tri_.size(); ++i)
-    for (int k = 0; k < 3; ++k) idx[3 * i + static_cast<std::size_t>(k)] = tri_[i][static_cast<std::size_t>(k)];
+    for (std::size_t k = 0; k < 3; ++k) idx[3 * i + k] = tri_[i][k];
   rtcCommitGeometry(geom);
   dev.check("rtcCommitGeometry");
   scene_ = rtcNewScene(dev.get());
@@ -144,7 +144,8 @@ std::string classify_disagreement(const EmbreeTriangles& mesh, const MpbrVerifyO
                                   const std::optional<EmbreeTriangles::Hit>& e) {
   const double d = mesh.diagonal();
   auto near_end = [&](double t) {
-    return t - k.tmin <= opt.near_eps * d || (std::isfinite(k.tmax) && k.tmax - t <= opt.near_eps * d);
+    return t - k.tmin <= opt.near_eps * d ||
+           (std::isfinite(k.tmax) && k.tmax - t <= opt.near_eps * d);
   };
   if ((k.hit && near_end(k.t)) || (e && near_end(e->t))) return "near_threshold";
   std::vector<Near> feats;

@@ -55,7 +55,8 @@ Mesh read_obj(const std::filesystem::path& path) {
       std::string w;
       while (ss >> w) {
         const long i = std::stol(w.substr(0, w.find('/')));
-        f.push_back(static_cast<std::uint32_t>(i < 0 ? static_cast<long>(m.pos.size()) + i : i - 1));
+        const long n = static_cast<long>(m.pos.size());
+        f.push_back(static_cast<std::uint32_t>(i < 0 ? n + i : i - 1));
       }
       for (std::size_t k = 2; k < f.size(); ++k) m.tri.push_back({f[0], f[k - 1], f[k]});
     }
@@ -233,7 +234,8 @@ void run_mesh(const MeshCase& mc) {
     const std::size_t n = width == 64 ? mc.rays64 : mc.rays_low;
     std::vector<mp::RayRecord> rec;
     mp::OpCounts ops;
-    for (std::size_t i = 0; i < n; ++i) rec.push_back(obj.trace(pcu, rays.org[i], rays.dir[i], &ops));
+    for (std::size_t i = 0; i < n; ++i)
+      rec.push_back(obj.trace(pcu, rays.org[i], rays.dir[i], &ops));
     const auto v = gd::verify_rays(emb, rec);
     nlohmann::json j = gd::to_json(v);
     j.erase("examples");
@@ -426,7 +428,8 @@ TEST(MpbrTieCases, NearZeroDeterminant) {
   // A triangle seen almost edge-on: tilt angle from 1e-3 down to 0 (exactly edge-on: a miss).
   const glm::dvec3 o(-0.9, 0.0, 0.0), d(1, 0, 0);
   for (double tilt : {1e-3, 1e-6, 1e-9, 0.0}) {
-    const glm::dvec3 a(0.2, -0.3, -0.3), b(0.2 + tilt * 0.6, 0.3, -0.3 + 0.0), c(0.2 + tilt * 0.3, 0.0, 0.4);
+    const glm::dvec3 a(0.2, -0.3, -0.3), b(0.2 + tilt * 0.6, 0.3, -0.3),
+        c(0.2 + tilt * 0.3, 0.0, 0.4);
     const auto ref = mp::tie_reference(o, d, a, b, c, 0, INFINITY);
     for (int w : {64, 48, 32}) {
       mp::Pcu pcu = make_pcu(w);

@@ -75,7 +75,8 @@ Mesh read_obj(const std::filesystem::path& path) {
       std::string w;
       while (ss >> w) {
         const long i = std::stol(w.substr(0, w.find('/')));
-        f.push_back(static_cast<std::uint32_t>(i < 0 ? static_cast<long>(m.pos.size()) + i : i - 1));
+        const long n = static_cast<long>(m.pos.size());
+        f.push_back(static_cast<std::uint32_t>(i < 0 ? n + i : i - 1));
       }
       for (std::size_t k = 2; k < f.size(); ++k) m.tri.push_back({f[0], f[k - 1], f[k]});
     }
@@ -105,8 +106,9 @@ bool strictly_inside(const Aabb& b, glm::dvec3 p) {
 bool tri_box_enters(const Aabb& b, const Aabb& t) {
   for (int k = 0; k < 3; ++k) {
     const bool flat = b.lo[k] == b.hi[k] || t.lo[k] == t.hi[k];
-    if (flat ? (t.hi[k] < b.lo[k] || t.lo[k] > b.hi[k]) : (t.hi[k] <= b.lo[k] || t.lo[k] >= b.hi[k]))
-      return false;
+    const bool apart = flat ? (t.hi[k] < b.lo[k] || t.lo[k] > b.hi[k])
+                            : (t.hi[k] <= b.lo[k] || t.lo[k] >= b.hi[k]);
+    if (apart) return false;
   }
   return true;
 }
@@ -128,7 +130,8 @@ void check_partition(const Mesh& m, const PartitionParams& pp, const Partition& 
     EXPECT_EQ(leaf.segment, static_cast<std::int32_t>(s));
     EXPECT_GT(g.count, 0u);
     EXPECT_LE(g.bytes, pp.objmem_bytes) << "segment " << s << " does not fit OBJMEM";
-    EXPECT_EQ(g.bytes, pp.reserved_bytes + static_cast<std::int64_t>(g.chain.size()) * pp.bbox_bytes +
+    EXPECT_EQ(g.bytes, pp.reserved_bytes +
+                           static_cast<std::int64_t>(g.chain.size()) * pp.bbox_bytes +
                            static_cast<std::int64_t>(g.count) * pp.triangle_bytes);
     ASSERT_FALSE(g.chain.empty());
     EXPECT_EQ(g.chain.front(), 0);
@@ -213,7 +216,8 @@ void check_partition(const Mesh& m, const PartitionParams& pp, const Partition& 
       }
     }
   }
-  const double ov = static_cast<double>(p.stats.bbox_bytes) / static_cast<double>(p.stats.triangle_bytes);
+  const double ov =
+      static_cast<double>(p.stats.bbox_bytes) / static_cast<double>(p.stats.triangle_bytes);
   EXPECT_DOUBLE_EQ(p.stats.bbox_overhead, ov);
   EXPECT_EQ(p.stats.bbox_bytes, static_cast<std::int64_t>(tb + eb) * pp.bbox_bytes);
 }
@@ -254,7 +258,8 @@ TEST(MpbrPartition, PropertiesAndLayersGrowWithMeshSize) {
     prev_layers = p.stats.layers;
     prev_segments = p.stats.segments;
     layers.push_back(p.stats.layers);
-    fmt::print("sphere {:6} triangles: {} layers, {} segments, {} TBBOX, {} EBBOX, overhead {:.2f} %\n",
+    fmt::print("sphere {:6} triangles: {} layers, {} segments, {} TBBOX, {} EBBOX, "
+               "overhead {:.2f} %\n",
                m.tri.size(), p.stats.layers, p.stats.segments, p.stats.tbboxes, p.stats.ebboxes,
                100 * p.stats.bbox_overhead);
   }
