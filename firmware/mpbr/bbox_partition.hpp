@@ -7,10 +7,11 @@
 //
 // Reading of the paper (docs/mpbr-intersection.md):
 // - layer 0 is the object's root TBBOX; each inner TBBOX has up to `fanout` child TBBOXes one
-//   layer down (a layer is `log2(fanout)` count-balanced median bisections along the longest
-//   axis of the triangle centroids, ties broken by triangle index: deterministic); every leaf
-//   but at most one per parent is filled to the segment capacity, which keeps the BBOX
-//   records per triangle, hence the overhead, low.
+//   layer down. A layer is `log2(fanout)` bisections, each cutting the triangles in centroid
+//   order along x, y or z where a surface-area heuristic counted in segment loads is lowest,
+//   among the cuts that leave both halves within reach of the layers left (ties: lower axis,
+//   earlier cut, lower triangle index: deterministic). The layer count is the smallest whose
+//   fanout^(layers-1) leaves hold the mesh.
 // - a segment's OBJMEM load is [materials][its TBBOX chain, root .. leaf][its triangles] in
 //   the ObjMem layout (models/mpbr/objmem.hpp); the chain is what BBIE tests before TIE, and
 //   "as the BBOX layer goes deeper, more BBOX coordinates need to be stored on-chip, but fewer
