@@ -17,9 +17,9 @@
 // component), 2-D edge functions U, V, W at the ray, a hit when they share a sign, det =
 // U + V + W, T = U Az + V Bz + W Cz, t = T / det compared with the near-threshold (the paper's
 // "t_near against a threshold value"). The edge functions of an edge shared by two triangles
-// are exact negations of each other (the same products of the same quantised vertices, and
-// nearest-even and toward-zero rounding are odd functions), so no ray passes between two
-// triangles. Tie rule for an edge function that is exactly 0 (the ray through an edge or a
+// are exact negations of each other (E(F, S) = rnd(Fx Sy) - rnd(Fy Sx): the neighbour
+// subtracts the same two rounded products the other way round, under any rounding mode, and
+// the sheared vertices are computed identically), so no ray passes between two triangles. Tie rule for an edge function that is exactly 0 (the ray through an edge or a
 // vertex): its sign is taken from the edge function at the ray's point moved by (e, e^2),
 // e -> 0+ (rasterisation's top-left rule): sign(dE/dx), or sign(dE/dy) when that is 0. Both
 // triangles of an edge see opposite signs, so a ray through a shared edge hits exactly one of

@@ -14,6 +14,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -68,9 +69,10 @@ std::filesystem::path models_dir() {
   return std::filesystem::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models";
 }
 
-mp::Pcu make_pcu(int width) {
+mp::Pcu make_pcu(int width, mp::Rounding r = mp::Rounding::NearestEven) {
   mp::PcuParams p;
   p.format.width = width;
+  p.format.rounding = r;
   return mp::Pcu(mp::intersection_pcu_params(p));
 }
 
@@ -376,8 +378,14 @@ TEST(MpbrTieCases, SharedEdgeHitsExactlyOne) {
   const std::vector<std::array<glm::dvec3, 3>> flipped{{v0, v1, v2}, {v0, v3, v2}};
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-0.45, 0.45), j(-1e-12, 1e-12);
-  for (int w : {64, 48, 32}) {
-    mp::Pcu pcu = make_pcu(w);
+  // Every width, and at 32 bits every rounding mode (the negation is exact under any).
+  const std::pair<int, mp::Rounding> configs[] = {{64, mp::Rounding::NearestEven},
+                                                  {48, mp::Rounding::NearestEven},
+                                                  {32, mp::Rounding::NearestEven},
+                                                  {32, mp::Rounding::TowardZero},
+                                                  {32, mp::Rounding::Floor}};
+  for (auto [w, rnd] : configs) {
+    mp::Pcu pcu = make_pcu(w, rnd);
     const auto f = unit_frame(pcu);
     for (const auto* mesh : {&quad, &flipped}) {
       for (int i = 0; i < 400; ++i) {
@@ -391,7 +399,8 @@ TEST(MpbrTieCases, SharedEdgeHitsExactlyOne) {
           d = glm::dvec3(s + j(rng), s + j(rng), 0) - o;
         }
         ASSERT_EQ(count_hits(pcu, f, o, d, *mesh, false), 1)
-            << w << " bits, ray " << i << (mesh == &quad ? "" : " (flipped)");
+            << w << " bits, " << mp::to_string(rnd) << ", ray " << i
+            << (mesh == &quad ? "" : " (flipped)");
         if (w == 64) {
           ASSERT_EQ(count_hits(pcu, f, o, d, *mesh, true), 1) << "reference, ray " << i;
         }
