@@ -88,6 +88,7 @@ class FixedObject {
   }
 
   mutable std::uint64_t tie_saturated = 0;  // saturations inside TIE (BBIE's are by design)
+  mutable std::uint64_t bbie_calls = 0, tie_calls = 0;
 
   mp::RayRecord trace(mp::Pcu& pcu, glm::dvec3 org, glm::dvec3 dir, mp::OpCounts* ops) const {
     mp::RayRecord rec{org, dir, 0.0, INFINITY, false, 0, 0.0};
@@ -98,6 +99,7 @@ class FixedObject {
       const std::int32_t id = stack.back();
       stack.pop_back();
       const mp::BoxHit bh = mp::bbie(pcu, ray, boxes_[static_cast<std::size_t>(id)]);
+      ++bbie_calls;
       *ops += bh.ops;
       if (!bh.hit) continue;
       const mp::BboxNode& n = part_.nodes[static_cast<std::size_t>(id)];
@@ -109,6 +111,7 @@ class FixedObject {
       for (std::uint32_t i = s.first; i < s.first + s.count; ++i) {
         const std::uint32_t t = part_.tri_order[i];
         const mp::TriHit h = mp::tie(pcu, ray, tris_[t]);
+        ++tie_calls;
         *ops += h.ops;
         tie_saturated += h.ops.saturated;
         if (h.hit && (!rec.hit || h.t_raw < ray.t_max || (h.t_raw == ray.t_max && t < rec.prim))) {
@@ -248,6 +251,12 @@ void run_mesh(const MeshCase& mc) {
                static_cast<double>(ops.cycles) / static_cast<double>(n),
                static_cast<double>(ops.saturated) / static_cast<double>(n));
     EXPECT_EQ(ops.cycles, pcu.activity().cycles);
+    const double tie_per_ray = static_cast<double>(obj.tie_calls) / static_cast<double>(n);
+    fmt::print("  per ray: {:.1f} BBIE, {:.1f} TIE calls (of {} triangles: {:.0f}x fewer than "
+               "testing all)\n",
+               static_cast<double>(obj.bbie_calls) / static_cast<double>(n), tie_per_ray,
+               m.tri.size(), static_cast<double>(m.tri.size()) / tie_per_ray);
+    EXPECT_LT(tie_per_ray, 0.05 * static_cast<double>(m.tri.size()));
     // Against the double reference (same algorithm): how much the width itself costs.
     std::size_t same = 0;
     double max_rel = 0;
