@@ -31,6 +31,15 @@ const std::vector<SceneInfo>& builtin_scenes() {
       {"tre-default", "tre",
        "TRE flythrough on a random smooth path: 1024x1024 procedural map, 320x180, 512 map steps, 8 SPEs at 3.2 GHz",
        {{"tre", {{"path", {{"speed", 30}}}, {"shade", {{"haze_steps", 512}}}}}}, 24},
+      {"tre-flyover", "tre", "TRE on keyframes (scenes/tre/flyover.json, built in): a banking flight along a coast",
+       {{"tre", {{"path", {{"kind", "keyframes"}, {"fps", 2}, {"keyframes", R"json([
+  {"t": 0.0, "x": 150, "y": 880, "z": 80, "yaw_deg": -40, "pitch_deg": -14, "roll_deg": 0},
+  {"t": 2.0, "x": 360, "y": 700, "z": 70, "yaw_deg": -30, "pitch_deg": -12, "roll_deg": 8},
+  {"t": 4.0, "x": 560, "y": 560, "z": 75, "yaw_deg": -10, "pitch_deg": -16, "roll_deg": 0},
+  {"t": 6.0, "x": 760, "y": 480, "z": 90, "yaw_deg": 20, "pitch_deg": -20, "roll_deg": -6}
+])json"}}},
+                 {"shade", {{"haze_steps", 512}}}}}},
+       12},
       {"tre-benchmark", "tre",
        "TRE benchmark settings: 1280x720, 7455x8005 procedural map at 10 m, 2048 map steps to full haze, "
        "1.33 x (2-8) multisampling",

@@ -147,7 +147,9 @@ class TrePlatform final : public Platform {
     rp_.pitch = reg.get_double("tre.path.pitch_deg", 10, 0, 60, "deg", "random path: how far the camera looks down") * kDeg;
     rp_.margin = reg.get_double("tre.path.margin", 32, 0, 1e6, "map units", "random path: distance kept from map edges");
     path_seed_ = static_cast<std::uint64_t>(reg.get_int("tre.path.seed", 7, 0, std::int64_t{1} << 53, "", "random path seed"));
-    keyframes_file_ = reg.get_string("tre.path.keyframes_file", "", "JSON keyframes (tre.path.kind = keyframes)");
+    keyframes_file_ = reg.get_string("tre.path.keyframes_file", "", "JSON keyframes file (tre.path.kind = keyframes)");
+    keyframes_inline_ = reg.get_string("tre.path.keyframes", "",
+                                       "JSON keyframes given inline, as text (used when no keyframes_file)");
     cam_.eye.x = reg.get_double("tre.camera.x", info_.width / 2.0, -1e9, 1e9, "texels", "fixed camera x");
     cam_.eye.y = reg.get_double("tre.camera.y", info_.height / 2.0, -1e9, 1e9, "texels", "fixed camera y");
     altitude_ = reg.get_double("tre.camera.altitude", 40, -1e9, 1e9, "map units", "fixed camera height above the ground");
@@ -421,16 +423,28 @@ class TrePlatform final : public Platform {
       return;
     }
     if (path_kind_ == "keyframes") {
-      if (keyframes_file_.empty()) throw tlm::ConfigError("tre.path.kind = keyframes needs tre.path.keyframes_file");
-      std::ifstream f(keyframes_file_);
-      if (!f) throw tlm::ConfigError(fmt::format("tre.path.keyframes_file: cannot open '{}'", keyframes_file_));
       nlohmann::json j;
-      try {
-        f >> j;
-      } catch (const std::exception& e) {
-        throw tlm::ConfigError(fmt::format("{}: not JSON: {}", keyframes_file_, e.what()));
+      std::string where;
+      if (!keyframes_file_.empty()) {
+        where = keyframes_file_;
+        std::ifstream f(keyframes_file_);
+        if (!f) throw tlm::ConfigError(fmt::format("tre.path.keyframes_file: cannot open '{}'", keyframes_file_));
+        try {
+          f >> j;
+        } catch (const std::exception& e) {
+          throw tlm::ConfigError(fmt::format("{}: not JSON: {}", keyframes_file_, e.what()));
+        }
+      } else if (!keyframes_inline_.empty()) {
+        where = "tre.path.keyframes";
+        try {
+          j = nlohmann::json::parse(keyframes_inline_);
+        } catch (const std::exception& e) {
+          throw tlm::ConfigError(fmt::format("tre.path.keyframes: not JSON: {}", e.what()));
+        }
+      } else {
+        throw tlm::ConfigError("tre.path.kind = keyframes needs tre.path.keyframes_file or tre.path.keyframes");
       }
-      path_ = scenes::CameraPath::from_keyframes(scenes::parse_keyframes(j, keyframes_file_));
+      path_ = scenes::CameraPath::from_keyframes(scenes::parse_keyframes(j, where));
       return;
     }
     rp_.duration_s = std::max(2.0, (frames_ + 2) / fps_);
@@ -464,7 +478,7 @@ class TrePlatform final : public Platform {
   std::unique_ptr<cell::CellSystem> cell_;
   MapView map_;
   std::unique_ptr<tre::TreServer> server_;
-  std::string path_kind_, keyframes_file_;
+  std::string path_kind_, keyframes_file_, keyframes_inline_;
   double fps_ = 30, altitude_ = 40;
   int frames_ = 1;
   std::uint64_t path_seed_ = 7;

@@ -148,3 +148,27 @@ TEST(TreCli, TwoWaySmpUsesFifteenRaySpesAndRendersFaster) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(TreCli, KeyframePathsFromAFileOrBuiltIn) {
+  const fs::path a = scratch("kf-file"), b = scratch("kf-builtin");
+  std::string err;
+  const std::string file = std::string(RTLM_SOURCE_DIR) + "/scenes/tre/flyover.json";
+  const std::string small = " --frames 2 --fidelity functional --set tre.render.width=96 --set tre.render.height=54";
+  ASSERT_EQ(rtlm("run tre-flyover --out " + a.string() + small + " --set tre.path.keyframes_file=" + file, a, &err), 0)
+      << err;
+  ASSERT_EQ(rtlm("run tre-flyover --out " + b.string() + small, b, &err), 0) << err;
+  // The built-in scene carries the same keyframes as the file.
+  EXPECT_EQ(slurp(a / "frame_0000.png"), slurp(b / "frame_0000.png"));
+  EXPECT_EQ(slurp(a / "frame_0001.png"), slurp(b / "frame_0001.png"));
+  EXPECT_NE(slurp(a / "frame_0000.png"), slurp(a / "frame_0001.png"));
+  EXPECT_EQ(rtlm("run tre-flyover --out " + a.string() + small + " --set tre.path.keyframes=[1,2]", a, &err), 2);
+  EXPECT_NE(err.find("tre.path.keyframes"), std::string::npos) << err;
+  EXPECT_EQ(rtlm("run tre-flyover --out " + a.string() + small + " --set tre.path.keyframes_file=/nonexistent.json", a,
+                 &err),
+            2);
+  EXPECT_NE(err.find("/nonexistent.json"), std::string::npos) << err;
+}
+
+}  // namespace
