@@ -71,8 +71,11 @@ constexpr std::uint64_t kPruneEvery = 1'000'000'000;  // fs (1 us) of simulated 
 // gaps of `cal`. With `take`, those gaps are booked.
 std::uint64_t fill(Calendar& cal, std::uint64_t t, std::uint64_t need, bool take) {
   auto it = std::upper_bound(cal.begin(), cal.end(), t, [](std::uint64_t x, const Busy& b) { return x < b.e; });
+  const auto first = static_cast<std::size_t>(it - cal.begin());
   std::uint64_t x = t;
-  std::vector<Busy> got;
+  // The booked pieces, reused between calls (a calendar update costs no allocation).
+  thread_local std::vector<Busy> got;
+  got.clear();
   for (; need != 0 && it != cal.end(); ++it) {
     if (it->s > x) {
       const std::uint64_t n = std::min(need, it->s - x);
@@ -82,19 +85,36 @@ std::uint64_t fill(Calendar& cal, std::uint64_t t, std::uint64_t need, bool take
     }
     if (need != 0) x = std::max(x, it->e);
   }
+  const auto last = static_cast<std::size_t>(it - cal.begin());  // intervals [first, last) were walked
   if (need != 0) {
     if (take) got.push_back({x, x + need});
     x += need;
   }
   if (take && !got.empty()) {
-    Calendar merged;
-    merged.reserve(cal.size() + got.size());
-    std::merge(cal.begin(), cal.end(), got.begin(), got.end(), std::back_inserter(merged),
-               [](const Busy& p, const Busy& q) { return p.s < q.s; });
-    cal.clear();
-    for (const Busy& b : merged) {
-      if (!cal.empty() && cal.back().e >= b.s) cal.back().e = std::max(cal.back().e, b.e);
-      else cal.push_back(b);
+    // The pieces lie in the gaps between cal[first - 1] .. cal[last]; only that window can
+    // change (pieces coalesce with their neighbours), so merge it alone and splice it back.
+    const std::size_t lo = first > 0 ? first - 1 : 0;
+    const std::size_t hi = std::min(cal.size(), last + 1);
+    thread_local std::vector<Busy> window;
+    window.clear();
+    std::size_t a = lo, b = 0;
+    auto push = [](std::vector<Busy>& w, const Busy& v) {
+      if (!w.empty() && w.back().e >= v.s) w.back().e = std::max(w.back().e, v.e);
+      else w.push_back(v);
+    };
+    while (a < hi || b < got.size()) {
+      if (b == got.size() || (a < hi && cal[a].s < got[b].s)) push(window, cal[a++]);
+      else push(window, got[b++]);
+    }
+    const std::size_t old_n = hi - lo, new_n = window.size();
+    if (new_n <= old_n) {
+      std::copy(window.begin(), window.end(), cal.begin() + static_cast<std::ptrdiff_t>(lo));
+      cal.erase(cal.begin() + static_cast<std::ptrdiff_t>(lo + new_n), cal.begin() + static_cast<std::ptrdiff_t>(hi));
+    } else {
+      std::copy(window.begin(), window.begin() + static_cast<std::ptrdiff_t>(old_n),
+                cal.begin() + static_cast<std::ptrdiff_t>(lo));
+      cal.insert(cal.begin() + static_cast<std::ptrdiff_t>(hi), window.begin() + static_cast<std::ptrdiff_t>(old_n),
+                 window.end());
     }
   }
   return x;
