@@ -133,7 +133,6 @@ std::uint64_t booked_after(const Calendar& cal, std::uint64_t t) {
 
 struct CellInterconnect::LtState {
   std::vector<Rate> rates;          // per slot, all chips
-  std::vector<u128> backlog;        // scratch, per slot: booked time ahead (route choice)
   std::vector<Calendar> calendars;  // per slot
   std::uint64_t pruned = 0;         // calendars hold nothing that ended before this
 };
@@ -174,7 +173,6 @@ CellInterconnect::CellInterconnect(ModelContext& ctx, const std::string& prefix,
   const auto width = static_cast<std::uint64_t>(eib_prm_.ring_width);
   const auto per_dir = static_cast<std::uint64_t>(eib_prm_.rings_per_direction);
   lt_->rates.assign(static_cast<std::size_t>(kSlotsPerChip * cfg.chips), Rate{});
-  lt_->backlog.assign(lt_->rates.size(), 0);
   lt_->calendars.resize(lt_->rates.size());
   for (int c = 0; c < cfg.chips; ++c) {
     Rate* r = &lt_->rates[static_cast<std::size_t>(c * kSlotsPerChip)];
@@ -301,8 +299,15 @@ namespace {
 // The resources a transfer of `bytes` uses and how much work it puts on each. With
 // `backlog`, a route exactly half way round takes the direction with less backlog on its
 // segments; without, clockwise (as the at arbiter does on an idle bus).
+// The time booked ahead of `te` on each slot, computed only for the slots a route choice asks about.
+struct Backlog {
+  const std::vector<Calendar>* calendars;
+  std::uint64_t te;
+  u128 operator[](std::size_t slot) const { return booked_after((*calendars)[slot], te); }
+};
+
 void build_works(const CellInterconnect& ic, const BusTransfer& t, std::uint32_t bytes,
-                 int requester, const std::vector<u128>* backlog, Works& out) {
+                 int requester, const Backlog* backlog, Works& out) {
   const EibParams& ep = ic.eib_params();
   const std::uint64_t pieces = (bytes + static_cast<std::uint64_t>(ep.max_transfer) - 1) /
                                static_cast<std::uint64_t>(ep.max_transfer);
@@ -398,20 +403,15 @@ Time CellInterconnect::lt_delay(const BusTransfer& t, Time now) {
   //   (27 GB/s over the 25.6 GB/s BIF).
   const std::uint64_t te = t_eval.value();
   // Route choice for a path exactly half way round: the direction with less booked ahead.
-  for (int c = 0; c < chips(); ++c)
-    for (int k = 0; k < kRampCount; ++k)
-      for (int d : {kSegCw, kSegCcw}) {
-        const auto slot = static_cast<std::size_t>(c * kSlotsPerChip + d + k);
-        lt.backlog[slot] = booked_after(lt.calendars[slot], te);
-      }
+  const Backlog backlog{&lt.calendars, te};
   Works wa;
-  build_works(*this, t, t.bytes, rc, &lt.backlog, wa);
+  build_works(*this, t, t.bytes, rc, &backlog, wa);
+  // The slots of a transfer's works are distinct (Works::add merges), so booking each as it is
+  // evaluated gives the same result as evaluating all first.
   std::uint64_t leave = te;
   for (std::size_t i = 0; i < wa.n; ++i)
     leave = std::max(leave, fill(lt.calendars[wa.w[i].slot], te,
-                                 lt.rates[wa.w[i].slot].time(wa.w[i].work).value(), false));
-  for (std::size_t i = 0; i < wa.n; ++i)
-    fill(lt.calendars[wa.w[i].slot], te, lt.rates[wa.w[i].slot].time(wa.w[i].work).value(), true);
+                                 lt.rates[wa.w[i].slot].time(wa.w[i].work).value(), true));
   const Time slowest = Time::ticks(leave - te);
   const Time delay = (idle_end - now) + (slowest > one_share ? slowest - one_share : Time::zero());
 
