@@ -15,7 +15,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -354,6 +353,34 @@ TEST(MpbrMesh, LoadMeshAndFindAsset) {
 
 // ---- Table II meshes ----------------------------------------------------------------------
 
+// A README table row "| name.obj | 12,345 | ..." -> (name.obj, 12345); false for other lines.
+// (Parsed by hand: std::regex trips GCC 12's -Wmaybe-uninitialized in the sanitizer build.)
+bool table_row(const std::string& line, std::string& file, std::size_t& count) {
+  auto cells = std::vector<std::string>{};
+  if (line.empty() || line[0] != '|') return false;
+  std::size_t at = 1;
+  while (at < line.size()) {
+    const std::size_t bar = line.find('|', at);
+    if (bar == std::string::npos) break;
+    std::string c = line.substr(at, bar - at);
+    c.erase(0, c.find_first_not_of(' '));
+    c.erase(c.find_last_not_of(' ') + 1);
+    cells.push_back(c);
+    at = bar + 1;
+  }
+  if (cells.size() < 2 || cells[0].size() < 5 || cells[0].substr(cells[0].size() - 4) != ".obj") return false;
+  std::string n;
+  for (char ch : cells[1]) {
+    if (ch == ',') continue;
+    if (ch < '0' || ch > '9') return false;
+    n += ch;
+  }
+  if (n.empty()) return false;
+  file = cells[0];
+  count = std::stoul(n);
+  return true;
+}
+
 fs::path models_dir() {
   return fs::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models";
 }
@@ -362,25 +389,22 @@ TEST(MpbrTableII, MeshesLoadWithTheReadmeCounts) {
   const fs::path dir = models_dir();
   if (!fs::exists(dir / "README.md")) GTEST_SKIP() << "no " << dir;
   std::ifstream in(dir / "README.md");
-  const std::regex row(R"(^\|\s*([\w-]+\.obj)\s*\|\s*([\d,]+)\s*\|)");
   std::string line;
   int checked = 0;
   nlohmann::json pub =
       nlohmann::json::parse(std::ifstream(fs::path(RTLM_SOURCE_DIR) / ".." / "shared" / "targets" /
                                           "published.json"))["mpbr"]["table_ii_fps"];
   while (std::getline(in, line)) {
-    std::smatch mm;
-    if (!std::regex_search(line, mm, row)) continue;
-    std::string n = mm[2].str();
-    n.erase(std::remove(n.begin(), n.end(), ','), n.end());
-    const std::size_t want = std::stoul(n);
-    const Mesh m = load_obj(dir / mm[1].str());
-    EXPECT_EQ(m.triangle_count(), want) << mm[1];
+    std::string file;
+    std::size_t want = 0;
+    if (!table_row(line, file, want)) continue;
+    const Mesh m = load_obj(dir / file);
+    EXPECT_EQ(m.triangle_count(), want) << file;
     EXPECT_FALSE(m.bounds().empty);
     for (const auto& t : m.triangles)
       for (auto i : t) ASSERT_LT(i, m.positions.size());
     // Where published.json gives the paper's count, it agrees too.
-    std::string key = mm[1].str().substr(0, mm[1].str().size() - 4);
+    std::string key = file.substr(0, file.size() - 4);
     std::replace(key.begin(), key.end(), '-', '_');
     if (pub.contains(key) && pub[key]["triangles"].is_number()) {
       EXPECT_EQ(pub[key]["triangles"].get<std::size_t>(), want) << key;
