@@ -2,6 +2,9 @@
 // What every model is built with: the simulation, the parameter registry it declares its
 // parameters in, the statistics group it registers under, and the trace writers (null when
 // that trace is off).
+#include <filesystem>
+#include <vector>
+
 #include "tlm/config.hpp"
 #include "tlm/payload.hpp"
 #include "tlm/simulation.hpp"
@@ -27,6 +30,8 @@ struct ModelContext {
   tlm::StatGroup& stats;
   tlm::trace::VcdWriter* vcd = nullptr;
   tlm::trace::PerfettoWriter* perfetto = nullptr;
+  // Folders searched for scene assets (meshes, background maps), in order (`--assets DIR`).
+  std::vector<std::filesystem::path> assets;
 };
 
 }  // namespace rtlm

@@ -208,7 +208,7 @@ ArrayResult simulate_array(const ArrayConfig& cfg, const Workload& wl) {
   tlm::Simulation sim("mpbr");
   tlm::ParamRegistry params;
   tlm::StatGroup stats;
-  ModelContext ctx{sim, params, stats, nullptr, nullptr};
+  ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};
   const auto t0 = std::chrono::steady_clock::now();
   ArraySim array(ctx, cfg, wl);
   sim.run();

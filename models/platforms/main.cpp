@@ -43,6 +43,8 @@ int main(int argc, char** argv) {
   run->add_option("--trace", traces, "traces to write: vcd, perfetto (comma-separated)");
   run->add_option("--trace-window", opt.trace_window, "trace only [T0, T1): e.g. '10 us:2 ms', '5 us:'");
   run->add_option("--trace-filter", opt.trace_filter, "trace only names matching these globs (comma-separated)");
+  run->add_option("--assets", opt.assets, "folder where scenes find meshes and maps (repeatable, searched in order)")
+      ->check(CLI::ExistingDirectory);
   run->add_flag("--stats-text", opt.stats_text, "also write stats.txt, a readable table");
   bool quiet = false;
   run->add_flag("--quiet,-q", quiet, "no progress line");
@@ -52,14 +54,16 @@ int main(int argc, char** argv) {
   vopt.frames = 1;
   auto* ver = app.add_subcommand("verify", "golden check of a scene: every sample against Embree, images against a "
                                            "reference renderer; writes DIR/verify.json, exits 1 below the goal");
-  ver->add_option("scene", vopt.scene, "built-in scene (tre-*)")->required();
+  ver->add_option("scene", vopt.scene, "built-in scene (tre-*, mpbr-* with ray tracing)")->required();
   ver->add_option("--out,-o", vopt.out_dir, "output directory (default out/SCENE)");
-  ver->add_option("--fidelity", vopt.fidelity, "model detail (results do not depend on it): functional, lt, at")
-      ->check(CLI::IsMember({"functional", "lt", "at"}))
+  ver->add_option("--fidelity", vopt.fidelity, "model detail (results do not depend on it): functional, lt, at, cycle")
+      ->check(CLI::IsMember({"functional", "lt", "at", "cycle"}))
       ->default_str("functional");
   ver->add_option("--frames", vopt.frames, "frames to render and check (default 1)")->check(CLI::PositiveNumber);
   ver->add_option("--config,-c", vopt.config_file, "JSON parameter file")->check(CLI::ExistingFile);
   ver->add_option("--set", vopt.sets, "override a parameter (repeatable)");
+  ver->add_option("--assets", vopt.assets, "folder where scenes find meshes and maps (repeatable)")
+      ->check(CLI::ExistingDirectory);
 
   bool params = false;
   std::string list_scene;

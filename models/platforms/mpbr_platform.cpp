@@ -2,14 +2,35 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include <chrono>
+#include <cmath>
+
+#include "firmware/mpbr/bbox_partition.hpp"
+#include "firmware/mpbr/rt_kernel.hpp"
 #include "models/mpbr/array_sim.hpp"
 #include "models/mpbr/facts.hpp"
+#include "models/mpbr/lt_schedule.hpp"
+#include "models/mpbr/objmem.hpp"
 #include "models/mpbr/power.hpp"
 #include "models/mpbr/workload.hpp"
+#include "scenes/image_io.hpp"
+#include "scenes/mpbr/background.hpp"
+#include "scenes/mpbr/background_processing.hpp"
+#include "scenes/mpbr/mesh.hpp"
+#include "scenes/mpbr/placement.hpp"
+#include "scenes/mpbr/procedural.hpp"
+#include "verification/golden/embree_device.hpp"
+#if __has_include("verification/golden/mpbr_background_mesh.hpp")
+#include "verification/golden/mpbr_background_mesh.hpp"
+#define RTLM_HAVE_BGMESH 1
+#endif
+#include "verification/golden/mpbr_embree.hpp"
 
 namespace rtlm {
 
@@ -30,15 +51,16 @@ class MpbrPlatform final : public Platform {
       : ctx_(ctx) {
     auto& reg = ctx.params;
     cfg_ = declare_array_params(reg);
-    // The platform's fidelity is the RTTC's level; `auto` takes mpbr.rttc.fidelity (default
-    // at, the event-skipping level, exact against cycle).
+    // The platform's fidelity: at and cycle are the RTTC's levels (`auto` takes
+    // mpbr.rttc.fidelity, default at, exact against cycle); lt and functional schedule the same
+    // tasks without the RTTC (models/mpbr/lt_schedule.hpp).
     const Fidelity from_param = cfg_.rttc == "cycle" ? Fidelity::Cycle : Fidelity::At;
     fid_ = require_level(info, fidelity, from_param);
     const tlm::ParamInfo* rp = reg.find("mpbr.rttc.fidelity");
     if (fidelity != "auto" && rp != nullptr && !rp->is_default() && fid_ != from_param)
       throw tlm::ConfigError(fmt::format(
           "--fidelity {} contradicts mpbr.rttc.fidelity = {} (set one of them)", fidelity, cfg_.rttc));
-    cfg_.rttc = to_string(fid_);
+    if (fid_ == Fidelity::At || fid_ == Fidelity::Cycle) cfg_.rttc = to_string(fid_);
 
     power_params_ = PowerParams::declare(reg, "mpbr", static_cast<int>(cfg_.rows),
                                          static_cast<int>(cfg_.cols), static_cast<int>(cfg_.banks));
@@ -95,18 +117,45 @@ class MpbrPlatform final : public Platform {
     seed_ = static_cast<std::uint64_t>(reg.get_int(w + "seed", 1, 0, std::int64_t{1} << 62, "",
                                                    "workload seed; frame f uses seed + f"));
     spec_.banks = cfg_.banks;
-    array_ = std::make_unique<ArraySim>(ctx, cfg_);
+    source_ = reg.get_enum(w + "source", "synthetic", {"synthetic", "rt"},
+                           "where the ray tasks come from: synthetic (the shapes above) or rt (the PE "
+                           "ray-tracing kernel on the object and background below)");
+    declare_rt(reg, ctx.assets);
+    if (fid_ == Fidelity::At || fid_ == Fidelity::Cycle) array_ = std::make_unique<ArraySim>(ctx, cfg_);
+  }
+
+  void enable_verification() override {
+    if (source_ != "rt")
+      throw tlm::ConfigError("rtlm verify needs a ray-traced scene (mpbr.workload.source = rt: mpbr-default, "
+                             "mpbr-spheres, mpbr-<mesh>); this one runs synthetic tasks");
+    record_ = true;
+  }
+
+  void prepare(int frames, const std::filesystem::path& out_dir) override {
+    (void)frames;
+    (void)out_dir;
+    if (source_ == "rt") build_rt();
   }
 
   Fidelity fidelity() const override { return fid_; }
 
   tlm::Co<void> frame(int index) override {
-    WorkloadSpec s = spec_;
-    s.seed = seed_ + static_cast<std::uint64_t>(index);
-    workload_ = make_workload(s);  // outlives the run: a member
-    co_await array_->run(workload_);
+    if (source_ == "synthetic") {
+      WorkloadSpec s = spec_;
+      s.seed = seed_ + static_cast<std::uint64_t>(index);
+      workload_ = make_workload(s);  // outlives the run: a member
+    }
+    // The ray-traced scene is static: every frame runs the same tasks (built in prepare()).
+    const Workload& wl = source_ == "rt" ? rt_frame_.workload : workload_;
     FrameRecord f;
-    f.r = array_->result();
+    if (array_) {
+      co_await array_->run(wl);
+      f.r = array_->result();
+    } else {
+      f.r = fid_ == Fidelity::Lt ? lt_schedule(cfg_, wl) : functional_schedule(cfg_, wl);
+      const tlm::Clock clk(cfg_.clock_hz);
+      co_await tlm::wait(clk.cycles(f.r.total_cycles));
+    }
     const Activity a = activity(f.r);
     const double hz = static_cast<double>(cfg_.clock_hz);
     f.energy_j = power_->energy_j(a, Mode::Rt, supply_v_, hz);
@@ -124,12 +173,17 @@ class MpbrPlatform final : public Platform {
                   {"rttc", cfg_.rttc},
                   {"grts", cfg_.sched.grts},
                   {"gmac", cfg_.sched.gmac}};
-    j["workload"] = {{"shape", to_string(spec_.shape)},
-                     {"tasks_per_frame", spec_.tasks},
-                     {"min_cycles", spec_.min_cycles},
-                     {"max_cycles", spec_.max_cycles},
-                     {"mem_per_kcycle", spec_.mem_per_kcycle},
-                     {"seed", seed_}};
+    if (source_ == "synthetic")
+      j["workload"] = {{"source", "synthetic"},
+                       {"shape", to_string(spec_.shape)},
+                       {"tasks_per_frame", spec_.tasks},
+                       {"min_cycles", spec_.min_cycles},
+                       {"max_cycles", spec_.max_cycles},
+                       {"mem_per_kcycle", spec_.mem_per_kcycle},
+                       {"seed", seed_}};
+    else
+      j["workload"] = rt_summary();
+    j["level"] = to_string(fid_);
     j["clock_hz"] = cfg_.clock_hz;
     j["supply_v"] = supply_v_;
     nlohmann::json per = nlohmann::json::array();
@@ -194,6 +248,15 @@ class MpbrPlatform final : public Platform {
   }
 
  private:
+  std::vector<std::string> write_outputs(const std::filesystem::path& dir) override {
+    if (source_ != "rt" || !kernel_) return {};
+    scenes::write_png(dir / "image.png", rt_frame_.image);
+    scenes::write_png(dir / "background.png", rt_scene_.camera_image);
+    return {"image.png", "background.png"};
+  }
+
+  nlohmann::json verify(const std::filesystem::path& dir) override;
+
   // A frame's activity for the power model.
   Activity activity(const ArrayResult& r) const {
     Activity a;
@@ -205,6 +268,239 @@ class MpbrPlatform final : public Platform {
     a[Unit::Clock] = static_cast<std::uint64_t>(cfg_.pes()) * r.total_cycles;
     return a;
   }
+
+  // ---- the ray-traced scene (mpbr.workload.source = rt) ----
+  void declare_rt(tlm::ParamRegistry& reg, const std::vector<std::filesystem::path>& assets) {
+    assets_ = assets;
+    const std::string o = "mpbr.object.", b = "mpbr.background.", r = "mpbr.rt.", pt = "mpbr.partition.";
+    mesh_name_ = reg.get_string(o + "mesh", "builtin:torus-knot",
+                                "the inserted object: builtin:torus-knot, builtin:spheres, or an OBJ/glTF file "
+                                "found under --assets DIR");
+    material_ = reg.get_enum(o + "material", "file", {"file", "diffuse", "plastic", "mirror", "glass"},
+                             "material of every triangle: as the file (or built-in) gives it, or one of the presets");
+    place_.view_share = reg.get_double(o + "view_share", place_.view_share, 0.01, 1.0, "",
+                                       "share of the view the object's box fills (assumed; the paper does not "
+                                       "publish its placements)");
+    place_.anchor_row = reg.get_double(o + "anchor_row", place_.anchor_row, 0.01, 0.99, "",
+                                       "image row (share of the height) whose centre pixel sees the floor point "
+                                       "the object stands on (assumed)");
+    bg_source_ = reg.get_enum(b + "source", "synthetic", {"synthetic", "files"},
+                              "background maps: the built-in synthetic indoor scene, or four files (below)");
+    bg_seed_ = static_cast<std::uint64_t>(
+        reg.get_int(b + "seed", 1, 0, std::int64_t{1} << 62, "", "synthetic indoor scene seed"));
+    const char* names[4] = {"albedo", "normal", "depth", "lighting"};
+    const char* what[4] = {"albedo map (PNG/EXR...)", "normal map (8/16-bit PNG as 0.5n+0.5, or float EXR)",
+                           "depth map (one-channel float EXR, metres along the optical axis)",
+                           "lighting map (RGB float EXR)"};
+    for (int i = 0; i < 4; ++i)
+      bg_files_[static_cast<std::size_t>(i)] = reg.get_string(
+          b + names[i], "", std::string("background.source = files: ") + what[i] + ", found under --assets DIR");
+    camera_.vfov_deg = reg.get_double(b + "vfov_deg", camera_.vfov_deg, 1.0, 179.0, "deg",
+                                      "vertical field of view of the background's camera (assumed 60)");
+    proc_.light_threshold = static_cast<float>(
+        reg.get_double(b + "light_threshold", proc_.light_threshold, 0.0, 1e9, "",
+                       "lighting threshold t: pixels below it skip the lighting mapping (assumed; Sec. II-A)"));
+    proc_.pamem_bytes = static_cast<std::uint64_t>(
+        reg.get_int("mpbr.pamem.bytes", static_cast<std::int64_t>(proc_.pamem_bytes), 1024, std::int64_t{1} << 30,
+                    "bytes", "PAMEM size holding the clustered maps (assumed 64 kB of the 296 kB total)"));
+    auto& k = kp_;
+    k.max_depth = static_cast<int>(reg.get_int(r + "max_depth", k.max_depth, 0, 16, "generations",
+                                               "reflection/refraction generations after the primary ray"));
+    k.max_lights = static_cast<int>(reg.get_int(r + "max_lights", k.max_lights, 0, 64, "lights",
+                                                "brightest lights of the 3-D lighting map used"));
+    k.shadows = reg.get_bool(r + "shadows", k.shadows, "shadow rays from object hits (object onto itself)");
+    k.background_shadows = reg.get_bool(r + "background_shadows", k.background_shadows,
+                                        "shadow tasks on the background (object onto background)");
+    k.partitioning = reg.get_bool(r + "partitioning", k.partitioning,
+                                  "BBOX partitioning; false: every ray streams every segment and tests every "
+                                  "triangle (costed from a one-ray full pass, docs/mpbr.md)");
+    k.ebbox = reg.get_bool(r + "ebbox", k.ebbox, "EBBOX skips during traversal");
+    k.segment_load = reg.get_enum(r + "segment_load", "chain", {"chain", "free"},
+                                  "chain: each leaf visit loads its segment (chain of TBBOXes + triangles) into "
+                                  "OBJMEM; free: segments resident, no load cost") == "chain"
+                         ? SegmentLoad::Chain
+                         : SegmentLoad::Free;
+    k.load_bytes_per_cycle = static_cast<int>(reg.get_int(r + "load_bytes_per_cycle", k.load_bytes_per_cycle, 1,
+                                                          4096, "bytes/cycle", "OBJMEM fill bandwidth (assumed)"));
+    k.near_threshold_lsb = reg.get_int(r + "near_threshold_lsb", k.near_threshold_lsb, 0, std::int64_t{1} << 40,
+                                       "LSB", "TIE near-threshold in frame-t LSBs (assumed)");
+    k.ambient = reg.get_double(r + "ambient", k.ambient, 0.0, 10.0, "",
+                               "ambient = this x the mean shading of the unlit background (assumed)");
+    k.march_stride_px = static_cast<int>(reg.get_int(r + "march_stride_px", k.march_stride_px, 1, 256, "pixels",
+                                                     "screen-space march step over the depth map"));
+    k.march_max_steps = static_cast<int>(
+        reg.get_int(r + "march_max_steps", k.march_max_steps, 1, 100000, "steps", "march steps per ray at most"));
+    k.march_refine = static_cast<int>(
+        reg.get_int(r + "march_refine", k.march_refine, 0, 32, "steps", "bisection steps after a crossing"));
+    k.march_thickness = reg.get_double(r + "march_thickness", k.march_thickness, 1e-6, 10.0, "",
+                                       "a crossing behind the map surface by at most this share of its depth hits");
+    k.occlusion_slack = reg.get_double(r + "occlusion_slack", k.occlusion_slack, 0.0, 10.0, "",
+                                       "a primary ray searches the object to (1 + this) x the pixel's depth");
+    k.shadow_margin = reg.get_double(r + "shadow_margin", k.shadow_margin, 0.0, 100.0, "",
+                                     "background shadow region: at most this x the object box beyond each side");
+    k.secondary_tmin = reg.get_double(r + "secondary_tmin", k.secondary_tmin, 1e-12, 0.1, "",
+                                      "secondary rays start this share of the mesh diagonal past their origin");
+    k.banks = cfg_.banks;
+    fanout_ = static_cast<int>(reg.get_int(pt + "fanout", 8, 2, 64, "children",
+                                           "child TBBOXes per TBBOX, a power of two (assumed)"));
+    if ((fanout_ & (fanout_ - 1)) != 0)
+      throw tlm::ConfigError(fmt::format("mpbr.partition.fanout = {} must be a power of two in [2, 64]", fanout_));
+    ebbox_min_ = reg.get_double(pt + "ebbox_min_area_fraction", 0.1, 0.0, 1.0, "",
+                                "keep an EBBOX only if it catches this share of the rays hitting its parent (assumed)");
+    ebbox_max_ = static_cast<int>(reg.get_int(pt + "max_ebbox_per_node", 4, 0, 64, "boxes",
+                                              "EBBOXes kept per parent TBBOX at most (assumed)"));
+    pcu_ = PcuParams::declare(reg, "mpbr.pe");
+    objmem_ = ObjMemParams::declare(reg, "mpbr.objmem");
+    ppcd_ = PpcdParams::declare(reg, "mpbr");
+    proc_.ppcd = ppcd_;
+  }
+
+  std::filesystem::path asset(const std::string& key, const std::string& name) const {
+    if (name.empty()) throw tlm::ConfigError(key + " is not set (mpbr.background.source = files needs all four maps)");
+    return scenes::mpbr::find_asset(name, assets_);
+  }
+
+  void build_rt() {
+    namespace sm = scenes::mpbr;
+    using clock = std::chrono::steady_clock;
+    const auto t0 = clock::now();
+    sm::Plane floor;
+    if (bg_source_ == "synthetic") {
+      sm::SyntheticParams sp;
+      sp.seed = bg_seed_;
+      sp.camera = camera_;
+      sm::SyntheticScene sc = sm::synthetic_indoor(sp);
+      rt_scene_.maps = std::move(sc.maps);
+      rt_scene_.camera_image = std::move(sc.camera_image);
+      floor = sc.floor;
+      bg_desc_ = sc.description;
+    } else {
+      sm::BackgroundFiles files{asset("mpbr.background.albedo", bg_files_[0]),
+                                asset("mpbr.background.normal", bg_files_[1]),
+                                asset("mpbr.background.depth", bg_files_[2]),
+                                asset("mpbr.background.lighting", bg_files_[3])};
+      rt_scene_.maps = sm::load_background(files, camera_, ppcd_.map_width, ppcd_.map_height);
+      const auto& m = rt_scene_.maps;
+      rt_scene_.camera_image = scenes::Image(m.width, m.height);
+      for (int y = 0; y < m.height; ++y)
+        for (int x = 0; x < m.width; ++x)
+          for (int c = 0; c < 3; ++c)
+            rt_scene_.camera_image.at(x, y, c) =
+                sm::srgb_encode(std::clamp(m.albedo.at(x, y, c) * m.lighting.at(x, y, c), 0.0f, 1.0f));
+      floor = sm::floor_from_maps(m);
+      bg_desc_ = "files: " + files.albedo.string() + ", " + files.normal.string() + ", " + files.depth.string() +
+                 ", " + files.lighting.string();
+    }
+    rt_scene_.processed = sm::process_background(rt_scene_.maps, proc_);
+    if (!rt_scene_.processed.maps.storage.fits)
+      throw tlm::ConfigError(fmt::format("the clustered maps need {} bytes, more than mpbr.pamem.bytes = {}",
+                                         rt_scene_.processed.maps.storage.compressed_bytes, proc_.pamem_bytes));
+    const auto t1 = clock::now();
+    sm::Mesh mesh = sm::is_builtin_object(mesh_name_) ? sm::builtin_object(mesh_name_)
+                                                      : sm::load_mesh(sm::find_asset(mesh_name_, assets_));
+    apply_material(mesh);
+    mesh_warnings_ = mesh.warnings;
+    sm::Placement pl = sm::place_object(mesh, floor, rt_scene_.maps.camera, rt_scene_.maps.width,
+                                        rt_scene_.maps.height, place_);
+    placement_ = {{"scale", pl.scale},
+                  {"share", pl.share},
+                  {"anchor", {pl.anchor.x, pl.anchor.y, pl.anchor.z}},
+                  {"screen_lo", {pl.screen_lo.x, pl.screen_lo.y}},
+                  {"screen_hi", {pl.screen_hi.x, pl.screen_hi.y}}};
+    rt_scene_.mesh = std::move(pl.mesh);
+    PartitionParams pp = PartitionParams::from_objmem(objmem_, static_cast<int>(rt_scene_.mesh.materials.size()));
+    pp.fanout = fanout_;
+    pp.ebbox_min_area_fraction = ebbox_min_;
+    pp.max_ebbox_per_node = ebbox_max_;
+    rt_scene_.partition = partition_mesh(rt_scene_.mesh.positions, rt_scene_.mesh.triangles, pp);
+    const auto t2 = clock::now();
+    kernel_ = std::make_unique<RtKernel>(rt_scene_, kp_, pcu_, ppcd_);
+    rt_frame_ = kernel_->render(record_);
+    const auto t3 = clock::now();
+    host_background_s_ = std::chrono::duration<double>(t1 - t0).count();
+    host_object_s_ = std::chrono::duration<double>(t2 - t1).count();
+    host_kernel_s_ = std::chrono::duration<double>(t3 - t2).count();
+  }
+
+  void apply_material(scenes::mpbr::Mesh& mesh) const {
+    if (material_ == "file") return;
+    scenes::mpbr::Material m;
+    m.name = material_;
+    if (material_ == "plastic") {
+      m.diffuse = {0.7f, 0.1f, 0.08f};
+      m.specular = {0.5f, 0.5f, 0.5f};
+      m.specular_exponent = 40;
+    } else if (material_ == "mirror") {
+      m.specular = {0.8f, 0.8f, 0.8f};
+      m.specular_exponent = 200;
+      m.reflectivity = 0.9f;
+    } else if (material_ == "glass") {
+      m.specular = {0.8f, 0.8f, 0.8f};
+      m.specular_exponent = 200;
+      m.refractive_index = 1.5f;
+      m.reflectivity = 0.08f;
+      m.transmission = 0.9f;
+    }
+    mesh.materials = {m};
+    mesh.material_of.assign(mesh.triangles.size(), 0);
+  }
+
+  nlohmann::json rt_summary() const {
+    nlohmann::json j;
+    j["source"] = "rt";
+    if (!kernel_) return j;
+    const auto& st = rt_scene_.processed.maps.storage;
+    j["object"] = {{"mesh", mesh_name_},
+                   {"material", material_},
+                   {"triangles", rt_scene_.mesh.triangle_count()},
+                   {"materials", rt_scene_.mesh.materials.size()},
+                   {"placement", placement_},
+                   {"warnings", mesh_warnings_}};
+    j["background"] = {{"source", bg_source_},
+                       {"description", bg_desc_},
+                       {"lights", rt_scene_.processed.lighting.lights.size()},
+                       {"lights_used", kernel_->lights().size()},
+                       {"dark_pixels_skipped", rt_scene_.processed.lighting.skipped},
+                       {"clusters", {st.nx, st.ny}},
+                       {"pamem_bytes_used", st.compressed_bytes},
+                       {"pamem_bytes", st.pamem_bytes},
+                       {"raw_bytes", st.raw_bytes},
+                       {"compression_ratio", st.ratio},
+                       {"clustered_shading_psnr_db", st.shading_psnr_db}};
+    j["partition"] = to_json(rt_scene_.partition.stats);
+    j["kernel"] = to_json(rt_frame_.stats);
+    j["kernel"]["width_bits"] = pcu_.format.width;
+    j["kernel"]["flat_traversal_cycles"] = kernel_->flat_traversal_cycles();
+    j["kernel"]["partitioning"] = kp_.partitioning;
+    j["kernel"]["segment_load"] = to_string(kp_.segment_load);
+    j["tasks_per_frame"] = rt_frame_.workload.tasks.size();
+    j["task_cycles_per_frame"] = rt_frame_.workload.compute_cycles();
+    j["memory_requests_per_frame"] = rt_frame_.workload.memory_requests();
+    j["host_s"] = {{"background", host_background_s_}, {"object", host_object_s_}, {"kernel", host_kernel_s_}};
+    return j;
+  }
+
+  std::string source_ = "synthetic";
+  std::vector<std::filesystem::path> assets_;
+  std::string mesh_name_, material_, bg_source_, bg_desc_;
+  std::array<std::string, 4> bg_files_;
+  std::uint64_t bg_seed_ = 1;
+  scenes::mpbr::CameraIntrinsics camera_;
+  scenes::mpbr::PlacementParams place_;
+  scenes::mpbr::ProcessingParams proc_;
+  RtKernelParams kp_;
+  PcuParams pcu_;
+  ObjMemParams objmem_;
+  PpcdParams ppcd_;
+  int fanout_ = 8, ebbox_max_ = 4;
+  double ebbox_min_ = 0.1;
+  bool record_ = false;
+  RtScene rt_scene_;
+  std::unique_ptr<RtKernel> kernel_;
+  RtFrame rt_frame_;
+  nlohmann::json placement_;
+  std::vector<std::string> mesh_warnings_;
+  double host_background_s_ = 0, host_object_s_ = 0, host_kernel_s_ = 0;
 
   ModelContext& ctx_;
   Fidelity fid_ = Fidelity::At;
@@ -221,13 +517,36 @@ class MpbrPlatform final : public Platform {
   std::vector<FrameRecord> frames_;
 };
 
+
+nlohmann::json MpbrPlatform::verify(const std::filesystem::path& dir) {
+  (void)dir;
+  golden::EmbreeDevice dev;
+  const golden::EmbreeTriangles tri(dev, rt_scene_.mesh.positions, rt_scene_.mesh.triangles);
+  const golden::MpbrVerifyResult r = golden::verify_rays(tri, rt_frame_.rays);
+  nlohmann::json j = golden::to_json(r);
+  const int width = pcu_.format.width;
+  j["width_bits"] = width;
+  // The goal is set at the published intersection width (64 bits); narrower widths are
+  // measurements of where the method fails, with no goal.
+  const bool goal = width == 64;
+  j["goal_agreement"] = goal ? nlohmann::json(0.9999) : nlohmann::json(nullptr);
+  const auto other = r.disagreements.count("other") ? r.disagreements.at("other") : 0;
+  j["unclassified"] = other;
+#ifdef RTLM_HAVE_BGMESH
+  const golden::DepthMesh dm = golden::build_depth_mesh(rt_scene_.maps, {});
+  j["background_rays"] = golden::to_json(golden::verify_background_rays(dm, rt_frame_.background_rays, {}));
+#endif
+  j["pass"] = !goal || (r.agreement >= 0.9999 && other == 0);
+  return j;
+}
+
 }  // namespace
 
 PlatformInfo mpbr_platform_info() {
   PlatformInfo info;
   info.name = "mpbr";
-  info.description = "Mobile-PBR: 8x6 PE array, RTTC, GRTS/GMAC or baseline, power (synthetic ray tasks for now)";
-  info.levels = {Fidelity::At, Fidelity::Cycle};
+  info.description = "Mobile-PBR: 8x6 PE array, RTTC, GRTS/GMAC or baseline, power; the PE ray-tracing kernel or synthetic tasks";
+  info.levels = {Fidelity::Functional, Fidelity::Lt, Fidelity::At, Fidelity::Cycle};
   info.build = [levels = info.levels](ModelContext& ctx, const std::string& fidelity) {
     const PlatformInfo self{"mpbr", "", levels, {}};
     return std::unique_ptr<Platform>(new MpbrPlatform(ctx, self, fidelity));

@@ -79,7 +79,8 @@ int run_scene(const RunOptions& opt) {
   tlm::StatGroup stats;
   std::unique_ptr<tlm::trace::VcdWriter> vcd;
   std::unique_ptr<tlm::trace::PerfettoWriter> perfetto;
-  ModelContext ctx{sim, params, stats, nullptr, nullptr};  // outlives the platform, which keeps it
+  ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};  // outlives the platform, which keeps it
+  for (const auto& a : opt.assets) ctx.assets.emplace_back(a);
   std::unique_ptr<Platform> platform;
   try {
     if (want_vcd) vcd = std::make_unique<tlm::trace::VcdWriter>((out / "trace.vcd").string(), filter);
@@ -245,7 +246,7 @@ int list(bool with_params, const std::string& scene_name) {
       tlm::Simulation sim(p.name);
       tlm::ParamRegistry params(config);
       tlm::StatGroup stats;
-      ModelContext ctx{sim, params, stats, nullptr, nullptr};
+      ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};
       auto plat = p.build(ctx, "auto");
       std::cout << "Parameters of platform '" << p.name << "'"
                 << (only ? " as scene '" + only->name + "' sets them" : std::string()) << ":\n"

@@ -18,6 +18,7 @@ struct RunOptions {
   std::string trace_filter;
   bool stats_text = false;
   bool progress = false;
+  std::vector<std::string> assets;  // --assets DIR (repeatable): where scenes find meshes and maps
   bool verify = false;  // `rtlm verify`: record, run, then the platform's golden check
 };
 

@@ -14,8 +14,35 @@ const std::vector<PlatformInfo>& platforms() {
   return list;
 }
 
+namespace {
+// Mobile-PBR ray-traced scenes: the object, a description, and further settings.
+SceneInfo mpbr_rt_scene(const std::string& name, const std::string& mesh, const std::string& what,
+                        nlohmann::json extra = nlohmann::json::object()) {
+  nlohmann::json s = {{"mpbr", {{"workload", {{"source", "rt"}}}, {"object", {{"mesh", mesh}}}}}};
+  s.merge_patch(extra);
+  return {name, "mpbr", what, s, 1};
+}
+
+std::vector<SceneInfo> mpbr_rt_scenes() {
+  std::vector<SceneInfo> v = {
+      mpbr_rt_scene("mpbr-default", "builtin:torus-knot",
+                    "Mobile-PBR ray tracing: a glossy torus knot (4.6k triangles) in the synthetic indoor "
+                    "background, GRTS + GMAC + partitioning"),
+      mpbr_rt_scene("mpbr-spheres", "builtin:spheres",
+                    "the paper's RT-only case: four spheres (diffuse, mirror, glass, plastic) on the floor"),
+  };
+  // One scene per Table II mesh of ../shared/data/models (run with --assets DIR).
+  for (const char* m : {"beetle", "cheburashka", "cow", "fandisk", "homer", "horse", "rocker-arm", "spot",
+                        "stanford-bunny", "teapot", "woody"})
+    v.push_back(mpbr_rt_scene(std::string("mpbr-") + m, std::string(m) + ".obj",
+                              std::string("Table II object ") + m + ".obj (needs --assets DIR holding it)"));
+  return v;
+}
+}  // namespace
+
 const std::vector<SceneInfo>& builtin_scenes() {
-  static const std::vector<SceneInfo> list = {
+  static const std::vector<SceneInfo> list = [] {
+    std::vector<SceneInfo> l = {
       {"example", "example", "two generators sharing one memory (the kernel's end-to-end exercise)",
        nlohmann::json::object(), 4},
       {"example-contended", "example", "eight generators hammering one memory port",
@@ -55,7 +82,10 @@ const std::vector<SceneInfo>& builtin_scenes() {
       {"mpbr-bimodal", "mpbr", "rare very long ray tasks (0.5% of 100k cycles): where GRTS pays most",
        {{"mpbr", {{"workload", {{"shape", "bimodal"}, {"tasks", 9600}, {"min_cycles", 100}, {"max_cycles", 100000},
                                  {"long_fraction", 0.005}, {"mem_per_kcycle", 2}}}}}}, 1},
-  };
+    };
+    for (auto& s : mpbr_rt_scenes()) l.push_back(std::move(s));
+    return l;
+  }();
   return list;
 }
 

@@ -168,7 +168,7 @@ Run simulate(const Setup& s, const std::vector<std::pair<int, int>>& who, const 
   for (const std::string& o : g_overrides) cfg.set_override(o);
   tlm::ParamRegistry reg(cfg);
   tlm::StatGroup stats;
-  ModelContext ctx{sim, reg, stats, nullptr, nullptr};
+  ModelContext ctx{sim, reg, stats, nullptr, nullptr, {}};
   CellSystem cell(ctx, s.fid);
   std::vector<Time> ends(who.size());
   for (std::size_t k = 0; k < who.size(); ++k) {

@@ -67,7 +67,7 @@ struct SpeBench {
   tlm::Config cfg;
   tlm::ParamRegistry params{cfg};
   tlm::StatGroup stats;
-  rtlm::ModelContext ctx{sim, params, stats, nullptr, nullptr};
+  rtlm::ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};
   tlm::Clock clock{3'200'000'000ULL, "core"};
   FakeInterconnect ic{100_ns};
   std::vector<std::uint8_t> mem;

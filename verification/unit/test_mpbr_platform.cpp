@@ -117,7 +117,7 @@ PlatformRun run_platform(const std::string& name, std::vector<std::pair<std::str
   tlm::StatGroup stats;
   tlm::trace::VcdWriter vcd(out.vcd_path);
   tlm::trace::PerfettoWriter pf(out.json_path);
-  ModelContext ctx{sim, params, stats, &vcd, &pf};
+  ModelContext ctx{sim, params, stats, &vcd, &pf, {}};
   auto plat = find_platform("mpbr").build(ctx, "auto");
   params.check_unused();
   sim.spawn("frames", [&]() -> tlm::Co<void> {

@@ -286,7 +286,7 @@ TEST(RttcEquality, RunAheadAndSteppingSkippersAgree) {
     tlm::Simulation sim;
     tlm::ParamRegistry reg;
     tlm::StatGroup st;
-    ModelContext ctx{sim, reg, st, nullptr, nullptr};
+    ModelContext ctx{sim, reg, st, nullptr, nullptr, {}};
     ArraySim a(ctx, rc.cfg, rc.wl);
     std::uint64_t slices = 0;
     a.state().on_task = [&](std::uint32_t, std::int64_t, std::uint64_t, std::uint64_t) { ++slices; };

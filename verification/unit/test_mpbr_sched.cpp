@@ -274,7 +274,7 @@ TEST(Traces, VcdAndPerfettoWritten) {
       tlm::StatGroup st;
       tlm::trace::VcdWriter vcd(vpath);
       tlm::trace::PerfettoWriter pf(ppath);
-      ModelContext ctx{sim, reg, st, &vcd, &pf};
+      ModelContext ctx{sim, reg, st, &vcd, &pf, {}};
       ArrayConfig c;
       c.rows = 2;
       c.cols = 2;

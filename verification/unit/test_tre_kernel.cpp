@@ -204,7 +204,7 @@ Rendered run_server(const scenes::Terrain& t, const View& view, const RenderSett
   tlm::Simulation sim("tre");
   tlm::ParamRegistry params(cfg);
   tlm::StatGroup stats;
-  ModelContext ctx{sim, params, stats, nullptr, nullptr};
+  ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};
   const Layout lay = make_layout(t.info, rs, spes);
   cell::CellSystem cell(ctx, parse_fidelity(fidelity), lay.total);
   auto* mem = cell.all_memory().data();

@@ -1,0 +1,766 @@
+// firmware/mpbr/rt_kernel.hpp: the PE ray-tracing kernel. docs/mpbr.md ("Ray tracing on the
+// array") describes the task structure and the readings chosen where the paper is silent.
+#include "firmware/mpbr/rt_kernel.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <glm/common.hpp>
+#include <glm/geometric.hpp>
+#include <glm/vec2.hpp>
+
+#include "scenes/mpbr/placement.hpp"
+
+namespace rtlm::mpbr {
+
+namespace sm = rtlm::scenes::mpbr;
+
+const char* to_string(SegmentLoad s) {
+  return s == SegmentLoad::Chain ? "chain" : "free";
+}
+
+nlohmann::json to_json(const RtFrameStats& s) {
+  return {{"tasks",
+           {{"primary", s.primary_tasks},
+            {"shadow", s.shadow_tasks},
+            {"background_shadow", s.background_shadow_tasks},
+            {"reflection", s.reflection_tasks},
+            {"refraction", s.refraction_tasks}}},
+          {"object_pixels", s.object_pixels},
+          {"bbie", s.bbie},
+          {"tie", s.tie},
+          {"segment_loads", s.segment_loads},
+          {"ebbox_skips", s.ebbox_skips},
+          {"pamem_reads", s.pamem_reads},
+          {"writes", s.writes},
+          {"march_steps", s.march_steps},
+          {"background_rays", {{"hit", s.bg_hit}, {"left_view", s.bg_left_view}, {"behind", s.bg_behind}}},
+          {"shadowed_background_pixels", s.shadowed_background_pixels},
+          {"saturated_ops", s.saturated_ops},
+          {"stage_cycles", {{"bbox", s.bbox_cycles}, {"triangle", s.triangle_cycles}, {"shade", s.shade_cycles}}},
+          {"object_box", {s.screen_x0, s.screen_y0, s.screen_x1, s.screen_y1}},
+          {"shadow_region", {s.shadow_x0, s.shadow_y0, s.shadow_x1, s.shadow_y1}}};
+}
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Operation mixes charged for the parts of the kernel computed in double on the host (ray
+// generation, shading, the march): their cycles come from the PCU's cost table.
+struct OpMix {
+  std::uint32_t add = 0, mul = 0, mac = 0, div = 0, sqrt = 0, cmp = 0;
+  std::uint64_t cycles(const Pcu& p) const {
+    return std::uint64_t{add} * p.add_cost() + std::uint64_t{mul} * p.mul_cost() +
+           std::uint64_t{mac} * p.mac_cost() + std::uint64_t{div} * p.div_cost() +
+           std::uint64_t{sqrt} * p.sqrt_cost() + std::uint64_t{cmp} * p.cmp_cost();
+  }
+};
+constexpr OpMix kRayGen{.add = 2, .mul = 2, .mac = 0, .div = 0, .sqrt = 0, .cmp = 0};
+constexpr OpMix kHitSetup{.add = 3, .mul = 0, .mac = 18, .div = 1, .sqrt = 1, .cmp = 1};  // point, normal
+constexpr OpMix kLightTerm{.add = 3, .mul = 2, .mac = 15, .div = 2, .sqrt = 1, .cmp = 3};
+constexpr OpMix kSecondaryDir{.add = 3, .mul = 3, .mac = 6, .div = 0, .sqrt = 1, .cmp = 1};
+constexpr OpMix kMarchSetup{.add = 4, .mul = 4, .mac = 4, .div = 3, .sqrt = 0, .cmp = 4};
+constexpr OpMix kMarchStep{.add = 2, .mul = 0, .mac = 2, .div = 1, .sqrt = 0, .cmp = 3};
+constexpr OpMix kBgShadowSetup{.add = 1, .mul = 3, .mac = 3, .div = 0, .sqrt = 0, .cmp = 1};
+constexpr OpMix kComposite{.add = 3, .mul = 3, .mac = 0, .div = 3, .sqrt = 0, .cmp = 3};
+
+std::uint64_t pow_muls(float exponent) {
+  // Exponentiation by squaring of an integer exponent.
+  auto e = static_cast<std::uint64_t>(std::max(1.0f, std::round(exponent)));
+  std::uint64_t n = 0;
+  while (e > 1) {
+    n += (e & 1) ? 2 : 1;
+    e >>= 1;
+  }
+  return n;
+}
+
+glm::dvec3 srgb_to_linear(const float* rgb) {
+  return {sm::srgb_decode(rgb[0]), sm::srgb_decode(rgb[1]), sm::srgb_decode(rgb[2])};
+}
+
+double max3(glm::dvec3 v) {
+  return std::max({v.x, v.y, v.z});
+}
+
+}  // namespace
+
+// ---- the per-frame state and the task code ------------------------------------------------
+struct RtKernel::Impl {
+  const RtKernel& k;
+  bool record;
+  RtFrame& f;
+  Pcu pcu;
+  PamemPath path;
+  std::vector<std::vector<RayTask>> gen;
+
+  Impl(const RtKernel& kernel, bool rec, RtFrame& frame)
+      : k(kernel),
+        record(rec),
+        f(frame),
+        pcu(intersection_pcu_params(kernel.pcu_)),
+        path(kernel.ppcd_, kernel.scene_.processed.maps.pamem.size()) {
+    path.program(k.scene_.processed.maps.program);
+  }
+
+  // One task being built.
+  struct Task {
+    Impl& im;
+    RayTask t;
+    int generation;
+    explicit Task(Impl& i, int g) : im(i), generation(g) {}
+    void compute(Stage s, std::uint64_t cycles) {
+      if (cycles == 0) return;
+      if (s == Stage::Bbox) im.f.stats.bbox_cycles += cycles;
+      else if (s == Stage::Triangle) im.f.stats.triangle_cycles += cycles;
+      else im.f.stats.shade_cycles += cycles;
+      while (cycles > 0) {
+        const auto c = static_cast<std::uint32_t>(std::min<std::uint64_t>(cycles, 0xFFFF'0000u));
+        if (!t.phases.empty() && t.phases.back().kind == TaskPhase::Kind::Compute &&
+            t.phases.back().stage == s && t.phases.back().cycles <= 0xFFFF'0000u - c) {
+          t.phases.back().cycles += c;
+        } else {
+          TaskPhase ph;
+          ph.kind = TaskPhase::Kind::Compute;
+          ph.cycles = c;
+          ph.stage = s;
+          t.phases.push_back(ph);
+        }
+        cycles -= c;
+      }
+    }
+    void mix(Stage s, const OpMix& m, std::uint64_t times = 1) {
+      compute(s, m.cycles(im.pcu) * times);
+    }
+    void access(TaskPhase::Kind kind, std::uint64_t byte_addr) {
+      const std::uint64_t word = byte_addr / static_cast<std::uint64_t>(im.k.p_.bank_word_bytes);
+      TaskPhase ph;
+      ph.kind = kind;
+      ph.bank = static_cast<std::uint16_t>(word % im.k.p_.banks);
+      ph.addr = static_cast<std::uint32_t>(word / im.k.p_.banks);
+      t.phases.push_back(ph);
+    }
+    void finish(std::uint64_t result_addr) {
+      access(TaskPhase::Kind::Write, result_addr);
+      ++im.f.stats.writes;
+      if (im.gen.size() <= static_cast<std::size_t>(generation))
+        im.gen.resize(static_cast<std::size_t>(generation) + 1);
+      im.gen[static_cast<std::size_t>(generation)].push_back(std::move(t));
+    }
+  };
+
+  // A PAMEM read through PPCD and UAC.
+  glm::vec3 fetch(Task& t, PaMap m, int x, int y) {
+    const PamemPath::Fetch a =
+        path.address(m, static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y));
+    t.compute(Stage::Shade, a.cycles);
+    t.access(TaskPhase::Kind::Read, a.addr);
+    ++f.stats.pamem_reads;
+    const auto& pm = k.scene_.processed.maps;
+    return sm::decode_entry(m, pm.pamem.data() + a.addr, pm.depth_unit);
+  }
+
+  void charge(Task& t, Stage s, const OpCounts& c) {
+    t.compute(s, c.cycles);
+    f.stats.saturated_ops += c.saturated;
+  }
+
+  struct Hit {
+    bool hit = false;
+    std::uint32_t prim = 0;
+    double t = 0, u = 0, v = 0;
+  };
+
+  // Closest (or any) hit against the object; `t` charges it (null: result only).
+  Hit traverse_fixed(Task* t, FixedRay& r, bool any_hit) {
+    const Partition& part = k.scene_.partition;
+    Hit best;
+    struct Entry {
+      std::int32_t node;
+      std::int64_t t_enter, t_exit;
+    };
+    std::vector<Entry> stack;
+    auto box_test = [&](std::int32_t node) {
+      BoxHit bh = bbie(pcu, r, k.boxes_[static_cast<std::size_t>(node)]);
+      if (t) {
+        charge(*t, Stage::Bbox, bh.ops);
+        ++f.stats.bbie;
+      }
+      return bh;
+    };
+    const BoxHit root = box_test(0);
+    if (root.hit) stack.push_back({0, root.t_enter, root.t_exit});
+    std::vector<Entry> kids;
+    while (!stack.empty()) {
+      const Entry e = stack.back();
+      stack.pop_back();
+      if (t) t->compute(Stage::Bbox, pcu.cmp_cost());
+      if (e.t_enter > r.t_max) continue;  // a closer hit was found meanwhile
+      const BboxNode& n = part.nodes[static_cast<std::size_t>(e.node)];
+      if (k.p_.ebbox && !n.empties.empty()) {
+        bool skip = false;
+        for (std::int32_t em : n.empties) {
+          const BoxHit eh = box_test(em);
+          if (t) t->compute(Stage::Bbox, 2 * pcu.cmp_cost());
+          if (eh.hit && eh.t_enter <= e.t_enter && eh.t_exit >= std::min(e.t_exit, r.t_max)) {
+            skip = true;
+            break;
+          }
+        }
+        if (skip) {
+          if (t) ++f.stats.ebbox_skips;
+          continue;
+        }
+      }
+      if (n.leaf()) {
+        const Segment& seg = part.segments[static_cast<std::size_t>(n.segment)];
+        if (t && k.p_.segment_load == SegmentLoad::Chain) {
+          // One request on the object store, then the fill.
+          t->access(TaskPhase::Kind::Read, (std::uint64_t{1} << 31) +
+                                               static_cast<std::uint64_t>(n.segment) * 4096u);
+          t->compute(Stage::Triangle, static_cast<std::uint64_t>(
+                                          (seg.bytes + k.p_.load_bytes_per_cycle - 1) /
+                                          k.p_.load_bytes_per_cycle));
+          ++f.stats.segment_loads;
+        }
+        for (std::uint32_t i = seg.first; i < seg.first + seg.count; ++i) {
+          const std::uint32_t tri = part.tri_order[i];
+          const TriHit th = tie(pcu, r, k.tris_[tri]);
+          if (t) {
+            charge(*t, Stage::Triangle, th.ops);
+            ++f.stats.tie;
+          }
+          if (th.hit) {
+            best = {true, tri, th.t, th.u, th.v};
+            r.t_max = th.t_raw;
+            if (any_hit) return best;
+          }
+        }
+        continue;
+      }
+      kids.clear();
+      for (std::int32_t c : n.children) {
+        const BoxHit ch = box_test(c);
+        if (ch.hit) kids.push_back({c, ch.t_enter, ch.t_exit});
+      }
+      // Farthest pushed first so the nearest is visited first; ties by node id (deterministic).
+      std::sort(kids.begin(), kids.end(), [](const Entry& a, const Entry& b) {
+        return a.t_enter != b.t_enter ? a.t_enter > b.t_enter : a.node > b.node;
+      });
+      if (t && kids.size() > 1) {
+        std::uint64_t lg = 0;
+        while ((std::size_t{1} << lg) < kids.size()) ++lg;
+        t->compute(Stage::Bbox, kids.size() * lg * pcu.cmp_cost());
+      }
+      stack.insert(stack.end(), kids.begin(), kids.end());
+    }
+    return best;
+  }
+
+  Hit trace(Task& t, glm::dvec3 o, glm::dvec3 d, double tmin, double tmax, bool any_hit,
+            RayKind kind) {
+    FixedRay r = prepare_ray(pcu, k.frame_, o, d, tmin, tmax, k.p_.near_threshold_lsb);
+    charge(t, Stage::Bbox, r.setup);
+    Hit h;
+    if (k.p_.partitioning) {
+      h = traverse_fixed(&t, r, any_hit);
+    } else {
+      // Without partitioning the PE streams every segment and tests every triangle: its cost is
+      // the flat traversal's (measured once per scene); the answer is the same closest hit.
+      t.access(TaskPhase::Kind::Read, std::uint64_t{1} << 31);
+      t.compute(Stage::Triangle, k.flat_cycles_ + k.flat_loads_);
+      f.stats.tie += k.scene_.mesh.triangle_count();
+      f.stats.segment_loads += k.scene_.partition.segments.size();
+      h = traverse_fixed(nullptr, r, any_hit);
+    }
+    if (record) {
+      RayRecord rec;
+      rec.org = o;
+      rec.dir = d;
+      rec.tmin = tmin;
+      rec.tmax = tmax;
+      rec.hit = h.hit;
+      rec.prim = h.prim;
+      rec.t = h.t;
+      rec.any_hit = any_hit;
+      rec.kind = kind;
+      f.rays.push_back(rec);
+    }
+    return h;
+  }
+
+  double secondary_tmin() const { return k.p_.secondary_tmin * k.diag_; }
+
+  // Irradiance-derived shading a light adds at p (normal n), without visibility.
+  static glm::dvec3 light_term(const sm::Light3D& L, glm::dvec3 p, glm::dvec3 n, glm::dvec3* ldir,
+                               double* dist) {
+    const glm::dvec3 v = L.position - p;
+    *dist = glm::length(v);
+    if (*dist <= 0) return glm::dvec3(0.0);
+    *ldir = v / *dist;
+    const double cos_p = glm::dot(n, *ldir);
+    const double cos_l = glm::dot(L.normal, -*ldir);
+    if (cos_p <= 0 || cos_l <= 0) return glm::dvec3(0.0);
+    return L.intensity * (cos_l * cos_p / (kPi * *dist * *dist));
+  }
+
+  // Shades an object hit; spawns shadow, reflection and refraction tasks.
+  glm::dvec3 shade(Task& t, glm::dvec3 o, glm::dvec3 d, const Hit& h, int depth) {
+    const sm::Mesh& mesh = k.scene_.mesh;
+    const auto& tri = mesh.triangles[h.prim];
+    const glm::dvec3 v0(mesh.positions[tri[0]]), v1(mesh.positions[tri[1]]),
+        v2(mesh.positions[tri[2]]);
+    const glm::dvec3 p = o + h.t * d;
+    glm::dvec3 ng = glm::cross(v1 - v0, v2 - v0);
+    const double ngl = glm::length(ng);
+    ng = ngl > 0 ? ng / ngl : -d;
+    glm::dvec3 n = (1.0 - h.u - h.v) * k.vnormal_[tri[0]] + h.u * k.vnormal_[tri[1]] +
+                   h.v * k.vnormal_[tri[2]];
+    const double nl = glm::length(n);
+    n = nl > 0 ? n / nl : ng;
+    // Inside or outside matters only for refraction (it needs the winding); other materials
+    // shade whichever side the ray sees, so meshes with mixed winding shade correctly.
+    const sm::Material& m = mesh.materials[std::min<std::size_t>(
+        mesh.material_of.empty() ? 0 : mesh.material_of[h.prim], mesh.materials.size() - 1)];
+    const bool front = m.transmission > 0 ? glm::dot(ng, d) < 0 : true;
+    if (glm::dot(ng, d) > 0) {  // face the ray
+      ng = -ng;
+      n = -n;
+    }
+    if (glm::dot(n, d) > 0) n = ng;  // interpolation turned it away: use the face's normal
+    t.mix(Stage::Shade, kHitSetup);
+    const glm::vec4 w = m.albedo();
+    const glm::dvec3 diffuse = glm::dvec3(m.diffuse) * static_cast<double>(w.x);
+    glm::dvec3 out = diffuse * k.ambient_s_;
+    const glm::dvec3 spec(m.specular);
+    const bool has_spec = max3(spec) > 0;
+    for (const sm::Light3D& L : k.lights_) {
+      glm::dvec3 ldir(0.0);
+      double dist = 0;
+      const glm::dvec3 s = light_term(L, p, n, &ldir, &dist);
+      t.mix(Stage::Shade, kLightTerm);
+      if (max3(s) <= 0) continue;
+      if (k.p_.shadows && front) {
+        Task st(*this, depth + 1);
+        const Hit b = trace(st, p, ldir, secondary_tmin(), dist * (1.0 - 1e-6), true, RayKind::Shadow);
+        ++f.stats.shadow_tasks;
+        st.finish(shadow_result_addr());
+        if (b.hit) continue;
+      } else if (!front) {
+        continue;  // inside the object: no direct light
+      }
+      out += diffuse * s;
+      if (has_spec) {
+        const glm::dvec3 r = glm::reflect(-ldir, n);
+        const double c = std::max(0.0, glm::dot(r, -d));
+        t.compute(Stage::Shade, pow_muls(m.specular_exponent) * pcu.mul_cost() + 3 * pcu.mac_cost());
+        out += spec * s * (std::pow(c, static_cast<double>(m.specular_exponent)) *
+                           (static_cast<double>(m.specular_exponent) + 2.0) * 0.5);
+      }
+    }
+    if (depth < k.p_.max_depth && w.z > 0) {
+      t.mix(Stage::Shade, kSecondaryDir);
+      const glm::dvec3 rd = glm::normalize(glm::reflect(d, n));
+      out += static_cast<double>(w.z) * secondary(p, rd, depth + 1, RayKind::Reflection);
+    }
+    if (depth < k.p_.max_depth && w.w > 0) {
+      t.mix(Stage::Shade, kSecondaryDir);
+      const double ior = std::max(1e-3, static_cast<double>(m.refractive_index));
+      const double eta = front ? 1.0 / ior : ior;
+      glm::dvec3 td = glm::refract(d, n, eta);
+      if (glm::dot(td, td) == 0) td = glm::reflect(d, n);  // total internal reflection
+      out += static_cast<double>(w.w) *
+             secondary(p, glm::normalize(td), depth + 1, RayKind::Refraction);
+    }
+    return out;
+  }
+
+  std::uint64_t shadow_result_addr() const { return 0x4000'0000u; }
+
+  // A reflection or refraction ray from a surface point: its own task.
+  glm::dvec3 secondary(glm::dvec3 o, glm::dvec3 d, int depth, RayKind kind) {
+    Task t(*this, depth);
+    if (kind == RayKind::Reflection) ++f.stats.reflection_tasks;
+    else ++f.stats.refraction_tasks;
+    const Hit h = trace(t, o, d, secondary_tmin(), std::numeric_limits<double>::infinity(), false, kind);
+    glm::dvec3 c = h.hit ? shade(t, o, d, h, depth) : march(t, o, d, kind);
+    t.finish(0x2000'0000u + static_cast<std::uint64_t>(f.stats.writes) * 4u);
+    return c;
+  }
+
+  glm::dvec3 bg(int x, int y) const {
+    return k.bg_linear_[static_cast<std::size_t>(y) * static_cast<std::size_t>(k.scene_.maps.width) +
+                        static_cast<std::size_t>(x)];
+  }
+
+  // Screen-space march of a ray over the clustered depth map.
+  glm::dvec3 march(Task& t, glm::dvec3 o, glm::dvec3 d, RayKind kind) {
+    const auto& maps = k.scene_.maps;
+    const int W = maps.width, H = maps.height;
+    const double fpx = maps.camera.focal_px(H);
+    t.mix(Stage::Shade, kMarchSetup);
+    BackgroundRayRecord rec;
+    rec.org = o;
+    rec.dir = d;
+    rec.kind = kind;
+    auto project = [&](glm::dvec3 p) {
+      return glm::dvec2(p.x / -p.z * fpx + 0.5 * W, -p.y / -p.z * fpx + 0.5 * H);
+    };
+    // End of the ray in front of the camera: z = -znear when it heads back, else far out.
+    constexpr double kNear = 0.05;
+    double t_end = 100.0;
+    if (d.z > 0) t_end = std::min(t_end, (-kNear - o.z) / d.z);
+    glm::dvec3 result = k.environment_;
+    if (o.z > -kNear || t_end <= 0) {
+      rec.outcome = BackgroundRayRecord::Outcome::LeftView;
+      ++f.stats.bg_left_view;
+      if (record) f.background_rays.push_back(rec);
+      return result;
+    }
+    const glm::dvec3 p1 = o + t_end * d;
+    const glm::dvec2 s0 = project(o), s1 = project(p1);
+    const double len = glm::length(s1 - s0);
+    int steps = static_cast<int>(std::ceil(len / k.p_.march_stride_px));
+    steps = std::clamp(steps, 1, k.p_.march_max_steps);
+    const double iz0 = 1.0 / o.z, iz1 = 1.0 / p1.z;
+    auto at = [&](double s, glm::dvec3* p, int* px, int* py) {
+      const double z = 1.0 / ((1.0 - s) * iz0 + s * iz1);
+      const double tt = (z - o.z) / (std::fabs(d.z) > 1e-12 ? d.z : 1e-12);
+      *p = std::fabs(d.z) > 1e-12 ? o + tt * d : o + s * t_end * d;
+      const glm::dvec2 sp = project(*p);
+      *px = static_cast<int>(std::floor(sp.x));
+      *py = static_cast<int>(std::floor(sp.y));
+      return sp.x >= 0 && sp.y >= 0 && *px < W && *py < H;
+    };
+    bool behind = false;
+    double s_prev = 0;
+    for (int i = 1; i <= steps; ++i) {
+      const double s = static_cast<double>(i) / steps;
+      glm::dvec3 p;
+      int px = 0, py = 0;
+      t.mix(Stage::Shade, kMarchStep);
+      ++f.stats.march_steps;
+      if (!at(s, &p, &px, &py)) break;
+      const double zm = fetch(t, PaMap::Depth, px, py).x;
+      const double zr = -p.z;
+      if (zr >= zm) {
+        if (zr - zm <= k.p_.march_thickness * zm) {
+          // Crossing: bisect between the previous step and this one.
+          double lo = s_prev, hi = s;
+          glm::dvec3 ph = p;
+          int hx = px, hy = py;
+          for (int b = 0; b < k.p_.march_refine; ++b) {
+            const double mid = 0.5 * (lo + hi);
+            glm::dvec3 pm;
+            int mx = 0, my = 0;
+            t.mix(Stage::Shade, kMarchStep);
+            if (!at(mid, &pm, &mx, &my)) {
+              lo = mid;
+              continue;
+            }
+            const double zmm = fetch(t, PaMap::Depth, mx, my).x;
+            if (-pm.z >= zmm) {
+              hi = mid;
+              ph = pm;
+              hx = mx;
+              hy = my;
+            } else {
+              lo = mid;
+            }
+          }
+          rec.outcome = BackgroundRayRecord::Outcome::Hit;
+          rec.point = ph;
+          rec.px = hx;
+          rec.py = hy;
+          ++f.stats.bg_hit;
+          if (record) f.background_rays.push_back(rec);
+          return bg(hx, hy);
+        }
+        if (!behind) {
+          behind = true;
+          rec.point = p;
+          rec.px = px;
+          rec.py = py;
+        }
+      }
+      s_prev = s;
+    }
+    if (behind) {
+      rec.outcome = BackgroundRayRecord::Outcome::Behind;
+      ++f.stats.bg_behind;
+      result = bg(rec.px, rec.py);
+    } else {
+      rec.outcome = BackgroundRayRecord::Outcome::LeftView;
+      ++f.stats.bg_left_view;
+    }
+    if (record) f.background_rays.push_back(rec);
+    return result;
+  }
+
+  // The primary task of pixel (x, y).
+  bool primary(int x, int y, glm::dvec3* color) {
+    const auto& maps = k.scene_.maps;
+    Task t(*this, 0);
+    ++f.stats.primary_tasks;
+    t.mix(Stage::Bbox, kRayGen);
+    const glm::dvec3 d = maps.camera.ray(x, y, maps.width, maps.height);  // z = -1: t = depth
+    const double depth = fetch(t, PaMap::Depth, x, y).x;
+    const Hit h = trace(t, glm::dvec3(0.0), d, 0.0, depth * (1.0 + k.p_.occlusion_slack), false,
+                        RayKind::Primary);
+    if (h.hit) {
+      ++f.stats.object_pixels;
+      *color = shade(t, glm::dvec3(0.0), d, h, 0);
+    }
+    t.finish(static_cast<std::uint64_t>(y * maps.width + x) * 4u);
+    return h.hit;
+  }
+
+  // The background shadow task(s) of pixel (x, y): one per light facing it.
+  glm::dvec3 background_shadow(int x, int y) {
+    const auto& maps = k.scene_.maps;
+    glm::dvec3 blocked(0.0);
+    bool any = false;
+    for (const sm::Light3D& L : k.lights_) {
+      Task t(*this, 1);
+      ++f.stats.background_shadow_tasks;
+      const double depth = fetch(t, PaMap::Depth, x, y).x;
+      const glm::vec3 nv = fetch(t, PaMap::Normal, x, y);
+      t.mix(Stage::Shade, kBgShadowSetup);
+      glm::dvec3 n(nv);
+      const double nl = glm::length(n);
+      n = nl > 0 ? n / nl : glm::dvec3(0, 0, 1);
+      const glm::dvec3 p = depth * maps.camera.ray(x, y, maps.width, maps.height);
+      glm::dvec3 ldir(0.0);
+      double dist = 0;
+      const glm::dvec3 s = light_term(L, p, n, &ldir, &dist);
+      t.mix(Stage::Shade, kLightTerm);
+      if (max3(s) > 0) {
+        const Hit b = trace(t, p, ldir, secondary_tmin(), dist * (1.0 - 1e-6), true, RayKind::Shadow);
+        if (b.hit) {
+          blocked += s;
+          any = true;
+        }
+      }
+      t.finish(static_cast<std::uint64_t>(y * maps.width + x) * 4u);
+    }
+    if (!any) return glm::dvec3(1.0);
+    // The lighting entry says how much light the pixel had; remove what the object blocks.
+    Task t(*this, 2);
+    const glm::dvec3 S(fetch(t, PaMap::Lighting, x, y));
+    t.mix(Stage::Shade, kComposite);
+    t.finish(static_cast<std::uint64_t>(y * maps.width + x) * 4u);
+    ++f.stats.shadowed_background_pixels;
+    glm::dvec3 ratio(1.0);
+    for (int c = 0; c < 3; ++c)
+      ratio[c] = S[c] > 1e-9 ? std::clamp((S[c] - blocked[c]) / S[c], 0.0, 1.0) : 1.0;
+    return ratio;
+  }
+};
+
+// ---- setup -----------------------------------------------------------------------------------
+RtKernel::RtKernel(const RtScene& scene, const RtKernelParams& p, const PcuParams& pcu,
+                   const PpcdParams& ppcd)
+    : scene_(scene), p_(p), pcu_(pcu), ppcd_(ppcd) {
+  auto bad = [](const std::string& m) { throw std::invalid_argument("RtKernel: " + m); };
+  if (p.max_depth < 0 || p.max_depth > 16) bad(fmt::format("max_depth {} not in [0, 16]", p.max_depth));
+  if (p.max_lights < 0) bad("max_lights must be >= 0");
+  if (p.load_bytes_per_cycle < 1) bad("load_bytes_per_cycle must be >= 1");
+  if (p.march_stride_px < 1 || p.march_max_steps < 1 || p.march_refine < 0)
+    bad("march stride and steps must be >= 1, refine >= 0");
+  if (!(p.march_thickness > 0) || !(p.occlusion_slack >= 0) || !(p.shadow_margin >= 0) ||
+      !(p.secondary_tmin > 0))
+    bad("march thickness and secondary tmin must be > 0, slack and margin >= 0");
+  if (p.banks < 1 || p.bank_word_bytes < 1) bad("banks and bank word must be >= 1");
+  const sm::Mesh& mesh = scene.mesh;
+  if (mesh.triangles.empty()) bad("the mesh has no triangles");
+  if (scene.partition.nodes.empty() || scene.partition.tri_order.size() != mesh.triangle_count())
+    bad("the partition does not match the mesh");
+  const auto& maps = scene.maps;
+  if (scene.camera_image.width != maps.width || scene.camera_image.height != maps.height)
+    bad("the camera image is not the maps' size");
+
+  // Lights: brightest first (ties by order), at most max_lights.
+  lights_ = scene.processed.lighting.lights;
+  std::stable_sort(lights_.begin(), lights_.end(), [](const sm::Light3D& a, const sm::Light3D& b) {
+    return max3(a.intensity) > max3(b.intensity);
+  });
+  if (lights_.size() > static_cast<std::size_t>(p.max_lights))
+    lights_.resize(static_cast<std::size_t>(p.max_lights));
+
+  // Background radiance (linear), the ambient shading and the environment.
+  bg_linear_.resize(maps.pixels());
+  glm::dvec3 env(0.0), amb(0.0);
+  std::size_t unlit = 0;
+  const auto& lit = scene.processed.lighting.lit;
+  for (int y = 0; y < maps.height; ++y)
+    for (int x = 0; x < maps.width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(maps.width) +
+                            static_cast<std::size_t>(x);
+      bg_linear_[i] = srgb_to_linear(scene.camera_image.pixel(x, y));
+      env += bg_linear_[i];
+      if (lit.empty() || lit[i] == 0) {
+        amb += glm::dvec3(maps.lighting.at(x, y, 0), maps.lighting.at(x, y, 1), maps.lighting.at(x, y, 2));
+        ++unlit;
+      }
+    }
+  environment_ = env / static_cast<double>(maps.pixels());
+  ambient_s_ = unlit ? p.ambient * amb / static_cast<double>(unlit) : glm::dvec3(0.0);
+
+  // Smooth vertex normals (area-weighted face normals).
+  vnormal_.assign(mesh.positions.size(), glm::dvec3(0.0));
+  sm::Bounds b = mesh.bounds();
+  for (const auto& tri : mesh.triangles) {
+    const glm::dvec3 a(mesh.positions[tri[0]]), bb(mesh.positions[tri[1]]), c(mesh.positions[tri[2]]);
+    const glm::dvec3 n = glm::cross(bb - a, c - a);
+    for (auto v : tri) vnormal_[v] += n;
+  }
+  diag_ = glm::length(glm::dvec3(b.size()));
+  if (!(diag_ > 0)) bad("the mesh is flat in every direction");
+
+  // Object's screen box.
+  const int W = maps.width, H = maps.height;
+  glm::dvec2 lo(1e30), hi(-1e30);
+  for (const auto& tri : mesh.triangles)
+    for (auto v : tri) {
+      const glm::dvec3 q(mesh.positions[v]);
+      if (q.z >= -1e-6) bad("a vertex of the placed object is not in front of the camera");
+      const glm::dvec2 s = sm::project(q, maps.camera, W, H);
+      lo = glm::min(lo, s);
+      hi = glm::max(hi, s);
+    }
+  box_x0_ = std::clamp(static_cast<int>(std::floor(lo.x)) - 1, 0, W - 1);
+  box_y0_ = std::clamp(static_cast<int>(std::floor(lo.y)) - 1, 0, H - 1);
+  box_x1_ = std::clamp(static_cast<int>(std::ceil(hi.x)) + 1, 0, W - 1);
+  box_y1_ = std::clamp(static_cast<int>(std::ceil(hi.y)) + 1, 0, H - 1);
+
+  // Background shadow region: the object's box projected from each light onto the floor-like
+  // surfaces below it (the floor plane of the maps is not known here: the box's bottom face
+  // plane is), clipped to the object's box grown by shadow_margin of its size on each side.
+  int sx0 = box_x0_, sy0 = box_y0_, sx1 = box_x1_, sy1 = box_y1_;
+  if (p.background_shadows && !lights_.empty()) {
+    const glm::dvec3 blo(b.lo), bhi(b.hi);
+    const int mx = static_cast<int>(p.shadow_margin * (box_x1_ - box_x0_ + 1));
+    const int my = static_cast<int>(p.shadow_margin * (box_y1_ - box_y0_ + 1));
+    const int cx0 = std::max(0, box_x0_ - mx), cy0 = std::max(0, box_y0_ - my);
+    const int cx1 = std::min(W - 1, box_x1_ + mx), cy1 = std::min(H - 1, box_y1_ + my);
+    // Project each box corner from each light along the light's ray until it meets the depth
+    // map (a coarse march on the exact maps: the host's estimate of where shadows can fall).
+    for (const sm::Light3D& L : lights_)
+      for (int c = 0; c < 8; ++c) {
+        const glm::dvec3 corner((c & 1) ? bhi.x : blo.x, (c & 2) ? bhi.y : blo.y, (c & 4) ? bhi.z : blo.z);
+        const glm::dvec3 dir = glm::normalize(corner - L.position);
+        for (double tt = 0; tt < 20.0; tt += 0.02) {
+          const glm::dvec3 q = corner + tt * dir;
+          if (q.z > -0.05) break;
+          const glm::dvec2 s = sm::project(q, maps.camera, W, H);
+          const int px = static_cast<int>(std::floor(s.x)), py = static_cast<int>(std::floor(s.y));
+          if (px < 0 || py < 0 || px >= W || py >= H) break;
+          sx0 = std::min(sx0, std::max(px, cx0));
+          sy0 = std::min(sy0, std::max(py, cy0));
+          sx1 = std::max(sx1, std::min(px, cx1));
+          sy1 = std::max(sy1, std::min(py, cy1));
+          if (-q.z >= maps.depth_at(px, py)) break;
+        }
+      }
+  }
+  if (p.background_shadows && !lights_.empty()) {
+    shadow_x0_ = sx0;
+    shadow_y0_ = sy0;
+    shadow_x1_ = sx1;
+    shadow_y1_ = sy1;
+  }
+
+  // The fixed-point frame: the object, the camera, and every background point of the shadow
+  // region as the PE reads it (clustered depth), padded.
+  glm::dvec3 flo = glm::min(glm::dvec3(b.lo), glm::dvec3(0.0));
+  glm::dvec3 fhi = glm::max(glm::dvec3(b.hi), glm::dvec3(0.0));
+  if (shadow_x1_ >= shadow_x0_) {
+    PamemPath path(ppcd_, scene.processed.maps.pamem.size());
+    path.program(scene.processed.maps.program);
+    const auto& pm = scene.processed.maps;
+    for (int y = shadow_y0_; y <= shadow_y1_; ++y)
+      for (int x = shadow_x0_; x <= shadow_x1_; ++x) {
+        const auto a = path.address(PaMap::Depth, static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y));
+        const double dz = sm::decode_entry(PaMap::Depth, pm.pamem.data() + a.addr, pm.depth_unit).x;
+        const glm::dvec3 q = dz * maps.camera.ray(x, y, W, H);
+        flo = glm::min(flo, q);
+        fhi = glm::max(fhi, q);
+      }
+  }
+  const glm::dvec3 pad = 1e-3 * (fhi - flo) + glm::dvec3(1e-6);
+  const PcuParams ip = intersection_pcu_params(pcu_);
+  frame_ = CoordFrame::from_bounds(flo - pad, fhi + pad, ip.format);
+
+  tris_.reserve(mesh.triangle_count());
+  for (const auto& tri : mesh.triangles)
+    tris_.push_back(quantize_triangle(frame_, glm::dvec3(mesh.positions[tri[0]]),
+                                      glm::dvec3(mesh.positions[tri[1]]), glm::dvec3(mesh.positions[tri[2]])));
+  boxes_.reserve(scene.partition.nodes.size());
+  for (const BboxNode& n : scene.partition.nodes)
+    // TBBOXes grow outward (never reject a hit inside), EBBOXes shrink inward (never skip one).
+    boxes_.push_back(quantize_box(frame_, n.box.lo, n.box.hi,
+                                  n.kind == BoxKind::Target ? kBoxPadLsb : -kBoxPadLsb));
+
+  // The no-partitioning cost: one ray toward the object's centre against every triangle, plus
+  // streaming every segment through OBJMEM.
+  Pcu pc(ip);
+  const glm::dvec3 centre = 0.5 * (glm::dvec3(b.lo) + glm::dvec3(b.hi));
+  FixedRay r = prepare_ray(pc, frame_, glm::dvec3(0.0), centre, 0.0,
+                           std::numeric_limits<double>::infinity(), p.near_threshold_lsb);
+  for (const FixedTriangle& t : tris_) flat_cycles_ += tie(pc, r, t).ops.cycles;
+  if (p.segment_load == SegmentLoad::Chain)
+    for (const Segment& s : scene.partition.segments)
+      flat_loads_ += static_cast<std::uint64_t>((s.bytes + p.load_bytes_per_cycle - 1) / p.load_bytes_per_cycle);
+}
+
+RtKernel::~RtKernel() = default;
+
+RtFrame RtKernel::render(bool record) const {
+  RtFrame f;
+  Impl im(*this, record, f);
+  const auto& maps = scene_.maps;
+  const int W = maps.width, H = maps.height;
+  f.stats.screen_x0 = box_x0_;
+  f.stats.screen_y0 = box_y0_;
+  f.stats.screen_x1 = box_x1_;
+  f.stats.screen_y1 = box_y1_;
+  f.stats.shadow_x0 = shadow_x0_;
+  f.stats.shadow_y0 = shadow_y0_;
+  f.stats.shadow_x1 = shadow_x1_;
+  f.stats.shadow_y1 = shadow_y1_;
+  std::vector<glm::dvec3> lin = bg_linear_;
+  std::vector<std::uint8_t> object(maps.pixels(), 0);
+  for (int y = box_y0_; y <= box_y1_; ++y)
+    for (int x = box_x0_; x <= box_x1_; ++x) {
+      glm::dvec3 c(0.0);
+      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
+      if (im.primary(x, y, &c)) {
+        lin[i] = c;
+        object[i] = 1;
+      }
+    }
+  for (int y = shadow_y0_; y <= shadow_y1_; ++y)
+    for (int x = shadow_x0_; x <= shadow_x1_; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
+      if (object[i]) continue;
+      lin[i] *= im.background_shadow(x, y);
+    }
+  f.image = scenes::Image(W, H);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const glm::dvec3 c = lin[static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x)];
+      f.image.set(x, y, sm::srgb_encode(static_cast<float>(std::clamp(c.x, 0.0, 1.0))),
+                  sm::srgb_encode(static_cast<float>(std::clamp(c.y, 0.0, 1.0))),
+                  sm::srgb_encode(static_cast<float>(std::clamp(c.z, 0.0, 1.0))));
+    }
+  f.workload.name = "rt";
+  for (auto& g : im.gen)
+    for (auto& t : g) f.workload.tasks.push_back(std::move(t));
+  return f;
+}
+
+}  // namespace rtlm::mpbr

@@ -1,0 +1,149 @@
+#pragma once
+// The Mobile-PBR PE ray-tracing kernel (JSSC 2025 Sec. II-III, Fig. 5, 8, 19): what a PE does
+// for each ray task GRTS hands it, run functionally on the host in the PE's fixed-point width
+// (BBIE/TIE through the PCU model, firmware/mpbr/intersect.hpp), and recorded as the task's
+// phases (models/mpbr/workload.hpp) for the array model to schedule.
+//
+// A frame (docs/mpbr.md, "Ray tracing on the array"):
+//   - one primary task per pixel of the object's screen box (FOV-focused construction: every
+//     other pixel takes the background straight from the maps, in O(1), and needs no task):
+//     camera ray generation; the pixel's own depth-map entry through PPCD/UAC bounds the ray
+//     (the background hit in O(1)); BBIE down the BBOX layers, EBBOX skips, segment loads and
+//     TIE in the leaf TBBOXes; on a hit, shading (ambient, diffuse, specular) with the lights of
+//     the 3-D lighting map;
+//   - further tasks: a shadow ray per light for every object hit (object onto itself), a
+//     reflection ray and a refraction ray where the material has them (recursively, to
+//     max_depth), and a shadow task per light for every background pixel of the shadow region
+//     (object onto background);
+//   - secondary rays that leave the object meet the background through a screen-space march
+//     over the clustered depth map (each step a PAMEM read through PPCD/UAC);
+//   - every task ends with one write (its result) through GMAC.
+// Task costs depend only on the scene, never on the schedule, so the same workload runs on
+// every scheduler configuration and fidelity level.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "firmware/mpbr/bbox_partition.hpp"
+#include "firmware/mpbr/intersect.hpp"
+#include "firmware/mpbr/ray_record.hpp"
+#include "models/mpbr/pcu.hpp"
+#include "models/mpbr/ppcd_uac.hpp"
+#include "models/mpbr/workload.hpp"
+#include "scenes/image.hpp"
+#include "scenes/mpbr/background.hpp"
+#include "scenes/mpbr/background_processing.hpp"
+#include "scenes/mpbr/mesh.hpp"
+
+namespace rtlm::mpbr {
+
+// How a segment (one OBJMEM load) reaches the PE when a ray enters its leaf TBBOX.
+enum class SegmentLoad : std::uint8_t {
+  Chain,  // every leaf visit loads [materials][TBBOX chain][triangles] (the 5.1 % reading)
+  Free,   // segments are resident: no load cost (the "once" reading, 1.5 %)
+};
+const char* to_string(SegmentLoad s);
+
+struct RtKernelParams {
+  int max_depth = 4;       // reflection/refraction generations after the primary ray
+  int max_lights = 4;      // brightest lights of the 3-D lighting map used for shading
+  bool shadows = true;     // shadow rays from object hits (object onto itself)
+  bool background_shadows = true;  // shadow tasks on the background (object onto background)
+  bool partitioning = true;  // false: every ray streams every segment and tests every triangle
+  bool ebbox = true;         // EBBOX skips during traversal
+  SegmentLoad segment_load = SegmentLoad::Chain;
+  int load_bytes_per_cycle = 8;  // OBJMEM fill bandwidth (assumed: a 64-bit port)
+  std::int64_t near_threshold_lsb = kNearThresholdLsb;
+  double ambient = 0.5;       // ambient = this x the mean shading of the unlit background
+  int march_stride_px = 4;    // screen-space march step
+  int march_max_steps = 256;
+  int march_refine = 3;       // bisection steps after a crossing
+  double march_thickness = 0.15;  // relative: a crossing within this share of the map depth hits
+  double occlusion_slack = 0.1;   // a primary ray searches the object up to (1 + this) x the depth
+  double shadow_margin = 1.0;  // background shadow region: at most this x the object box's
+                               // size beyond each side of the box (assumed cap)
+  double secondary_tmin = 1e-4;  // fraction of the mesh's diagonal: secondary rays start past it
+  std::uint32_t banks = 8;       // PAMEM / frame-buffer banks the requests map onto
+  int bank_word_bytes = 4;       // interleave: consecutive 32-bit words in consecutive banks
+};
+
+// What the host prepares once per scene.
+struct RtScene {
+  scenes::mpbr::BackgroundMaps maps;      // the exact maps (golden, composite)
+  scenes::Image camera_image;             // display values: the background the object goes into
+  scenes::mpbr::ProcessedBackground processed;  // lights + clustered maps in PAMEM
+  scenes::mpbr::Mesh mesh;                // placed: camera frame
+  Partition partition;
+};
+
+struct RtFrameStats {
+  std::uint64_t primary_tasks = 0, shadow_tasks = 0, background_shadow_tasks = 0,
+                reflection_tasks = 0, refraction_tasks = 0;
+  std::uint64_t object_pixels = 0;  // primary rays that hit the object
+  std::uint64_t bbie = 0, tie = 0, segment_loads = 0, ebbox_skips = 0;
+  std::uint64_t pamem_reads = 0, writes = 0;
+  std::uint64_t march_steps = 0;
+  std::uint64_t bg_hit = 0, bg_left_view = 0, bg_behind = 0;  // secondary rays on the background
+  std::uint64_t shadowed_background_pixels = 0;
+  std::uint64_t saturated_ops = 0;
+  // Cycles by evaluator stage (Bbox: ray setup + BBIE; Triangle: segment loads + TIE; Shade:
+  // shading, background reads and march).
+  std::uint64_t bbox_cycles = 0, triangle_cycles = 0, shade_cycles = 0;
+  int screen_x0 = 0, screen_y0 = 0, screen_x1 = 0, screen_y1 = 0;  // object box, inclusive
+  int shadow_x0 = 0, shadow_y0 = 0, shadow_x1 = -1, shadow_y1 = -1;
+};
+nlohmann::json to_json(const RtFrameStats& s);
+
+struct RtFrame {
+  Workload workload;
+  scenes::Image image;                   // display values
+  std::vector<RayRecord> rays;           // when recording
+  std::vector<BackgroundRayRecord> background_rays;
+  RtFrameStats stats;
+};
+
+class RtKernel {
+ public:
+  // `pcu` is the PE's PCU configuration (its width sets the intersection format). Throws
+  // std::invalid_argument for bad parameters, std::out_of_range when the scene does not fit the
+  // fixed-point frame.
+  RtKernel(const RtScene& scene, const RtKernelParams& p, const PcuParams& pcu,
+           const PpcdParams& ppcd);
+  RtKernel(const RtKernel&) = delete;
+  RtKernel& operator=(const RtKernel&) = delete;
+  ~RtKernel();
+
+  // Renders the frame: the image, the workload, and (when `record`) every ray for the goldens.
+  RtFrame render(bool record) const;
+
+  const CoordFrame& frame() const { return frame_; }
+  // TIE cycles of one ray against every triangle (the no-partitioning cost of a traversal).
+  std::uint64_t flat_traversal_cycles() const { return flat_cycles_; }
+  const std::vector<scenes::mpbr::Light3D>& lights() const { return lights_; }
+
+ private:
+  struct Impl;
+  friend struct Impl;
+  const RtScene& scene_;
+  RtKernelParams p_;
+  PcuParams pcu_;
+  PpcdParams ppcd_;
+  CoordFrame frame_;
+  std::vector<FixedTriangle> tris_;   // by mesh triangle id
+  std::vector<FixedBox> boxes_;       // by partition node id
+  std::vector<glm::dvec3> vnormal_;   // smooth vertex normals
+  std::vector<scenes::mpbr::Light3D> lights_;
+  double diag_ = 1;
+  glm::dvec3 ambient_s_{0.0};  // ambient shading (linear)
+  glm::dvec3 environment_{0.0};  // mean background radiance: what a ray leaving the view sees
+  std::vector<glm::dvec3> bg_linear_;  // camera image, linear
+  int shadow_x0_ = 0, shadow_y0_ = 0, shadow_x1_ = -1, shadow_y1_ = -1;
+  int box_x0_ = 0, box_y0_ = 0, box_x1_ = -1, box_y1_ = -1;
+  std::uint64_t flat_cycles_ = 0;
+  std::uint64_t flat_loads_ = 0;
+};
+
+}  // namespace rtlm::mpbr
