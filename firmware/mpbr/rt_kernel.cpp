@@ -66,6 +66,7 @@ constexpr OpMix kSecondaryDir{.add = 3, .mul = 3, .mac = 6, .div = 0, .sqrt = 1,
 constexpr OpMix kMarchSetup{.add = 4, .mul = 4, .mac = 4, .div = 3, .sqrt = 0, .cmp = 4};
 constexpr OpMix kMarchStep{.add = 2, .mul = 0, .mac = 2, .div = 1, .sqrt = 0, .cmp = 3};
 constexpr OpMix kBgShadowSetup{.add = 1, .mul = 3, .mac = 3, .div = 0, .sqrt = 0, .cmp = 1};
+constexpr OpMix kPlaneDepth{.add = 4, .mul = 2, .mac = 6, .div = 1, .sqrt = 0, .cmp = 2};
 constexpr OpMix kComposite{.add = 3, .mul = 3, .mac = 0, .div = 3, .sqrt = 0, .cmp = 3};
 
 std::uint64_t pow_muls(float exponent) {
@@ -85,6 +86,25 @@ glm::dvec3 srgb_to_linear(const float* rgb) {
 
 double max3(glm::dvec3 v) {
   return std::max({v.x, v.y, v.z});
+}
+
+// The depth of pixel (x, y) on the plane of its cluster (cx, cy): normal n through the cluster's
+// centre pixel at the cluster's depth entry dz (RtKernel::Impl::surface_depth).
+double plane_depth(const ClusterProgram& prog, const sm::BackgroundMaps& maps, std::uint32_t cx,
+                   std::uint32_t cy, double dz, glm::dvec3 n, int x, int y) {
+  auto centre = [](const std::vector<std::uint32_t>& o, std::uint32_t i, int size) {
+    const double lo = o[i];
+    const double hi = i + 1 < o.size() ? o[i + 1] : static_cast<double>(size);
+    return 0.5 * (lo + hi) - 0.5;  // the pixel coordinate whose centre is the cluster's centre
+  };
+  const glm::dvec3 pc = dz * maps.camera.ray(centre(prog.x_offsets, cx, maps.width),
+                                             centre(prog.y_offsets, cy, maps.height), maps.width,
+                                             maps.height);
+  const glm::dvec3 r = maps.camera.ray(x, y, maps.width, maps.height);
+  const double den = glm::dot(n, r);
+  if (std::fabs(den) < 1e-3 * glm::length(r)) return dz;
+  const double d = glm::dot(n, pc) / den;  // r.z = -1: the ray parameter is the depth
+  return (d >= 0.5 * dz && d <= 2.0 * dz) ? d : dz;
 }
 
 }  // namespace
@@ -153,15 +173,32 @@ struct RtKernel::Impl {
     }
   };
 
-  // A PAMEM read through PPCD and UAC.
-  glm::vec3 fetch(Task& t, PaMap m, int x, int y) {
+  // A PAMEM read through PPCD and UAC; `cluster` (optional) gets the PPCD's channel IDs.
+  glm::vec3 fetch(Task& t, PaMap m, int x, int y, std::array<std::uint32_t, 2>* cluster = nullptr) {
     const PamemPath::Fetch a =
         path.address(m, static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y));
+    if (cluster) *cluster = {a.cx, a.cy};
     t.compute(Stage::Shade, a.cycles);
     t.access(TaskPhase::Kind::Read, a.addr);
     ++f.stats.pamem_reads;
     const auto& pm = k.scene_.processed.maps;
     return sm::decode_entry(m, pm.pamem.data() + a.addr, pm.depth_unit);
+  }
+
+  // The depth of pixel (x, y) as the PE reconstructs it from the clustered maps: the point on the
+  // cluster's plane (its normal entry, through its centre pixel at its depth entry) seen through
+  // the pixel, so a floor or wall cluster gives a smooth surface rather than a step per cluster.
+  // Falls back to the depth entry when the plane is seen edge-on or the result leaves
+  // [0.5, 2] x the entry. `normal` (optional) gets the unit normal entry.
+  double surface_depth(Task& t, int x, int y, glm::dvec3* normal = nullptr) {
+    std::array<std::uint32_t, 2> c{};
+    const double dz = fetch(t, PaMap::Depth, x, y, &c).x;
+    glm::dvec3 n(fetch(t, PaMap::Normal, x, y));
+    const double nl = glm::length(n);
+    n = nl > 0 ? n / nl : glm::dvec3(0, 0, 1);
+    if (normal) *normal = n;
+    t.mix(Stage::Shade, kPlaneDepth);
+    return plane_depth(k.scene_.processed.maps.program, k.scene_.maps, c[0], c[1], dz, n, x, y);
   }
 
   void charge(Task& t, Stage s, const OpCounts& c) {
@@ -445,7 +482,7 @@ struct RtKernel::Impl {
       t.mix(Stage::Shade, kMarchStep);
       ++f.stats.march_steps;
       if (!at(s, &p, &px, &py)) break;
-      const double zm = fetch(t, PaMap::Depth, px, py).x;
+      const double zm = surface_depth(t, px, py);
       const double zr = -p.z;
       if (zr >= zm) {
         if (zr - zm <= k.p_.march_thickness * zm) {
@@ -462,7 +499,7 @@ struct RtKernel::Impl {
               lo = mid;
               continue;
             }
-            const double zmm = fetch(t, PaMap::Depth, mx, my).x;
+            const double zmm = surface_depth(t, mx, my);
             if (-pm.z >= zmm) {
               hi = mid;
               ph = pm;
@@ -527,12 +564,9 @@ struct RtKernel::Impl {
     for (const sm::Light3D& L : k.lights_) {
       Task t(*this, 1);
       ++f.stats.background_shadow_tasks;
-      const double depth = fetch(t, PaMap::Depth, x, y).x;
-      const glm::vec3 nv = fetch(t, PaMap::Normal, x, y);
+      glm::dvec3 n(0.0);
+      const double depth = surface_depth(t, x, y, &n);
       t.mix(Stage::Shade, kBgShadowSetup);
-      glm::dvec3 n(nv);
-      const double nl = glm::length(n);
-      n = nl > 0 ? n / nl : glm::dvec3(0, 0, 1);
       const glm::dvec3 p = depth * maps.camera.ray(x, y, maps.width, maps.height);
       glm::dvec3 ldir(0.0);
       double dist = 0;
@@ -685,8 +719,12 @@ RtKernel::RtKernel(const RtScene& scene, const RtKernelParams& p, const PcuParam
     for (int y = shadow_y0_; y <= shadow_y1_; ++y)
       for (int x = shadow_x0_; x <= shadow_x1_; ++x) {
         const auto a = path.address(PaMap::Depth, static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y));
+        const auto an = path.address(PaMap::Normal, static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y));
         const double dz = sm::decode_entry(PaMap::Depth, pm.pamem.data() + a.addr, pm.depth_unit).x;
-        const glm::dvec3 q = dz * maps.camera.ray(x, y, W, H);
+        glm::dvec3 n(sm::decode_entry(PaMap::Normal, pm.pamem.data() + an.addr, pm.depth_unit));
+        n = glm::length(n) > 0 ? glm::normalize(n) : glm::dvec3(0, 0, 1);
+        const double dp = plane_depth(pm.program, maps, a.cx, a.cy, dz, n, x, y);
+        const glm::dvec3 q = dp * maps.camera.ray(x, y, W, H);
         flo = glm::min(flo, q);
         fhi = glm::max(fhi, q);
       }

@@ -63,7 +63,7 @@ struct RtKernelParams {
   int march_refine = 3;       // bisection steps after a crossing
   double march_thickness = 0.15;  // relative: a crossing within this share of the map depth hits
   double occlusion_slack = 0.1;   // a primary ray searches the object up to (1 + this) x the depth
-  double shadow_margin = 1.0;  // background shadow region: at most this x the object box's
+  double shadow_margin = 0.5;  // background shadow region: at most this x the object box's
                                // size beyond each side of the box (assumed cap)
   double secondary_tmin = 1e-4;  // fraction of the mesh's diagonal: secondary rays start past it
   std::uint32_t banks = 8;       // PAMEM / frame-buffer banks the requests map onto

@@ -26,10 +26,7 @@
 #include "scenes/mpbr/placement.hpp"
 #include "scenes/mpbr/procedural.hpp"
 #include "verification/golden/embree_device.hpp"
-#if __has_include("verification/golden/mpbr_background_mesh.hpp")
 #include "verification/golden/mpbr_background_mesh.hpp"
-#define RTLM_HAVE_BGMESH 1
-#endif
 #include "verification/golden/mpbr_embree.hpp"
 
 namespace rtlm {
@@ -532,10 +529,8 @@ nlohmann::json MpbrPlatform::verify(const std::filesystem::path& dir) {
   j["goal_agreement"] = goal ? nlohmann::json(0.9999) : nlohmann::json(nullptr);
   const auto other = r.disagreements.count("other") ? r.disagreements.at("other") : 0;
   j["unclassified"] = other;
-#ifdef RTLM_HAVE_BGMESH
   const golden::DepthMesh dm = golden::build_depth_mesh(rt_scene_.maps, {});
   j["background_rays"] = golden::to_json(golden::verify_background_rays(dm, rt_frame_.background_rays, {}));
-#endif
   j["pass"] = !goal || (r.agreement >= 0.9999 && other == 0);
   return j;
 }
