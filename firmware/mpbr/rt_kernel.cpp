@@ -8,6 +8,8 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+
+#include "tlm/config.hpp"
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
@@ -28,7 +30,8 @@ nlohmann::json to_json(const RtFrameStats& s) {
             {"shadow", s.shadow_tasks},
             {"background_shadow", s.background_shadow_tasks},
             {"reflection", s.reflection_tasks},
-            {"refraction", s.refraction_tasks}}},
+            {"refraction", s.refraction_tasks},
+            {"composite", s.composite_tasks}}},
           {"object_pixels", s.object_pixels},
           {"bbie", s.bbie},
           {"tie", s.tie},
@@ -584,6 +587,7 @@ struct RtKernel::Impl {
     if (!any) return glm::dvec3(1.0);
     // The lighting entry says how much light the pixel had; remove what the object blocks.
     Task t(*this, 2);
+    ++f.stats.composite_tasks;
     const glm::dvec3 S(fetch(t, PaMap::Lighting, x, y));
     t.mix(Stage::Shade, kComposite);
     t.finish(static_cast<std::uint64_t>(y * maps.width + x) * 4u);
@@ -756,6 +760,26 @@ RtKernel::RtKernel(const RtScene& scene, const RtKernelParams& p, const PcuParam
 }
 
 RtKernel::~RtKernel() = default;
+
+RtScene make_rt_scene(sm::BackgroundMaps maps, scenes::Image camera_image, const sm::Plane& floor,
+                      const sm::Mesh& object, const sm::PlacementParams& place,
+                      const sm::ProcessingParams& proc, PartitionParams part, sm::Placement* placement) {
+  RtScene s;
+  s.processed = sm::process_background(maps, proc);
+  if (!s.processed.maps.storage.fits)
+    throw tlm::ConfigError(fmt::format("the clustered maps need {} bytes, more than the PAMEM's {}",
+                                       s.processed.maps.storage.compressed_bytes, proc.pamem_bytes));
+  sm::Placement pl = sm::place_object(object, floor, maps.camera, maps.width, maps.height, place);
+  s.mesh = std::move(pl.mesh);
+  s.partition = partition_mesh(s.mesh.positions, s.mesh.triangles, part);
+  s.maps = std::move(maps);
+  s.camera_image = std::move(camera_image);
+  if (placement) {
+    pl.mesh = {};
+    *placement = std::move(pl);
+  }
+  return s;
+}
 
 RtFrame RtKernel::render(bool record) const {
   RtFrame f;

@@ -37,6 +37,7 @@
 #include "scenes/mpbr/background.hpp"
 #include "scenes/mpbr/background_processing.hpp"
 #include "scenes/mpbr/mesh.hpp"
+#include "scenes/mpbr/placement.hpp"
 
 namespace rtlm::mpbr {
 
@@ -79,9 +80,20 @@ struct RtScene {
   Partition partition;
 };
 
+// Assembles a scene: processes the background (lights, clustered PAMEM image), places the object
+// on `floor` (placement.hpp) and partitions it. `placement` (optional) gets the placement.
+// tlm::ConfigError when the clustered maps do not fit `proc.pamem_bytes`; the callees' errors
+// otherwise.
+RtScene make_rt_scene(scenes::mpbr::BackgroundMaps maps, scenes::Image camera_image,
+                      const scenes::mpbr::Plane& floor, const scenes::mpbr::Mesh& object,
+                      const scenes::mpbr::PlacementParams& place,
+                      const scenes::mpbr::ProcessingParams& proc, PartitionParams part,
+                      scenes::mpbr::Placement* placement = nullptr);
+
 struct RtFrameStats {
   std::uint64_t primary_tasks = 0, shadow_tasks = 0, background_shadow_tasks = 0,
                 reflection_tasks = 0, refraction_tasks = 0;
+  std::uint64_t composite_tasks = 0;  // background pixels a shadow darkens: one composite each
   std::uint64_t object_pixels = 0;  // primary rays that hit the object
   std::uint64_t bbie = 0, tie = 0, segment_loads = 0, ebbox_skips = 0;
   std::uint64_t pamem_reads = 0, writes = 0;

@@ -362,13 +362,15 @@ class MpbrPlatform final : public Platform {
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
     sm::Plane floor;
+    sm::BackgroundMaps maps;
+    scenes::Image camera_image;
     if (bg_source_ == "synthetic") {
       sm::SyntheticParams sp;
       sp.seed = bg_seed_;
       sp.camera = camera_;
       sm::SyntheticScene sc = sm::synthetic_indoor(sp);
-      rt_scene_.maps = std::move(sc.maps);
-      rt_scene_.camera_image = std::move(sc.camera_image);
+      maps = std::move(sc.maps);
+      camera_image = std::move(sc.camera_image);
       floor = sc.floor;
       bg_desc_ = sc.description;
     } else {
@@ -376,40 +378,33 @@ class MpbrPlatform final : public Platform {
                                 asset("mpbr.background.normal", bg_files_[1]),
                                 asset("mpbr.background.depth", bg_files_[2]),
                                 asset("mpbr.background.lighting", bg_files_[3])};
-      rt_scene_.maps = sm::load_background(files, camera_, ppcd_.map_width, ppcd_.map_height);
-      const auto& m = rt_scene_.maps;
-      rt_scene_.camera_image = scenes::Image(m.width, m.height);
-      for (int y = 0; y < m.height; ++y)
-        for (int x = 0; x < m.width; ++x)
+      maps = sm::load_background(files, camera_, ppcd_.map_width, ppcd_.map_height);
+      camera_image = scenes::Image(maps.width, maps.height);
+      for (int y = 0; y < maps.height; ++y)
+        for (int x = 0; x < maps.width; ++x)
           for (int c = 0; c < 3; ++c)
-            rt_scene_.camera_image.at(x, y, c) =
-                sm::srgb_encode(std::clamp(m.albedo.at(x, y, c) * m.lighting.at(x, y, c), 0.0f, 1.0f));
-      floor = sm::floor_from_maps(m);
+            camera_image.at(x, y, c) =
+                sm::srgb_encode(std::clamp(maps.albedo.at(x, y, c) * maps.lighting.at(x, y, c), 0.0f, 1.0f));
+      floor = sm::floor_from_maps(maps);
       bg_desc_ = "files: " + files.albedo.string() + ", " + files.normal.string() + ", " + files.depth.string() +
                  ", " + files.lighting.string();
     }
-    rt_scene_.processed = sm::process_background(rt_scene_.maps, proc_);
-    if (!rt_scene_.processed.maps.storage.fits)
-      throw tlm::ConfigError(fmt::format("the clustered maps need {} bytes, more than mpbr.pamem.bytes = {}",
-                                         rt_scene_.processed.maps.storage.compressed_bytes, proc_.pamem_bytes));
     const auto t1 = clock::now();
     sm::Mesh mesh = sm::is_builtin_object(mesh_name_) ? sm::builtin_object(mesh_name_)
                                                       : sm::load_mesh(sm::find_asset(mesh_name_, assets_));
     apply_material(mesh);
     mesh_warnings_ = mesh.warnings;
-    sm::Placement pl = sm::place_object(mesh, floor, rt_scene_.maps.camera, rt_scene_.maps.width,
-                                        rt_scene_.maps.height, place_);
+    PartitionParams pp = PartitionParams::from_objmem(objmem_, static_cast<int>(mesh.materials.size()));
+    pp.fanout = fanout_;
+    pp.ebbox_min_area_fraction = ebbox_min_;
+    pp.max_ebbox_per_node = ebbox_max_;
+    sm::Placement pl;
+    rt_scene_ = make_rt_scene(std::move(maps), std::move(camera_image), floor, mesh, place_, proc_, pp, &pl);
     placement_ = {{"scale", pl.scale},
                   {"share", pl.share},
                   {"anchor", {pl.anchor.x, pl.anchor.y, pl.anchor.z}},
                   {"screen_lo", {pl.screen_lo.x, pl.screen_lo.y}},
                   {"screen_hi", {pl.screen_hi.x, pl.screen_hi.y}}};
-    rt_scene_.mesh = std::move(pl.mesh);
-    PartitionParams pp = PartitionParams::from_objmem(objmem_, static_cast<int>(rt_scene_.mesh.materials.size()));
-    pp.fanout = fanout_;
-    pp.ebbox_min_area_fraction = ebbox_min_;
-    pp.max_ebbox_per_node = ebbox_max_;
-    rt_scene_.partition = partition_mesh(rt_scene_.mesh.positions, rt_scene_.mesh.triangles, pp);
     const auto t2 = clock::now();
     kernel_ = std::make_unique<RtKernel>(rt_scene_, kp_, pcu_, ppcd_);
     rt_frame_ = kernel_->render(record_);
@@ -473,7 +468,7 @@ class MpbrPlatform final : public Platform {
     j["tasks_per_frame"] = rt_frame_.workload.tasks.size();
     j["task_cycles_per_frame"] = rt_frame_.workload.compute_cycles();
     j["memory_requests_per_frame"] = rt_frame_.workload.memory_requests();
-    j["host_s"] = {{"background", host_background_s_}, {"object", host_object_s_}, {"kernel", host_kernel_s_}};
+    j["host_s"] = {{"background", host_background_s_}, {"scene", host_object_s_}, {"kernel", host_kernel_s_}};
     return j;
   }
 
