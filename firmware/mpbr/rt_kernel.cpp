@@ -811,10 +811,13 @@ RtFrame RtKernel::render(bool record) const {
       if (object[i]) continue;
       lin[i] *= im.background_shadow(x, y);
     }
-  f.image = scenes::Image(W, H);
+  // Pixels no task changed keep the camera image's values exactly (no sRGB round trip).
+  f.image = scene_.camera_image;
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
-      const glm::dvec3 c = lin[static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x)];
+      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
+      if (!object[i] && lin[i] == bg_linear_[i]) continue;
+      const glm::dvec3 c = lin[i];
       f.image.set(x, y, sm::srgb_encode(static_cast<float>(std::clamp(c.x, 0.0, 1.0))),
                   sm::srgb_encode(static_cast<float>(std::clamp(c.y, 0.0, 1.0))),
                   sm::srgb_encode(static_cast<float>(std::clamp(c.z, 0.0, 1.0))));
