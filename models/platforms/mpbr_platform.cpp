@@ -354,7 +354,11 @@ class MpbrPlatform final : public Platform {
 
   std::filesystem::path asset(const std::string& key, const std::string& name) const {
     if (name.empty()) throw tlm::ConfigError(key + " is not set (mpbr.background.source = files needs all four maps)");
-    return scenes::mpbr::find_asset(name, assets_);
+    try {
+      return scenes::mpbr::find_asset(name, assets_);
+    } catch (const std::runtime_error& e) {
+      throw tlm::ConfigError(key + ": " + e.what());
+    }
   }
 
   void build_rt() {
@@ -390,8 +394,16 @@ class MpbrPlatform final : public Platform {
                  ", " + files.lighting.string();
     }
     const auto t1 = clock::now();
-    sm::Mesh mesh = sm::is_builtin_object(mesh_name_) ? sm::builtin_object(mesh_name_)
-                                                      : sm::load_mesh(sm::find_asset(mesh_name_, assets_));
+    sm::Mesh mesh;
+    if (sm::is_builtin_object(mesh_name_)) {
+      try {
+        mesh = sm::builtin_object(mesh_name_);
+      } catch (const std::runtime_error& e) {
+        throw tlm::ConfigError(std::string("mpbr.object.mesh: ") + e.what());
+      }
+    } else {
+      mesh = sm::load_mesh(asset("mpbr.object.mesh", mesh_name_));
+    }
     apply_material(mesh);
     mesh_warnings_ = mesh.warnings;
     PartitionParams pp = PartitionParams::from_objmem(objmem_, static_cast<int>(mesh.materials.size()));

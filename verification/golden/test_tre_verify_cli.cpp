@@ -12,34 +12,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include "verification/golden/rtlm_cli.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code = -1;
-  std::string err;
-};
+using rtlm::testing::rtlm;
+using Result = rtlm::testing::CliResult;
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::path(RTLM_BINARY_DIR) / "test-scratch" / ("tre-verify-" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-Result rtlm(const std::string& args, const fs::path& dir) {
-  const fs::path err = dir / "stderr.txt";
-  const std::string cmd = std::string(RTLM_BINARY_DIR) + "/rtlm " + args + " 2>" + err.string() + " >/dev/null";
-  const int st = std::system(cmd.c_str());
-  Result r;
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream f(err);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  r.err = ss.str();
-  return r;
-}
+fs::path scratch(const std::string& name) { return rtlm::testing::scratch("tre-verify-" + name); }
 
 // Small and quick: a 384x384 procedural map, 160x90 frame, fixed camera.
 const std::string kFrame =
