@@ -24,6 +24,15 @@ const char* to_string(SegmentLoad s) {
   return s == SegmentLoad::Chain ? "chain" : "free";
 }
 
+const char* to_string(Unpartitioned u) {
+  switch (u) {
+    case Unpartitioned::Flat: return "flat";
+    case Unpartitioned::Segments: return "segments";
+    case Unpartitioned::Leaves: return "leaves";
+  }
+  return "?";
+}
+
 nlohmann::json to_json(const RtFrameStats& s) {
   return {{"tasks",
            {{"primary", s.primary_tasks},
@@ -309,13 +318,18 @@ struct RtKernel::Impl {
     if (k.p_.partitioning) {
       h = traverse_fixed(&t, r, any_hit);
     } else {
-      // Without partitioning the PE streams every segment and tests every triangle: its cost is
-      // the flat traversal's (measured once per scene); the answer is the same closest hit.
-      t.access(TaskPhase::Kind::Read, std::uint64_t{1} << 31);
-      t.compute(Stage::Triangle, k.flat_cycles_ + k.flat_loads_);
-      f.stats.tie += k.scene_.mesh.triangle_count();
-      f.stats.segment_loads += k.scene_.partition.segments.size();
-      h = traverse_fixed(nullptr, r, any_hit);
+      // Without partitioning: the object's box, then (if hit) the cost measured at setup for
+      // the unpartitioned object (docs/mpbr-rt.md); the answer is the same closest hit.
+      const BoxHit rb = bbie(pcu, r, k.boxes_[0]);
+      charge(t, Stage::Bbox, rb.ops);
+      ++f.stats.bbie;
+      if (rb.hit) {
+        t.access(TaskPhase::Kind::Read, std::uint64_t{1} << 31);
+        t.compute(Stage::Triangle, k.flat_cycles_ + k.flat_loads_);
+        f.stats.tie += k.flat_ties_;
+        f.stats.segment_loads += k.flat_load_count_;
+        h = traverse_fixed(nullptr, r, any_hit);
+      }
     }
     if (record) {
       RayRecord rec;
@@ -747,16 +761,101 @@ RtKernel::RtKernel(const RtScene& scene, const RtKernelParams& p, const PcuParam
     boxes_.push_back(quantize_box(frame_, n.box.lo, n.box.hi,
                                   n.kind == BoxKind::Target ? kBoxPadLsb : -kBoxPadLsb));
 
-  // The no-partitioning cost: one ray toward the object's centre against every triangle, plus
-  // streaming every segment through OBJMEM.
+  if (!p.partitioning) measure_unpartitioned(ip);
+}
+
+void RtKernel::measure_unpartitioned(const PcuParams& ip) {
+  // The object as the OBJMEM forces it without partitioning: chunks of the file order, each
+  // one load of [materials][its box][triangles].
+  const sm::Mesh& mesh = scene_.mesh;
+  const PartitionParams& pp = scene_.partition_params;
+  const std::int64_t cap64 = (pp.objmem_bytes - pp.reserved_bytes - pp.bbox_bytes) / pp.triangle_bytes;
+  const auto cap = static_cast<std::size_t>(std::max<std::int64_t>(1, cap64));
+  const std::size_t n = mesh.triangle_count();
+  struct Chunk {
+    std::vector<std::uint32_t> tris;
+    FixedBox box;
+    std::uint64_t load;
+  };
+  auto load_cycles = [&](std::int64_t bytes) {
+    return p_.segment_load == SegmentLoad::Chain
+               ? static_cast<std::uint64_t>((bytes + p_.load_bytes_per_cycle - 1) / p_.load_bytes_per_cycle)
+               : 0;
+  };
+  std::vector<Chunk> chunks;
+  if (p_.unpartitioned == Unpartitioned::Leaves) {
+    // The partitioner's leaves (spatial split) without the layers above them.
+    for (const Segment& sg : scene_.partition.segments) {
+      Chunk c;
+      c.tris.assign(scene_.partition.tri_order.begin() + sg.first,
+                    scene_.partition.tri_order.begin() + sg.first + sg.count);
+      c.box = boxes_[static_cast<std::size_t>(sg.leaf)];
+      c.load = load_cycles(pp.reserved_bytes + pp.bbox_bytes + static_cast<std::int64_t>(sg.count) * pp.triangle_bytes);
+      chunks.push_back(std::move(c));
+    }
+  } else {
+    for (std::size_t i = 0; i < n; i += cap) {
+      const std::size_t cnt = std::min(cap, n - i);
+      Chunk c;
+      glm::dvec3 lo(1e300), hi(-1e300);
+      for (std::size_t j = i; j < i + cnt; ++j) {
+        c.tris.push_back(static_cast<std::uint32_t>(j));
+        for (auto v : mesh.triangles[j]) {
+          lo = glm::min(lo, glm::dvec3(mesh.positions[v]));
+          hi = glm::max(hi, glm::dvec3(mesh.positions[v]));
+        }
+      }
+      c.box = quantize_box(frame_, lo, hi);
+      c.load = load_cycles(pp.reserved_bytes + pp.bbox_bytes + static_cast<std::int64_t>(cnt) * pp.triangle_bytes);
+      chunks.push_back(std::move(c));
+    }
+  }
   Pcu pc(ip);
-  const glm::dvec3 centre = 0.5 * (glm::dvec3(b.lo) + glm::dvec3(b.hi));
-  FixedRay r = prepare_ray(pc, frame_, glm::dvec3(0.0), centre, 0.0,
-                           std::numeric_limits<double>::infinity(), p.near_threshold_lsb);
-  for (const FixedTriangle& t : tris_) flat_cycles_ += tie(pc, r, t).ops.cycles;
-  if (p.segment_load == SegmentLoad::Chain)
-    for (const Segment& s : scene.partition.segments)
-      flat_loads_ += static_cast<std::uint64_t>((s.bytes + p.load_bytes_per_cycle - 1) / p.load_bytes_per_cycle);
+  const sm::Bounds b = mesh.bounds();
+  if (p_.unpartitioned == Unpartitioned::Flat) {
+    // One ray toward the object's centre against every triangle, every chunk loaded.
+    const glm::dvec3 centre = 0.5 * (glm::dvec3(b.lo) + glm::dvec3(b.hi));
+    FixedRay r = prepare_ray(pc, frame_, glm::dvec3(0.0), centre, 0.0,
+                             std::numeric_limits<double>::infinity(), p_.near_threshold_lsb);
+    for (const FixedTriangle& t : tris_) flat_cycles_ += tie(pc, r, t).ops.cycles;
+    for (const Chunk& c : chunks) flat_loads_ += c.load;
+    flat_ties_ = n;
+    flat_load_count_ = chunks.size();
+    return;
+  }
+  // Segments / leaves: the mean over a grid of camera rays through the object's box that hit the
+  // object's box: every chunk's box tested, the chunks hit (nearer than the closest hit so far)
+  // loaded and their triangles tested.
+  const auto& maps = scene_.maps;
+  const int g = std::max(1, p_.unpartitioned_samples);
+  std::uint64_t rays = 0, cycles = 0, loads = 0, ties = 0, nloads = 0;
+  for (int iy = 0; iy < g; ++iy)
+    for (int ix = 0; ix < g; ++ix) {
+      const double x = box_x0_ + (box_x1_ - box_x0_ + 1) * (ix + 0.5) / g;
+      const double y = box_y0_ + (box_y1_ - box_y0_ + 1) * (iy + 0.5) / g;
+      FixedRay r = prepare_ray(pc, frame_, glm::dvec3(0.0), maps.camera.ray(x, y, maps.width, maps.height), 0.0,
+                               std::numeric_limits<double>::infinity(), p_.near_threshold_lsb);
+      if (!bbie(pc, r, boxes_[0]).hit) continue;
+      ++rays;
+      for (const Chunk& c : chunks) {
+        const BoxHit bh = bbie(pc, r, c.box);
+        cycles += bh.ops.cycles;
+        if (!bh.hit) continue;
+        loads += c.load;
+        ++nloads;
+        for (std::uint32_t j : c.tris) {
+          const TriHit th = tie(pc, r, tris_[j]);
+          cycles += th.ops.cycles;
+          ++ties;
+          if (th.hit) r.t_max = th.t_raw;
+        }
+      }
+    }
+  if (rays == 0) rays = 1;
+  flat_cycles_ = cycles / rays;
+  flat_loads_ = loads / rays;
+  flat_ties_ = ties / rays;
+  flat_load_count_ = nloads / rays;
 }
 
 RtKernel::~RtKernel() = default;
@@ -772,6 +871,7 @@ RtScene make_rt_scene(sm::BackgroundMaps maps, scenes::Image camera_image, const
   sm::Placement pl = sm::place_object(object, floor, maps.camera, maps.width, maps.height, place);
   s.mesh = std::move(pl.mesh);
   s.partition = partition_mesh(s.mesh.positions, s.mesh.triangles, part);
+  s.partition_params = part;
   s.maps = std::move(maps);
   s.camera_image = std::move(camera_image);
   if (placement) {

@@ -48,12 +48,24 @@ enum class SegmentLoad : std::uint8_t {
 };
 const char* to_string(SegmentLoad s);
 
+// What a PE does without BBOX partitioning (docs/mpbr-rt.md): after the object's own box,
+enum class Unpartitioned : std::uint8_t {
+  Flat,      // every triangle, streamed through OBJMEM in file order
+  Segments,  // the OBJMEM-sized chunks the file order gives, each behind its own box (one layer,
+             // no spatial split): a chunk whose box the ray misses is skipped
+  Leaves,    // the partitioner's leaves, each behind its box, without the layers above them (a
+             // spatial split but no hierarchy)
+};
+const char* to_string(Unpartitioned u);
+
 struct RtKernelParams {
   int max_depth = 4;       // reflection/refraction generations after the primary ray
   int max_lights = 4;      // brightest lights of the 3-D lighting map used for shading
   bool shadows = true;     // shadow rays from object hits (object onto itself)
   bool background_shadows = true;  // shadow tasks on the background (object onto background)
   bool partitioning = true;  // false: every ray streams every segment and tests every triangle
+  Unpartitioned unpartitioned = Unpartitioned::Leaves;  // when partitioning is false
+  int unpartitioned_samples = 16;  // camera rays per axis over the object's box that measure it
   bool ebbox = true;         // EBBOX skips during traversal
   SegmentLoad segment_load = SegmentLoad::Chain;
   int load_bytes_per_cycle = 8;  // OBJMEM fill bandwidth (assumed: a 64-bit port)
@@ -78,6 +90,7 @@ struct RtScene {
   scenes::mpbr::ProcessedBackground processed;  // lights + clustered maps in PAMEM
   scenes::mpbr::Mesh mesh;                // placed: camera frame
   Partition partition;
+  PartitionParams partition_params;  // the record sizes the partition was made with
 };
 
 // Assembles a scene: processes the background (lights, clustered PAMEM image), places the object
@@ -132,13 +145,17 @@ class RtKernel {
   RtFrame render(bool record) const;
 
   const CoordFrame& frame() const { return frame_; }
-  // TIE cycles of one ray against every triangle (the no-partitioning cost of a traversal).
-  std::uint64_t flat_traversal_cycles() const { return flat_cycles_; }
+  // The cost of a traversal without partitioning once the object's box is hit (measured at
+  // setup, docs/mpbr-rt.md), and the TIE calls and segment loads it stands for.
+  std::uint64_t flat_traversal_cycles() const { return flat_cycles_ + flat_loads_; }
+  std::uint64_t flat_traversal_ties() const { return flat_ties_; }
+  std::uint64_t flat_traversal_loads() const { return flat_load_count_; }
   const std::vector<scenes::mpbr::Light3D>& lights() const { return lights_; }
 
  private:
   struct Impl;
   friend struct Impl;
+  void measure_unpartitioned(const PcuParams& intersection_params);
   const RtScene& scene_;
   RtKernelParams p_;
   PcuParams pcu_;
@@ -156,6 +173,7 @@ class RtKernel {
   int box_x0_ = 0, box_y0_ = 0, box_x1_ = -1, box_y1_ = -1;
   std::uint64_t flat_cycles_ = 0;
   std::uint64_t flat_loads_ = 0;
+  std::uint64_t flat_ties_ = 0, flat_load_count_ = 0;
 };
 
 }  // namespace rtlm::mpbr

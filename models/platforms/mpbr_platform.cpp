@@ -309,8 +309,13 @@ class MpbrPlatform final : public Platform {
     k.background_shadows = reg.get_bool(r + "background_shadows", k.background_shadows,
                                         "shadow tasks on the background (object onto background)");
     k.partitioning = reg.get_bool(r + "partitioning", k.partitioning,
-                                  "BBOX partitioning; false: every ray streams every segment and tests every "
-                                  "triangle (costed from a one-ray full pass, docs/mpbr.md)");
+                                  "BBOX partitioning; false: the object unpartitioned (mpbr.rt.unpartitioned), "
+                                  "costed from rays measured at setup (docs/mpbr-rt.md)");
+    const std::string un = reg.get_enum(r + "unpartitioned", "leaves", {"leaves", "segments", "flat"},
+                                        "without partitioning: leaves = the partition's OBJMEM-sized leaves, each "
+                                        "behind its box, without the layers above; segments = the file order's "
+                                        "chunks, each behind its box; flat = every triangle (docs/mpbr-rt.md)");
+    k.unpartitioned = un == "flat" ? Unpartitioned::Flat : un == "leaves" ? Unpartitioned::Leaves : Unpartitioned::Segments;
     k.ebbox = reg.get_bool(r + "ebbox", k.ebbox, "EBBOX skips during traversal");
     k.segment_load = reg.get_enum(r + "segment_load", "chain", {"chain", "free"},
                                   "chain: each leaf visit loads its segment (chain of TBBOXes + triangles) into "
@@ -474,8 +479,13 @@ class MpbrPlatform final : public Platform {
     j["partition"] = to_json(rt_scene_.partition.stats);
     j["kernel"] = to_json(rt_frame_.stats);
     j["kernel"]["width_bits"] = pcu_.format.width;
-    j["kernel"]["flat_traversal_cycles"] = kernel_->flat_traversal_cycles();
+    if (!kp_.partitioning) j["kernel"]["unpartitioned_cycles_per_traversal"] = kernel_->flat_traversal_cycles();
     j["kernel"]["partitioning"] = kp_.partitioning;
+    if (!kp_.partitioning) {
+      j["kernel"]["unpartitioned"] = to_string(kp_.unpartitioned);
+      j["kernel"]["unpartitioned_ties_per_traversal"] = kernel_->flat_traversal_ties();
+      j["kernel"]["unpartitioned_loads_per_traversal"] = kernel_->flat_traversal_loads();
+    }
     j["kernel"]["segment_load"] = to_string(kp_.segment_load);
     j["tasks_per_frame"] = rt_frame_.workload.tasks.size();
     j["task_cycles_per_frame"] = rt_frame_.workload.compute_cycles();

@@ -181,13 +181,25 @@ TEST(MpbrRtKernel, SpheresReflectRefractAndShadow) {
 
 TEST(MpbrRtKernel, AblationSwitchesKeepTheImageAndChangeTheCost) {
   const RtFrame base = render(knot());
-  RtKernelParams flat;
-  flat.partitioning = false;
-  const RtFrame nf = render(knot(), flat);
-  // Without partitioning the PE tests every triangle: same image, far more triangle cycles.
-  EXPECT_EQ(differing_pixels(base.image, nf.image), 0u);
-  EXPECT_EQ(base.workload.tasks.size(), nf.workload.tasks.size());
-  EXPECT_GT(nf.stats.triangle_cycles, 10 * base.stats.triangle_cycles);
+  auto isect = [](const RtFrame& f) { return f.stats.bbox_cycles + f.stats.triangle_cycles; };
+  // Without partitioning (each reading): the same image, more intersection cycles; testing
+  // every triangle costs most (segments vs leaves depends on the mesh's file order: the knot's
+  // is spatially coherent along the tube).
+  std::map<Unpartitioned, std::uint64_t> cost;
+  for (Unpartitioned u : {Unpartitioned::Flat, Unpartitioned::Segments, Unpartitioned::Leaves}) {
+    RtKernelParams np;
+    np.partitioning = false;
+    np.unpartitioned = u;
+    const RtFrame nf = render(knot(), np);
+    SCOPED_TRACE(to_string(u));
+    EXPECT_EQ(differing_pixels(base.image, nf.image), 0u);
+    EXPECT_EQ(base.workload.tasks.size(), nf.workload.tasks.size());
+    EXPECT_GT(isect(nf), isect(base));
+    cost[u] = isect(nf);
+  }
+  EXPECT_GT(cost[Unpartitioned::Flat], cost[Unpartitioned::Segments]);
+  EXPECT_GT(cost[Unpartitioned::Flat], cost[Unpartitioned::Leaves]);
+  EXPECT_GT(cost[Unpartitioned::Flat], 10 * isect(base));
   // EBBOX skips and free segment loads change only the cost.
   RtKernelParams noe;
   noe.ebbox = false;
