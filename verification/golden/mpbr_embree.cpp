@@ -46,12 +46,6 @@ double abs_cos(const EmbreeTriangles& m, std::uint32_t prim, glm::dvec3 dir) {
   return std::fabs(glm::dot(n, dir)) / (ln * ld);
 }
 
-double percentile(const std::vector<double>& sorted, double q) {
-  if (sorted.empty()) return 0.0;
-  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(sorted.size())));
-  return sorted[std::clamp<std::size_t>(rank, 1, sorted.size()) - 1];
-}
-
 nlohmann::json kernel_json(const mpbr::RayRecord& k) {
   if (!k.hit) return nullptr;
   return {{"t", k.t}, {"prim", k.prim}};
@@ -166,7 +160,7 @@ MpbrVerifyResult verify_rays(const EmbreeTriangles& mesh, std::span<const mpbr::
                              const MpbrVerifyOptions& opt) {
   MpbrVerifyResult r;
   for (const auto& c : mpbr_disagreement_classes()) r.disagreements[c] = 0;
-  std::vector<double> abs_err, rel_err;
+  TErrorSamples t_err(1e-300);
   for (std::size_t i = 0; i < rays.size(); ++i) {
     const mpbr::RayRecord& k = rays[i];
     if (!finite3(k.org) || !finite3(k.dir) || (k.dir.x == 0 && k.dir.y == 0 && k.dir.z == 0))
@@ -193,9 +187,7 @@ MpbrVerifyResult verify_rays(const EmbreeTriangles& mesh, std::span<const mpbr::
     if (k.hit && e && k.prim == e->prim) {
       ++r.agree;
       ++r.same_triangle;
-      const double dt = std::fabs(k.t - e->t);
-      abs_err.push_back(dt);
-      rel_err.push_back(dt / std::max(e->t, 1e-300));
+      t_err.add(k.t, e->t);
       continue;
     }
     const std::string cls = classify_disagreement(mesh, opt, k, e);
@@ -204,17 +196,7 @@ MpbrVerifyResult verify_rays(const EmbreeTriangles& mesh, std::span<const mpbr::
       r.examples.push_back({i, cls, k, e});
   }
   r.agreement = r.rays ? static_cast<double>(r.agree) / static_cast<double>(r.rays) : 1.0;
-  std::sort(abs_err.begin(), abs_err.end());
-  std::sort(rel_err.begin(), rel_err.end());
-  r.t_error.count = abs_err.size();
-  if (!abs_err.empty()) {
-    r.t_error.max_abs = abs_err.back();
-    r.t_error.median_abs = percentile(abs_err, 0.5);
-    r.t_error.p99_abs = percentile(abs_err, 0.99);
-    r.t_error.max_rel = rel_err.back();
-    r.t_error.median_rel = percentile(rel_err, 0.5);
-    r.t_error.p99_rel = percentile(rel_err, 0.99);
-  }
+  r.t_error = t_err.stats();
   return r;
 }
 
@@ -229,14 +211,9 @@ nlohmann::json to_json(const MpbrVerifyResult& r) {
   j["embree_hits"] = r.embree_hits;
   j["disagreements"] = nlohmann::json::object();
   for (const auto& [k, v] : r.disagreements) j["disagreements"][k] = v;
-  j["t_error"] = {
-      {"count", r.t_error.count},
-      {"abs",
-       {{"max", r.t_error.max_abs}, {"median", r.t_error.median_abs}, {"p99", r.t_error.p99_abs}}},
-      {"rel",
-       {{"max", r.t_error.max_rel}, {"median", r.t_error.median_rel}, {"p99", r.t_error.p99_rel}}},
-      {"unit", "world units; rel = |t_kernel - t_embree| / t_embree; nearest-rank percentiles; "
-               "Embree's t is single precision"}};
+  j["t_error"] = t_error_json(r.t_error,
+                              "world units; rel = |t_kernel - t_embree| / t_embree; nearest-rank "
+                              "percentiles; Embree's t is single precision");
   j["examples"] = nlohmann::json::array();
   for (const auto& ex : r.examples)
     j["examples"].push_back({{"index", ex.index},

@@ -29,6 +29,7 @@
 
 #include "firmware/mpbr/ray_record.hpp"
 #include "verification/golden/embree_device.hpp"
+#include "verification/golden/t_error_stats.hpp"
 
 namespace rtlm::golden {
 
@@ -84,12 +85,6 @@ struct MpbrVerifyExample {
   std::optional<EmbreeTriangles::Hit> embree;
 };
 
-struct MpbrTError {
-  std::size_t count = 0;
-  double max_abs = 0, median_abs = 0, p99_abs = 0;  // world units
-  double max_rel = 0, median_rel = 0, p99_rel = 0;  // |dt| / t_embree
-};
-
 struct MpbrVerifyResult {
   std::size_t rays = 0;
   std::size_t agree = 0;  // both miss, or both hit the same triangle
@@ -97,7 +92,7 @@ struct MpbrVerifyResult {
   std::size_t both_miss = 0, same_triangle = 0;
   std::size_t kernel_hits = 0, embree_hits = 0;
   std::map<std::string, std::size_t> disagreements;  // every class, zero counts included
-  MpbrTError t_error;                                // over the same-triangle hits
+  TErrorStats t_error;                               // over the same-triangle hits, world units
   std::vector<MpbrVerifyExample> examples;
 };
 

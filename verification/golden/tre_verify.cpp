@@ -1,6 +1,5 @@
 #include "verification/golden/tre_verify.hpp"
 
-#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <stdexcept>
@@ -68,14 +67,6 @@ std::string classify(const EmbreeHeightfield& hf, const VerifyOptions& opt,
   return "overshoot";
 }
 
-// Nearest-rank percentile of sorted values (no interpolation: deterministic and exact).
-double percentile(const std::vector<double>& sorted, double q) {
-  if (sorted.empty()) return 0.0;
-  const auto n = static_cast<double>(sorted.size());
-  const auto rank = static_cast<std::size_t>(std::ceil(q * n));
-  return sorted[std::clamp<std::size_t>(rank, 1, sorted.size()) - 1];
-}
-
 nlohmann::json hit_json(const tre::SampleRecord& k) {
   if (k.tri < 0) return nullptr;
   return {{"t", k.t}, {"cell", {k.cell_x, k.cell_y}}, {"tri", k.tri}};
@@ -96,7 +87,7 @@ VerifyResult verify_samples(const EmbreeHeightfield& hf, std::span<const tre::Sa
                             const VerifyOptions& opt) {
   VerifyResult r;
   for (const auto& c : disagreement_classes()) r.disagreements[c] = 0;
-  std::vector<double> abs_err, rel_err;
+  TErrorSamples t_err(1e-9);
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const tre::SampleRecord& k = samples[i];
     const Sample s{{k.org[0], k.org[1], k.org[2]}, {k.dir[0], k.dir[1], k.dir[2]}};
@@ -127,9 +118,7 @@ VerifyResult verify_samples(const EmbreeHeightfield& hf, std::span<const tre::Sa
       ++r.agree;
       ++r.both_hit;
       if (k.tri == e->tri) ++r.tri_agree;
-      const double d = std::fabs(static_cast<double>(k.t) - static_cast<double>(e->t));
-      abs_err.push_back(d);
-      rel_err.push_back(d / std::max(static_cast<double>(e->t), 1e-9));
+      t_err.add(k.t, e->t);
       continue;
     }
     const std::string cls = classify(hf, opt, k, s, e, limit);
@@ -138,17 +127,7 @@ VerifyResult verify_samples(const EmbreeHeightfield& hf, std::span<const tre::Sa
       r.examples.push_back({i, cls, k, e, limit});
   }
   r.agreement = r.rays ? static_cast<double>(r.agree) / static_cast<double>(r.rays) : 1.0;
-  std::sort(abs_err.begin(), abs_err.end());
-  std::sort(rel_err.begin(), rel_err.end());
-  r.t_error.count = abs_err.size();
-  if (!abs_err.empty()) {
-    r.t_error.max_abs = abs_err.back();
-    r.t_error.median_abs = percentile(abs_err, 0.5);
-    r.t_error.p99_abs = percentile(abs_err, 0.99);
-    r.t_error.max_rel = rel_err.back();
-    r.t_error.median_rel = percentile(rel_err, 0.5);
-    r.t_error.p99_rel = percentile(rel_err, 0.99);
-  }
+  r.t_error = t_err.stats();
   return r;
 }
 
@@ -162,13 +141,8 @@ nlohmann::json to_json(const VerifyResult& r) {
   j["same_triangle"] = r.tri_agree;
   j["disagreements"] = nlohmann::json::object();
   for (const auto& [k, v] : r.disagreements) j["disagreements"][k] = v;
-  j["t_error"] = {
-      {"count", r.t_error.count},
-      {"abs",
-       {{"max", r.t_error.max_abs}, {"median", r.t_error.median_abs}, {"p99", r.t_error.p99_abs}}},
-      {"rel",
-       {{"max", r.t_error.max_rel}, {"median", r.t_error.median_rel}, {"p99", r.t_error.p99_rel}}},
-      {"unit", "map units; rel = |t_kernel - t_embree| / t_embree; nearest-rank percentiles"}};
+  j["t_error"] = t_error_json(
+      r.t_error, "map units; rel = |t_kernel - t_embree| / t_embree; nearest-rank percentiles");
   j["examples"] = nlohmann::json::array();
   for (const auto& ex : r.examples) {
     j["examples"].push_back({{"index", ex.index},

@@ -31,6 +31,7 @@
 #include <nlohmann/json.hpp>
 
 #include "firmware/tre/layout.hpp"
+#include "verification/golden/t_error_stats.hpp"
 #include "verification/golden/tre_embree.hpp"
 
 namespace rtlm::golden {
@@ -60,12 +61,6 @@ struct VerifyExample {
   float limit = 0;
 };
 
-struct TErrorStats {
-  std::size_t count = 0;
-  double max_abs = 0, median_abs = 0, p99_abs = 0;  // map units
-  double max_rel = 0, median_rel = 0, p99_rel = 0;  // |dt| / t_embree
-};
-
 struct VerifyResult {
   std::size_t rays = 0;
   std::size_t agree = 0;   // both miss, or both hit the same cell
@@ -74,7 +69,7 @@ struct VerifyResult {
   std::size_t both_hit = 0;                          // same cell
   std::size_t tri_agree = 0;                         // same cell and same triangle
   std::map<std::string, std::size_t> disagreements;  // every class, zero counts included
-  TErrorStats t_error;                               // over the agreeing hits
+  TErrorStats t_error;                               // over the agreeing hits, map units
   std::vector<VerifyExample> examples;
 };
 
