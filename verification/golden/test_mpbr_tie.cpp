@@ -10,9 +10,7 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <random>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -24,6 +22,7 @@
 #include "firmware/mpbr/bbox_partition.hpp"
 #include "firmware/mpbr/intersect.hpp"
 #include "firmware/mpbr/ray_record.hpp"
+#include "scenes/mpbr/mesh.hpp"
 #include "verification/golden/mpbr_embree.hpp"
 
 namespace {
@@ -31,39 +30,7 @@ namespace {
 namespace mp = rtlm::mpbr;
 namespace gd = rtlm::golden;
 using Tri = std::array<std::uint32_t, 3>;
-
-struct Mesh {
-  std::vector<glm::vec3> pos;
-  std::vector<Tri> tri;
-};
-
-// v and f lines only; polygons fan-triangulated; "i/j/k" and negative indices accepted.
-Mesh read_obj(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot open " + path.string());
-  Mesh m;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ss(line);
-    std::string tag;
-    ss >> tag;
-    if (tag == "v") {
-      glm::vec3 p;
-      ss >> p.x >> p.y >> p.z;
-      m.pos.push_back(p);
-    } else if (tag == "f") {
-      std::vector<std::uint32_t> f;
-      std::string w;
-      while (ss >> w) {
-        const long i = std::stol(w.substr(0, w.find('/')));
-        const long n = static_cast<long>(m.pos.size());
-        f.push_back(static_cast<std::uint32_t>(i < 0 ? n + i : i - 1));
-      }
-      for (std::size_t k = 2; k < f.size(); ++k) m.tri.push_back({f[0], f[k - 1], f[k]});
-    }
-  }
-  return m;
-}
+using rtlm::scenes::mpbr::Mesh;
 
 std::filesystem::path models_dir() {
   return std::filesystem::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models";
@@ -82,8 +49,9 @@ class FixedObject {
  public:
   FixedObject(const Mesh& m, const mp::Partition& part, const mp::CoordFrame& f)
       : part_(part), frame_(f) {
-    for (const Tri& t : m.tri)
-      tris_.push_back(mp::quantize_triangle(f, m.pos[t[0]], m.pos[t[1]], m.pos[t[2]]));
+    const auto& p = m.positions;
+    for (const Tri& t : m.triangles)
+      tris_.push_back(mp::quantize_triangle(f, p[t[0]], p[t[1]], p[t[2]]));
     for (const auto& n : part.nodes) boxes_.push_back(mp::quantize_box(f, n.box.lo, n.box.hi));
   }
 
@@ -149,8 +117,9 @@ mp::RayRecord trace_reference(const Mesh& m, const mp::Partition& part, glm::dve
     const auto& s = part.segments[static_cast<std::size_t>(n.segment)];
     for (std::uint32_t i = s.first; i < s.first + s.count; ++i) {
       const std::uint32_t t = part.tri_order[i];
-      const auto h = mp::tie_reference(org, dir, m.pos[m.tri[t][0]], m.pos[m.tri[t][1]],
-                                       m.pos[m.tri[t][2]], 0.0, best);
+      const Tri& v = m.triangles[t];
+      const auto h = mp::tie_reference(org, dir, m.positions[v[0]], m.positions[v[1]],
+                                       m.positions[v[2]], 0.0, best);
       if (h.hit && (h.t < best || (h.t == best && t < rec.prim))) {
         best = h.t;
         rec.hit = true;
@@ -171,7 +140,7 @@ struct RaySet {
 RaySet random_rays(const Mesh& m, std::size_t n, std::uint64_t seed, glm::dvec3 lo, glm::dvec3 hi) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
-  std::uniform_int_distribution<std::size_t> pick(0, m.tri.size() - 1);
+  std::uniform_int_distribution<std::size_t> pick(0, m.triangles.size() - 1);
   const glm::dvec3 c = 0.5 * (lo + hi);
   const double r = 0.75 * glm::length(hi - lo);
   RaySet s;
@@ -181,11 +150,11 @@ RaySet random_rays(const Mesh& m, std::size_t n, std::uint64_t seed, glm::dvec3 
     const glm::dvec3 o = c + r * glm::dvec3(q * std::cos(ph), q * std::sin(ph), z);
     glm::dvec3 target;
     if (u01(rng) < 0.8) {
-      const Tri& t = m.tri[pick(rng)];
+      const Tri& t = m.triangles[pick(rng)];
       double a = u01(rng), b = u01(rng);
       if (a + b > 1) a = 1 - a, b = 1 - b;
-      target = glm::dvec3(m.pos[t[0]]) + a * (glm::dvec3(m.pos[t[1]]) - glm::dvec3(m.pos[t[0]])) +
-               b * (glm::dvec3(m.pos[t[2]]) - glm::dvec3(m.pos[t[0]]));
+      const glm::dvec3 p0(m.positions[t[0]]), p1(m.positions[t[1]]), p2(m.positions[t[2]]);
+      target = p0 + a * (p1 - p0) + b * (p2 - p0);
     } else {
       target = lo + glm::dvec3(u01(rng), u01(rng), u01(rng)) * (hi - lo);
     }
@@ -203,22 +172,23 @@ struct MeshCase {
 void run_mesh(const MeshCase& mc) {
   const auto path = models_dir() / mc.file;
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is absent";
-  const Mesh m = read_obj(path);
-  ASSERT_FALSE(m.tri.empty());
+  const Mesh m = rtlm::scenes::mpbr::load_obj(path);
+  ASSERT_FALSE(m.triangles.empty());
   const mp::Partition part =
-      mp::partition_mesh(m.pos, m.tri, mp::PartitionParams::from_objmem(mp::ObjMemParams{}));
+      mp::partition_mesh(m.positions, m.triangles,
+                         mp::PartitionParams::from_objmem(mp::ObjMemParams{}));
   glm::dvec3 lo(INFINITY), hi(-INFINITY);
-  for (auto p : m.pos) {
+  for (auto p : m.positions) {
     lo = glm::min(lo, glm::dvec3(p));
     hi = glm::max(hi, glm::dvec3(p));
   }
   const gd::EmbreeDevice dev;
-  const gd::EmbreeTriangles emb(dev, m.pos, m.tri);
+  const gd::EmbreeTriangles emb(dev, m.positions, m.triangles);
   // The frame covers the mesh and the ray origins (the camera sphere).
   const glm::dvec3 c = 0.5 * (lo + hi);
   const double r = 0.75 * glm::length(hi - lo) * 1.001;
   const glm::dvec3 flo = c - glm::dvec3(r), fhi = c + glm::dvec3(r);
-  const RaySet rays = random_rays(m, mc.rays64, 0x5eed0000 + m.tri.size(), lo, hi);
+  const RaySet rays = random_rays(m, mc.rays64, 0x5eed0000 + m.triangles.size(), lo, hi);
 
   // Double reference first: the algorithm itself against Embree.
   std::vector<mp::RayRecord> ref;
@@ -255,8 +225,8 @@ void run_mesh(const MeshCase& mc) {
     fmt::print("  per ray: {:.1f} BBIE, {:.1f} TIE calls (of {} triangles: {:.0f}x fewer than "
                "testing all)\n",
                static_cast<double>(obj.bbie_calls) / static_cast<double>(n), tie_per_ray,
-               m.tri.size(), static_cast<double>(m.tri.size()) / tie_per_ray);
-    EXPECT_LT(tie_per_ray, 0.05 * static_cast<double>(m.tri.size()));
+               m.triangles.size(), static_cast<double>(m.triangles.size()) / tie_per_ray);
+    EXPECT_LT(tie_per_ray, 0.05 * static_cast<double>(m.triangles.size()));
     // Against the double reference (same algorithm): how much the width itself costs.
     std::size_t same = 0;
     double max_rel = 0;

@@ -9,16 +9,16 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <numbers>
-#include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
 #include <glm/common.hpp>
 
 #include "models/mpbr/objmem.hpp"
+#include "scenes/mpbr/mesh.hpp"
 
 namespace {
 
@@ -56,32 +56,10 @@ Mesh sphere(int rings, int segs) {
   return m;
 }
 
-// v and f lines only; polygons fan-triangulated; "i/j/k" and negative indices accepted.
+// A Table II mesh through the project's OBJ loader.
 Mesh read_obj(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot open " + path.string());
-  Mesh m;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ss(line);
-    std::string tag;
-    ss >> tag;
-    if (tag == "v") {
-      glm::vec3 p;
-      ss >> p.x >> p.y >> p.z;
-      m.pos.push_back(p);
-    } else if (tag == "f") {
-      std::vector<std::uint32_t> f;
-      std::string w;
-      while (ss >> w) {
-        const long i = std::stol(w.substr(0, w.find('/')));
-        const long n = static_cast<long>(m.pos.size());
-        f.push_back(static_cast<std::uint32_t>(i < 0 ? n + i : i - 1));
-      }
-      for (std::size_t k = 2; k < f.size(); ++k) m.tri.push_back({f[0], f[k - 1], f[k]});
-    }
-  }
-  return m;
+  rtlm::scenes::mpbr::Mesh o = rtlm::scenes::mpbr::load_obj(path);
+  return {std::move(o.positions), std::move(o.triangles)};
 }
 
 bool inside(const Aabb& b, glm::dvec3 p) {
