@@ -38,6 +38,23 @@ struct LsRun {
 
 std::uint32_t elements_for(std::uint32_t bytes) { return bytes == 0 ? 0 : (bytes + kMaxElement - 1) / kMaxElement; }
 
+// The accumulation list's elements: one per run, more where a run is longer than 16 KB.
+std::uint32_t accum_list_capacity(const FrameHeader& fh) {
+  return static_cast<std::uint32_t>(fh.max_accum_runs) +
+         elements_for(static_cast<std::uint32_t>(fh.max_accum_pixels) * 16u);
+}
+
+// Appends at list[n] the elements that move `bytes` from `ea`: 16 KB at most each, the MFC's
+// largest transfer.
+void append_elements(MfcListElement* list, std::uint32_t& n, std::uint64_t ea, std::uint32_t bytes) {
+  while (bytes > 0) {
+    const std::uint32_t piece = std::min(bytes, kMaxElement);
+    list[n++] = MfcListElement::make(piece, static_cast<std::uint32_t>(ea));
+    ea += piece;
+    bytes -= piece;
+  }
+}
+
 }  // namespace
 
 RayKernel::RayKernel(cell::Spe& spe, const RayKernelConfig& cfg, std::vector<SampleRecord>* records)
@@ -70,9 +87,7 @@ void RayKernel::partition(const FrameHeader& fh) {
   const std::uint32_t foot = round128(static_cast<std::uint64_t>(fh.max_footprint_bytes));
   const std::uint32_t rows = round16(static_cast<std::uint64_t>(fh.max_footprint_rows) * sizeof(LsRow));
   const std::uint32_t accum = round128(static_cast<std::uint64_t>(fh.max_accum_pixels) * 16u);
-  // A run longer than 16 KB needs more than one list element.
-  const std::uint32_t runs_max = static_cast<std::uint32_t>(fh.max_accum_runs) +
-                                 elements_for(static_cast<std::uint32_t>(fh.max_accum_pixels) * 16u);
+  const std::uint32_t runs_max = accum_list_capacity(fh);
   const std::uint32_t alist = round16(static_cast<std::uint64_t>(runs_max) * sizeof(MfcListElement));
   const std::uint32_t runs = round16(static_cast<std::uint64_t>(fh.max_accum_runs) * sizeof(LsRun));
   const std::uint32_t desc = 128;
@@ -152,16 +167,11 @@ tlm::Co<void> RayKernel::fetch(const FrameHeader& fh, std::uint64_t ea, Slot& s,
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
     table[i] = {r.x0, r.x1, s.foot + off, 0};
-    std::uint32_t bytes = static_cast<std::uint32_t>(r.x1 - r.x0) * 4u;
-    std::uint64_t src = fh.map_ea + (static_cast<std::uint64_t>(r.y) * static_cast<std::uint64_t>(fh.map_pitch) +
-                                     static_cast<std::uint64_t>(r.x0)) * 4u;
-    while (bytes > 0) {
-      const std::uint32_t piece = std::min(bytes, kMaxElement);
-      fl[nel++] = MfcListElement::make(piece, static_cast<std::uint32_t>(src));
-      src += piece;
-      bytes -= piece;
-      off += piece;
-    }
+    const std::uint32_t bytes = static_cast<std::uint32_t>(r.x1 - r.x0) * 4u;
+    const std::uint64_t src = fh.map_ea + (static_cast<std::uint64_t>(r.y) * static_cast<std::uint64_t>(fh.map_pitch) +
+                                           static_cast<std::uint64_t>(r.x0)) * 4u;
+    append_elements(fl, nel, src, bytes);
+    off += bytes;
   }
   s.nrows = static_cast<std::uint32_t>(rows.size());
   s.row_y0 = rows.empty() ? 0 : rows.front().y;
@@ -175,22 +185,14 @@ tlm::Co<void> RayKernel::fetch(const FrameHeader& fh, std::uint64_t ea, Slot& s,
   // Accumulation: one element per owned column run (split at 16 KB).
   const auto runs = block_pixels(fh, b);
   auto* rt = spe_.ls_ptr<LsRun>(s.runs, std::max<std::size_t>(runs.size(), 1));
-  const std::uint32_t alist_cap = static_cast<std::uint32_t>(fh.max_accum_runs) +
-                                  elements_for(static_cast<std::uint32_t>(fh.max_accum_pixels) * 16u);
-  auto* al = spe_.ls_ptr<MfcListElement>(s.alist, alist_cap);
+  auto* al = spe_.ls_ptr<MfcListElement>(s.alist, accum_list_capacity(fh));
   std::uint32_t aoff = 0, anel = 0;
   for (std::size_t i = 0; i < runs.size(); ++i) {
     const auto& r = runs[i];
     rt[i] = {r.x, r.y0, r.y1, s.accum + aoff};
-    std::uint32_t bytes = static_cast<std::uint32_t>(r.y1 - r.y0) * 16u;
-    std::uint64_t src = fh.accum_ea + accum_offset(r.x, r.y0, fh.height);
-    while (bytes > 0) {
-      const std::uint32_t piece = std::min(bytes, kMaxElement);
-      al[anel++] = MfcListElement::make(piece, static_cast<std::uint32_t>(src));
-      src += piece;
-      bytes -= piece;
-      aoff += piece;
-    }
+    const std::uint32_t bytes = static_cast<std::uint32_t>(r.y1 - r.y0) * 16u;
+    append_elements(al, anel, fh.accum_ea + accum_offset(r.x, r.y0, fh.height), bytes);
+    aoff += bytes;
   }
   s.nruns = static_cast<std::uint32_t>(runs.size());
   s.nalist = anel;
