@@ -18,7 +18,7 @@ G5Frame run_g5_frame(const View& view, const RenderSettings& rs, const MapView& 
   // Addresses for the cache model: the map at 0, the accumulation buffer after it.
   const std::uint64_t accum_base = (map.pitch * static_cast<std::uint64_t>(map.info.height) * 4u + 4095u) / 4096u * 4096u;
   core.execute(static_cast<double>(plan.prep_cycles) / core.params().cpi);  // frame prep on the same core
-  const double shade_t = shade_terrain_cost(shade).total(), shade_s = shade_sky_cost(shade).total();
+  const ShadeCost shade_t = shade_terrain_cost(shade), shade_s = shade_sky_cost(shade);
   for (const WorkBlock& b : blocks) {
     const CutCounters before = out.cuts;
     auto fetch = [&](int x, int y) {
@@ -40,15 +40,9 @@ G5Frame run_g5_frame(const View& view, const RenderSettings& rs, const MapView& 
       return true;
     };
     render_cut(plan.header, b, shade, map.info, fetch, splat, out.cuts, nullptr);
-    const auto d = [&](std::uint64_t CutCounters::*m) { return static_cast<double>(out.cuts.*m - before.*m); };
-    const double lock = d(&CutCounters::lockstep), groups = d(&CutCounters::groups);
-    const double terr = d(&CutCounters::terrain), sky = d(&CutCounters::sky);
-    const double samples4 = (terr + sky) / 4.0, splats = d(&CutCounters::splats) + d(&CutCounters::dropped);
-    const double per_lock = mix.march_fp + mix.march_fx + mix.march_ls + mix.march_sh;
-    const double per_ray = mix.ray_fp + mix.ray_fx + mix.ray_ls + mix.ray_sh;
-    const double per_splat = mix.splat_fp + mix.splat_fx + mix.splat_ls + mix.splat_sh;
-    core.execute(lock * per_lock + samples4 * per_ray + splats * per_splat + terr / 4.0 * shade_t +
-                 sky / 4.0 * shade_s + mix.block_fx + mix.block_ls + groups * mix.miss_per_group);
+    BlockInstructions n = block_instructions(mix, before, out.cuts, shade_t, shade_s);
+    n.misses -= mix.miss_per_block;  // the G5 run has never charged the SPE's per-block branch misses
+    core.execute(n.total());
   }
   out.seconds = core.seconds();
   out.instructions = core.instructions();

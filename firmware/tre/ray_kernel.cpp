@@ -57,6 +57,25 @@ void append_elements(MfcListElement* list, std::uint32_t& n, std::uint64_t ea, s
 
 }  // namespace
 
+BlockInstructions block_instructions(const KernelMix& k, const CutCounters& before, const CutCounters& after,
+                                     const ShadeCost& st, const ShadeCost& ss) {
+  const auto d = [&](std::uint64_t CutCounters::*m) { return static_cast<double>(after.*m - before.*m); };
+  const double lock = d(&CutCounters::lockstep), groups = d(&CutCounters::groups);
+  const double terr = d(&CutCounters::terrain), sky = d(&CutCounters::sky);
+  const double samples4 = (terr + sky) / 4.0, splats = d(&CutCounters::splats) + d(&CutCounters::dropped);
+  BlockInstructions n;
+  n.fp = lock * k.march_fp + samples4 * k.ray_fp + splats * k.splat_fp + terr / 4.0 * st.sp_float +
+         sky / 4.0 * ss.sp_float;
+  n.fx = lock * k.march_fx + samples4 * k.ray_fx + splats * k.splat_fx + k.block_fx + terr / 4.0 * st.fixed_simple +
+         sky / 4.0 * ss.fixed_simple;
+  n.ls = lock * k.march_ls + samples4 * k.ray_ls + splats * k.splat_ls + k.block_ls + terr / 4.0 * st.load_store +
+         sky / 4.0 * ss.load_store;
+  n.sh = lock * k.march_sh + samples4 * k.ray_sh + splats * k.splat_sh + terr / 4.0 * st.shuffle +
+         sky / 4.0 * ss.shuffle;
+  n.misses = k.miss_per_block + groups * k.miss_per_group + terr / 4.0 * st.branch_miss + sky / 4.0 * ss.branch_miss;
+  return n;
+}
+
 RayKernel::RayKernel(cell::Spe& spe, const RayKernelConfig& cfg, std::vector<SampleRecord>* records)
     : spe_(spe),
       cfg_(cfg),
@@ -243,26 +262,10 @@ tlm::Co<void> RayKernel::compute(const FrameHeader& fh, Slot& s) {
     std::memcpy(lsw + at, &p, sizeof p);
     return true;
   };
-  CutCounters before = st_.cuts;
+  const CutCounters before = st_.cuts;
   render_cut(fh, b, cfg_.shade, cfg_.terrain, fetch, splat, st_.cuts, records_);
-  const auto d = [&](std::uint64_t CutCounters::*m) { return static_cast<double>(st_.cuts.*m - before.*m); };
-  const KernelMix& k = cfg_.mix;
-  const double lock = d(&CutCounters::lockstep), groups = d(&CutCounters::groups);
-  const double terr = d(&CutCounters::terrain), sky = d(&CutCounters::sky);
-  const double samples4 = (terr + sky) / 4.0, splats = d(&CutCounters::splats) + d(&CutCounters::dropped);
-  const ShadeCost& st = shade_terrain_;
-  const ShadeCost& ss = shade_sky_;
-  const double fp = lock * k.march_fp + samples4 * k.ray_fp + splats * k.splat_fp + terr / 4.0 * st.sp_float +
-                    sky / 4.0 * ss.sp_float;
-  const double fx = lock * k.march_fx + samples4 * k.ray_fx + splats * k.splat_fx + k.block_fx +
-                    terr / 4.0 * st.fixed_simple + sky / 4.0 * ss.fixed_simple;
-  const double lsops = lock * k.march_ls + samples4 * k.ray_ls + splats * k.splat_ls + k.block_ls +
-                       terr / 4.0 * st.load_store + sky / 4.0 * ss.load_store;
-  const double sh = lock * k.march_sh + samples4 * k.ray_sh + splats * k.splat_sh + terr / 4.0 * st.shuffle +
-                    sky / 4.0 * ss.shuffle;
-  const double misses = k.miss_per_block + groups * k.miss_per_group + terr / 4.0 * st.branch_miss +
-                        sky / 4.0 * ss.branch_miss;
-  co_await charge(fp, fx, lsops, sh, misses);
+  const BlockInstructions n = block_instructions(cfg_.mix, before, st_.cuts, shade_terrain_, shade_sky_);
+  co_await charge(n.fp, n.fx, n.ls, n.sh, n.misses);
 }
 
 tlm::Co<void> RayKernel::render_frame(std::uint32_t header_ea, std::uint32_t base, std::uint32_t count,

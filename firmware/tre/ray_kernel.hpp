@@ -58,6 +58,17 @@ struct KernelMix {
   double miss_per_block = 4, miss_per_group = 0.5;
 };
 
+// One block's ray-kernel instructions by SPU pipeline class: the mix per unit of work times the
+// work render_cut counted for the block (`after` - `before`), plus the shader's cost per sample.
+// The SPE kernel charges each class at its cost-table price; the G5 baseline executes the sum.
+struct BlockInstructions {
+  double fp = 0, fx = 0, ls = 0, sh = 0;  // SpFloat, FixedSimple, LoadStore, Shuffle
+  double misses = 0;                      // BranchMiss
+  double total() const { return fp + fx + ls + sh + misses; }
+};
+BlockInstructions block_instructions(const KernelMix& k, const CutCounters& before, const CutCounters& after,
+                                     const ShadeCost& terrain, const ShadeCost& sky);
+
 struct RayKernelConfig {
   ShadeParams shade;
   scenes::TerrainInfo terrain;  // map info the shader needs
