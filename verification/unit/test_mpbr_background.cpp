@@ -26,10 +26,12 @@
 #include "models/mpbr/sram.hpp"
 #include "scenes/mpbr/background_processing.hpp"
 #include "tlm/config.hpp"
+#include "verification/support/expect_error.hpp"
 
 namespace {
 
 using namespace rtlm::scenes::mpbr;
+using rtlm::testing::expect_error;
 using rtlm::mpbr::PaMap;
 using rtlm::scenes::Image;
 namespace fs = std::filesystem;
@@ -39,17 +41,6 @@ fs::path out_dir(const std::string& name) {
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
-}
-
-template <class E, class F>
-void expect_error(F&& f, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no exception";
-  } catch (const E& e) {
-    for (const auto& p : parts)
-      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what() << " / " << p;
-  }
 }
 
 // The default scene, rendered once for the file.

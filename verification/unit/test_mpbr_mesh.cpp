@@ -25,10 +25,12 @@
 
 #include "scenes/mpbr/background.hpp"
 #include "scenes/mpbr/placement.hpp"
+#include "verification/support/expect_error.hpp"
 
 namespace {
 
 using namespace rtlm::scenes::mpbr;
+using rtlm::testing::expect_error;
 namespace fs = std::filesystem;
 
 fs::path out_dir(const std::string& name) {
@@ -41,17 +43,6 @@ fs::path out_dir(const std::string& name) {
 void write_text(const fs::path& p, const std::string& s) {
   std::ofstream o(p, std::ios::binary);
   o << s;
-}
-
-template <class E, class F>
-void expect_error(F&& f, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no exception";
-  } catch (const E& e) {
-    for (const auto& p : parts)
-      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what() << " / " << p;
-  }
 }
 
 // ---- OBJ -----------------------------------------------------------------------------------

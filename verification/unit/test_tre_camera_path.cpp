@@ -19,10 +19,12 @@
 
 #include "scenes/terrain/fractal.hpp"
 #include "tlm/config.hpp"
+#include "verification/support/expect_error.hpp"
 
 namespace {
 
 using namespace rtlm::scenes;
+using rtlm::testing::expect_error;
 constexpr double kPi = std::numbers::pi;
 
 Keyframe key(double t, double x, double y, double z, double yaw, double pitch = 0,
@@ -38,17 +40,6 @@ Keyframe key(double t, double x, double y, double z, double yaw, double pitch = 
 
 std::vector<double> channels(const CameraPose& p) {
   return {p.eye.x, p.eye.y, p.eye.z, p.yaw, p.pitch, p.roll};
-}
-
-template <class E, class F>
-void expect_error(F&& f, std::initializer_list<const char*> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no exception";
-  } catch (const E& e) {
-    for (const char* p : parts)
-      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
-  }
 }
 
 // Uneven key spacing and every channel moving.

@@ -21,10 +21,12 @@
 
 #include "scenes/terrain/fractal.hpp"
 #include "scenes/terrain/heightmap.hpp"
+#include "verification/support/expect_error.hpp"
 
 namespace {
 
 using namespace rtlm::scenes;
+using rtlm::testing::expect_error;
 namespace fs = std::filesystem;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -35,18 +37,6 @@ std::vector<Texel> window_of(const Terrain& t, Window w) {
   for (int y = w.y; y < w.y + w.h; ++y)
     for (int x = w.x; x < w.x + w.w; ++x) out.push_back(t.at(x, y));
   return out;
-}
-
-// Expects `f` to throw E with a message containing every one of `parts`.
-template <class E, class F>
-void expect_error(F&& f, std::initializer_list<const char*> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no exception";
-  } catch (const E& e) {
-    for (const char* p : parts)
-      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
-  }
 }
 
 // ---- texel format --------------------------------------------------------------------------
