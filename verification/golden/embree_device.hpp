@@ -3,8 +3,11 @@
 // errors through a callback; without one they are silently lost).
 #include <embree3/rtcore.h>
 
+#include <optional>
 #include <stdexcept>
 #include <string>
+
+#include <glm/vec3.hpp>
 
 namespace rtlm::golden {
 
@@ -26,5 +29,15 @@ class EmbreeDevice {
  private:
   RTCDevice dev_ = nullptr;
 };
+
+// Commits `geom`, then a scene holding it alone, in robust mode (watertight edges: a ray through
+// a shared edge or vertex cannot slip between two triangles; no accuracy-reducing shortcuts) at
+// high build quality. The scene takes the geometry (and its buffers) over; release the scene.
+RTCScene commit_robust_scene(const EmbreeDevice& dev, RTCGeometry geom);
+
+// The closest hit of `scene` with tnear <= t <= tfar (the ray's tfar is then the hit's t), or
+// nullopt. Thread-safe.
+std::optional<RTCRayHit> intersect1(RTCScene scene, glm::vec3 org, glm::vec3 dir, float tnear,
+                                    float tfar);
 
 }  // namespace rtlm::golden

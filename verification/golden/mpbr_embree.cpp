@@ -93,16 +93,7 @@ EmbreeTriangles::EmbreeTriangles(const EmbreeDevice& dev, std::span<const glm::v
   dev.check("rtcSetNewGeometryBuffer(INDEX)");
   for (std::size_t i = 0; i < tri_.size(); ++i)
     for (std::size_t k = 0; k < 3; ++k) idx[3 * i + k] = tri_[i][k];
-  rtcCommitGeometry(geom);
-  dev.check("rtcCommitGeometry");
-  scene_ = rtcNewScene(dev.get());
-  // Robust mode: watertight edges, no accuracy-reducing shortcuts.
-  rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
-  rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);
-  rtcAttachGeometry(scene_, geom);
-  rtcReleaseGeometry(geom);
-  rtcCommitScene(scene_);
-  dev.check("rtcCommitScene");
+  scene_ = commit_robust_scene(dev, geom);
 }
 
 EmbreeTriangles::~EmbreeTriangles() {
@@ -111,26 +102,11 @@ EmbreeTriangles::~EmbreeTriangles() {
 
 std::optional<EmbreeTriangles::Hit> EmbreeTriangles::intersect(glm::dvec3 org, glm::dvec3 dir,
                                                                double tmin, double tmax) const {
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  RTCRayHit rh{};
-  rh.ray.org_x = static_cast<float>(org.x);
-  rh.ray.org_y = static_cast<float>(org.y);
-  rh.ray.org_z = static_cast<float>(org.z);
-  rh.ray.dir_x = static_cast<float>(dir.x);
-  rh.ray.dir_y = static_cast<float>(dir.y);
-  rh.ray.dir_z = static_cast<float>(dir.z);
-  rh.ray.tnear = static_cast<float>(tmin);
-  rh.ray.tfar = std::isinf(tmax) ? std::numeric_limits<float>::infinity()
-                                 : static_cast<float>(tmax);
-  rh.ray.mask = 0xffffffffu;
-  rh.ray.flags = 0;
-  rh.ray.time = 0.0f;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(scene_, &ctx, &rh);
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
-  return Hit{static_cast<double>(rh.ray.tfar), rh.hit.primID, rh.hit.u, rh.hit.v};
+  const auto rh = intersect1(scene_, glm::vec3(org), glm::vec3(dir), static_cast<float>(tmin),
+                            std::isinf(tmax) ? std::numeric_limits<float>::infinity()
+                                             : static_cast<float>(tmax));
+  if (!rh) return std::nullopt;
+  return Hit{static_cast<double>(rh->ray.tfar), rh->hit.primID, rh->hit.u, rh->hit.v};
 }
 
 std::string classify_disagreement(const EmbreeTriangles& mesh, const MpbrVerifyOptions& opt,

@@ -57,18 +57,7 @@ EmbreeHeightfield::EmbreeHeightfield(const EmbreeDevice& dev, const scenes::Terr
     g[i].width = static_cast<unsigned short>(t.cells_x + 1);
     g[i].height = static_cast<unsigned short>(t.cells_y + 1);
   }
-  rtcCommitGeometry(geom);
-  dev.check("rtcCommitGeometry");
-
-  scene_ = rtcNewScene(dev.get());
-  // Robust mode: no accuracy-reducing shortcuts, watertight edges (a ray through a shared edge
-  // or vertex cannot slip between two triangles).
-  rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
-  rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);
-  rtcAttachGeometry(scene_, geom);
-  rtcReleaseGeometry(geom);  // the scene holds it (and its buffers)
-  rtcCommitScene(scene_);
-  dev.check("rtcCommitScene");
+  scene_ = commit_robust_scene(dev, geom);
 }
 
 EmbreeHeightfield::~EmbreeHeightfield() {
@@ -99,33 +88,17 @@ std::size_t EmbreeHeightfield::buffer_bytes() const {
 
 std::optional<EmbreeHeightfield::Hit> EmbreeHeightfield::intersect(glm::vec3 org, glm::vec3 dir,
                                                                    float tmax) const {
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  RTCRayHit rh{};
-  rh.ray.org_x = org.x;
-  rh.ray.org_y = org.y;
-  rh.ray.org_z = org.z;
-  rh.ray.dir_x = dir.x;
-  rh.ray.dir_y = dir.y;
-  rh.ray.dir_z = dir.z;
-  rh.ray.tnear = 0.0f;
-  rh.ray.tfar = tmax;
-  rh.ray.mask = 0xffffffffu;
-  rh.ray.flags = 0;
-  rh.ray.time = 0.0f;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(scene_, &ctx, &rh);
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+  const auto rh = intersect1(scene_, org, dir, 0.0f, tmax);
+  if (!rh) return std::nullopt;
 
   // primID is the grid (tile); u, v run over [0, 1] across the tile's vertices.
-  const GridTile& g = grids_.at(rh.hit.primID);
-  const float lx = rh.hit.u * static_cast<float>(g.cells_x),
-              ly = rh.hit.v * static_cast<float>(g.cells_y);
+  const GridTile& g = grids_.at(rh->hit.primID);
+  const float lx = rh->hit.u * static_cast<float>(g.cells_x),
+              ly = rh->hit.v * static_cast<float>(g.cells_y);
   const int ix = std::clamp(static_cast<int>(std::floor(lx)), 0, g.cells_x - 1);
   const int iy = std::clamp(static_cast<int>(std::floor(ly)), 0, g.cells_y - 1);
   Hit hit;
-  hit.t = rh.ray.tfar;
+  hit.t = rh->ray.tfar;
   hit.cell_x = g.x0 + ix;
   hit.cell_y = g.y0 + iy;
   hit.u = std::clamp(lx - static_cast<float>(ix), 0.0f, 1.0f);
