@@ -155,15 +155,25 @@ MpbrVerifyResult verify_rays(const EmbreeTriangles& mesh, std::span<const mpbr::
     ++r.rays;
     if (k.hit) ++r.kernel_hits;
     if (e) ++r.embree_hits;
-    if (!k.hit && !e) {
-      ++r.agree;
+    MpbrKindAgreement& kind = r.by_kind[mpbr::to_string(k.kind)];
+    ++kind.rays;
+    bool agrees = false;
+    if (k.any_hit) {
+      // The kernel stopped at the first triangle it found: its prim and t are not the closest.
+      ++r.any_hit_rays;
+      agrees = k.hit == e.has_value();
+      if (agrees) ++r.occlusion_agree;
+    } else if (!k.hit && !e) {
+      agrees = true;
       ++r.both_miss;
-      continue;
-    }
-    if (k.hit && e && k.prim == e->prim) {
-      ++r.agree;
+    } else if (k.hit && e && k.prim == e->prim) {
+      agrees = true;
       ++r.same_triangle;
       t_err.add(k.t, e->t);
+    }
+    if (agrees) {
+      ++r.agree;
+      ++kind.agree;
       continue;
     }
     const std::string cls = classify_disagreement(mesh, opt, k, e);
@@ -172,6 +182,8 @@ MpbrVerifyResult verify_rays(const EmbreeTriangles& mesh, std::span<const mpbr::
       r.examples.push_back({i, cls, k, e});
   }
   r.agreement = r.rays ? static_cast<double>(r.agree) / static_cast<double>(r.rays) : 1.0;
+  for (auto& [name, kind] : r.by_kind)
+    kind.agreement = static_cast<double>(kind.agree) / static_cast<double>(kind.rays);
   r.t_error = t_err.stats();
   return r;
 }
@@ -183,10 +195,15 @@ nlohmann::json to_json(const MpbrVerifyResult& r) {
   j["agreement"] = r.agreement;
   j["both_miss"] = r.both_miss;
   j["same_triangle"] = r.same_triangle;
+  j["any_hit_rays"] = r.any_hit_rays;
+  j["occlusion_agree"] = r.occlusion_agree;
   j["kernel_hits"] = r.kernel_hits;
   j["embree_hits"] = r.embree_hits;
   j["disagreements"] = nlohmann::json::object();
   for (const auto& [k, v] : r.disagreements) j["disagreements"][k] = v;
+  j["by_kind"] = nlohmann::json::object();
+  for (const auto& [k, v] : r.by_kind)
+    j["by_kind"][k] = {{"rays", v.rays}, {"agree", v.agree}, {"agreement", v.agreement}};
   j["t_error"] = t_error_json(r.t_error,
                               "world units; rel = |t_kernel - t_embree| / t_embree; nearest-rank "
                               "percentiles; Embree's t is single precision");
@@ -194,6 +211,8 @@ nlohmann::json to_json(const MpbrVerifyResult& r) {
   for (const auto& ex : r.examples)
     j["examples"].push_back({{"index", ex.index},
                              {"class", ex.cls},
+                             {"kind", mpbr::to_string(ex.kernel.kind)},
+                             {"any_hit", ex.kernel.any_hit},
                              {"org", {ex.kernel.org.x, ex.kernel.org.y, ex.kernel.org.z}},
                              {"dir", {ex.kernel.dir.x, ex.kernel.dir.y, ex.kernel.dir.z}},
                              {"tmin", ex.kernel.tmin},

@@ -3,9 +3,10 @@
 // an Embree 3 triangle mesh in robust mode (watertight, no accuracy shortcuts), and a per-ray
 // comparison of the rays the PE kernel recorded (firmware/mpbr/ray_record.hpp) against it.
 //
-// Two results agree when both miss or both hit the same triangle. A disagreement is put into
-// the first class that explains it (docs/mpbr-intersection.md); distances are fractions of the
-// mesh's bounding-box diagonal D:
+// Two results agree when both miss or both hit the same triangle; for an any-hit record (a
+// shadow ray, which stops at the first triangle it finds) when both hit or both miss, whichever
+// triangle and t. A disagreement is put into the first class that explains it
+// (docs/mpbr-intersection.md); distances are fractions of the mesh's bounding-box diagonal D:
 //   near_threshold  a hit lies within near_eps D of the ray's tmin or tmax: the near-threshold
 //                   (or the interval's end) decided it;
 //   vertex          a hit point (either side's, on its own triangle) lies within vertex_eps D
@@ -85,18 +86,26 @@ struct MpbrVerifyExample {
   std::optional<EmbreeTriangles::Hit> embree;
 };
 
+struct MpbrKindAgreement {
+  std::size_t rays = 0, agree = 0;
+  double agreement = 1.0;  // agree / rays
+};
+
 struct MpbrVerifyResult {
   std::size_t rays = 0;
-  std::size_t agree = 0;  // both miss, or both hit the same triangle
+  std::size_t agree = 0;  // both_miss + same_triangle + occlusion_agree
   double agreement = 1.0;
-  std::size_t both_miss = 0, same_triangle = 0;
+  std::size_t both_miss = 0, same_triangle = 0;       // of the closest-hit rays
+  std::size_t any_hit_rays = 0, occlusion_agree = 0;  // occlusion_agree: both hit or both miss
   std::size_t kernel_hits = 0, embree_hits = 0;
   std::map<std::string, std::size_t> disagreements;  // every class, zero counts included
-  TErrorStats t_error;                               // over the same-triangle hits, world units
+  std::map<std::string, MpbrKindAgreement> by_kind;  // by mpbr::to_string(RayKind), kinds seen
+  TErrorStats t_error;  // over the closest-hit same-triangle hits, world units
   std::vector<MpbrVerifyExample> examples;
 };
 
-// Classifies why kernel record `k` and Embree's result `e` differ (they must differ).
+// Classifies why kernel record `k` and Embree's closest hit `e` differ (they must differ; for an
+// any-hit record one of them misses).
 std::string classify_disagreement(const EmbreeTriangles& mesh, const MpbrVerifyOptions& opt,
                                   const mpbr::RayRecord& k,
                                   const std::optional<EmbreeTriangles::Hit>& e);

@@ -539,4 +539,85 @@ TEST(MpbrEmbreeGolden, VerifyClassifiesAndRejects) {
   EXPECT_THROW(gd::EmbreeTriangles(dev, pos, bad), std::invalid_argument);
 }
 
+TEST(MpbrEmbreeGolden, AnyHitRaysCompareHitOrMiss) {
+  // A quad at z = 0 over a triangle at z = -1: a ray down through both has Embree's closest hit
+  // on the quad, while a shadow ray may stop at the triangle below.
+  const std::vector<glm::vec3> pos{{-1, -1, 0},  {1, -1, 0},  {1, 1, 0}, {-1, 1, 0},
+                                   {-1, -1, -1}, {1, -1, -1}, {1, 1, -1}};
+  const std::vector<Tri> tri{{0, 1, 2}, {0, 2, 3}, {4, 5, 6}};
+  const gd::EmbreeDevice dev;
+  const gd::EmbreeTriangles emb(dev, pos, tri);
+  const auto e = emb.intersect({0.5, -0.5, 1}, {0, 0, -1}, 0, INFINITY);
+  ASSERT_TRUE(e);
+  ASSERT_EQ(e->prim, 0u);
+  auto shadow = [](glm::dvec3 o, bool hit, std::uint32_t prim, double t) {
+    mp::RayRecord r{o, {0, 0, -1}, 0, INFINITY, hit, prim, t};
+    r.any_hit = true;
+    r.kind = mp::RayKind::Shadow;
+    return r;
+  };
+  auto closest = [](glm::dvec3 o, bool hit, std::uint32_t prim, double t, mp::RayKind kind) {
+    mp::RayRecord r{o, {0, 0, -1}, 0, INFINITY, hit, prim, t};
+    r.kind = kind;
+    return r;
+  };
+  const std::vector<mp::RayRecord> rec{
+      shadow({0.5, -0.5, 1}, true, 2, 2.0),  // agrees: another triangle than Embree's closest
+      shadow({0.5, -0.5, 1}, true, 0, 1.0),  // agrees: the closest one
+      shadow({3, 3, 1}, false, 0, 0),        // agrees: both miss
+      shadow({0.5, -0.5, 1}, false, 0, 0),   // disagrees: misses mid-triangle, Embree hits
+      shadow({3, 3, 1}, true, 0, 1.0),       // disagrees: hits where Embree finds nothing
+      closest({0.5, -0.5, 1}, true, 0, 1.0, mp::RayKind::Primary),  // agrees
+      closest({0.5, -0.5, 1}, true, 2, 2.0, mp::RayKind::Primary),  // disagrees: not the closest
+      closest({3, 3, 1}, false, 0, 0, mp::RayKind::Reflection),     // agrees: both miss
+  };
+  const auto v = gd::verify_rays(emb, rec);
+  EXPECT_EQ(v.rays, 8u);
+  EXPECT_EQ(v.agree, 5u);
+  EXPECT_EQ(v.any_hit_rays, 5u);
+  EXPECT_EQ(v.occlusion_agree, 3u);
+  EXPECT_EQ(v.same_triangle, 1u) << "only closest-hit rays count";
+  EXPECT_EQ(v.both_miss, 1u);
+  EXPECT_EQ(v.agree, v.both_miss + v.same_triangle + v.occlusion_agree);
+  EXPECT_EQ(v.t_error.count, 1u) << "any-hit rays stay out of the t error";
+  EXPECT_EQ(v.t_error.max_abs, std::fabs(1.0 - e->t));
+  // The two shadow disagreements are classified like closest-hit misses and false hits: away
+  // from every edge, vertex and threshold, face on: real errors.
+  EXPECT_EQ(v.disagreements.at("other"), 3u);
+  ASSERT_EQ(v.examples.size(), 3u);
+  EXPECT_EQ(v.examples[0].index, 3u);
+  EXPECT_EQ(v.examples[1].index, 4u);
+  EXPECT_EQ(v.examples[2].index, 6u);
+  // A shadow false miss at a vertex is classified by where Embree's hit lies.
+  const std::vector<mp::RayRecord> at_vertex{
+      shadow({-0.999999999, -0.999999999, 1}, false, 0, 0)};
+  EXPECT_EQ(gd::verify_rays(emb, at_vertex).disagreements.at("vertex"), 1u);
+
+  ASSERT_EQ(v.by_kind.size(), 3u) << "kinds that occur only";
+  EXPECT_FALSE(v.by_kind.contains("refraction"));
+  const auto& sh = v.by_kind.at("shadow");
+  EXPECT_EQ(sh.rays, 5u);
+  EXPECT_EQ(sh.agree, 3u);
+  EXPECT_DOUBLE_EQ(sh.agreement, 0.6);
+  const auto& pr = v.by_kind.at("primary");
+  EXPECT_EQ(pr.rays, 2u);
+  EXPECT_EQ(pr.agree, 1u);
+  EXPECT_DOUBLE_EQ(pr.agreement, 0.5);
+  const auto& rf = v.by_kind.at("reflection");
+  EXPECT_EQ(rf.rays, 1u);
+  EXPECT_EQ(rf.agree, 1u);
+  EXPECT_DOUBLE_EQ(rf.agreement, 1.0);
+
+  const auto j = gd::to_json(v);
+  EXPECT_EQ(j["occlusion_agree"], 3);
+  EXPECT_EQ(j["any_hit_rays"], 5);
+  EXPECT_EQ(j["by_kind"]["shadow"]["rays"], 5);
+  EXPECT_EQ(j["by_kind"]["shadow"]["agree"], 3);
+  EXPECT_DOUBLE_EQ(j["by_kind"]["primary"]["agreement"].get<double>(), 0.5);
+  EXPECT_FALSE(j["by_kind"].contains("refraction"));
+  EXPECT_EQ(j["examples"][0]["kind"], "shadow");
+  EXPECT_EQ(j["examples"][0]["any_hit"], true);
+  EXPECT_EQ(j["examples"][2]["kind"], "primary");
+}
+
 }  // namespace
