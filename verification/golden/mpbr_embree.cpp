@@ -46,12 +46,6 @@ double abs_cos(const EmbreeTriangles& m, std::uint32_t prim, glm::dvec3 dir) {
   return std::fabs(glm::dot(n, dir)) / (ln * ld);
 }
 
-double percentile(const std::vector<double>& sorted, double q) {
-  if (sorted.empty()) return 0.0;
-  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(sorted.size())));
-  return sorted[std::clamp<std::size_t>(rank, 1, sorted.size()) - 1];
-}
-
 nlohmann::json kernel_json(const mpbr::RayRecord& k) {
   if (!k.hit) return nullptr;
   return {{"t", k.t}, {"prim", k.prim}};
@@ -99,16 +93,7 @@ EmbreeTriangles::EmbreeTriangles(const EmbreeDevice& dev, std::span<const glm::v
   dev.check("rtcSetNewGeometryBuffer(INDEX)");
   for (std::size_t i = 0; i < tri_.size(); ++i)
     for (std::size_t k = 0; k < 3; ++k) idx[3 * i + k] = tri_[i][k];
-  rtcCommitGeometry(geom);
-  dev.check("rtcCommitGeometry");
-  scene_ = rtcNewScene(dev.get());
-  // Robust mode: watertight edges, no accuracy-reducing shortcuts.
-  rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
-  rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);
-  rtcAttachGeometry(scene_, geom);
-  rtcReleaseGeometry(geom);
-  rtcCommitScene(scene_);
-  dev.check("rtcCommitScene");
+  scene_ = commit_robust_scene(dev, geom);
 }
 
 EmbreeTriangles::~EmbreeTriangles() {
@@ -117,26 +102,11 @@ EmbreeTriangles::~EmbreeTriangles() {
 
 std::optional<EmbreeTriangles::Hit> EmbreeTriangles::intersect(glm::dvec3 org, glm::dvec3 dir,
                                                                double tmin, double tmax) const {
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  RTCRayHit rh{};
-  rh.ray.org_x = static_cast<float>(org.x);
-  rh.ray.org_y = static_cast<float>(org.y);
-  rh.ray.org_z = static_cast<float>(org.z);
-  rh.ray.dir_x = static_cast<float>(dir.x);
-  rh.ray.dir_y = static_cast<float>(dir.y);
-  rh.ray.dir_z = static_cast<float>(dir.z);
-  rh.ray.tnear = static_cast<float>(tmin);
-  rh.ray.tfar = std::isinf(tmax) ? std::numeric_limits<float>::infinity()
-                                 : static_cast<float>(tmax);
-  rh.ray.mask = 0xffffffffu;
-  rh.ray.flags = 0;
-  rh.ray.time = 0.0f;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(scene_, &ctx, &rh);
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
-  return Hit{static_cast<double>(rh.ray.tfar), rh.hit.primID, rh.hit.u, rh.hit.v};
+  const auto rh = intersect1(scene_, glm::vec3(org), glm::vec3(dir), static_cast<float>(tmin),
+                            std::isinf(tmax) ? std::numeric_limits<float>::infinity()
+                                             : static_cast<float>(tmax));
+  if (!rh) return std::nullopt;
+  return Hit{static_cast<double>(rh->ray.tfar), rh->hit.primID, rh->hit.u, rh->hit.v};
 }
 
 std::string classify_disagreement(const EmbreeTriangles& mesh, const MpbrVerifyOptions& opt,
@@ -166,7 +136,7 @@ MpbrVerifyResult verify_rays(const EmbreeTriangles& mesh, std::span<const mpbr::
                              const MpbrVerifyOptions& opt) {
   MpbrVerifyResult r;
   for (const auto& c : mpbr_disagreement_classes()) r.disagreements[c] = 0;
-  std::vector<double> abs_err, rel_err;
+  TErrorSamples t_err(1e-300);
   for (std::size_t i = 0; i < rays.size(); ++i) {
     const mpbr::RayRecord& k = rays[i];
     if (!finite3(k.org) || !finite3(k.dir) || (k.dir.x == 0 && k.dir.y == 0 && k.dir.z == 0))
@@ -185,17 +155,25 @@ MpbrVerifyResult verify_rays(const EmbreeTriangles& mesh, std::span<const mpbr::
     ++r.rays;
     if (k.hit) ++r.kernel_hits;
     if (e) ++r.embree_hits;
-    if (!k.hit && !e) {
-      ++r.agree;
+    MpbrKindAgreement& kind = r.by_kind[mpbr::to_string(k.kind)];
+    ++kind.rays;
+    bool agrees = false;
+    if (k.any_hit) {
+      // The kernel stopped at the first triangle it found: its prim and t are not the closest.
+      ++r.any_hit_rays;
+      agrees = k.hit == e.has_value();
+      if (agrees) ++r.occlusion_agree;
+    } else if (!k.hit && !e) {
+      agrees = true;
       ++r.both_miss;
-      continue;
-    }
-    if (k.hit && e && k.prim == e->prim) {
-      ++r.agree;
+    } else if (k.hit && e && k.prim == e->prim) {
+      agrees = true;
       ++r.same_triangle;
-      const double dt = std::fabs(k.t - e->t);
-      abs_err.push_back(dt);
-      rel_err.push_back(dt / std::max(e->t, 1e-300));
+      t_err.add(k.t, e->t);
+    }
+    if (agrees) {
+      ++r.agree;
+      ++kind.agree;
       continue;
     }
     const std::string cls = classify_disagreement(mesh, opt, k, e);
@@ -204,17 +182,9 @@ MpbrVerifyResult verify_rays(const EmbreeTriangles& mesh, std::span<const mpbr::
       r.examples.push_back({i, cls, k, e});
   }
   r.agreement = r.rays ? static_cast<double>(r.agree) / static_cast<double>(r.rays) : 1.0;
-  std::sort(abs_err.begin(), abs_err.end());
-  std::sort(rel_err.begin(), rel_err.end());
-  r.t_error.count = abs_err.size();
-  if (!abs_err.empty()) {
-    r.t_error.max_abs = abs_err.back();
-    r.t_error.median_abs = percentile(abs_err, 0.5);
-    r.t_error.p99_abs = percentile(abs_err, 0.99);
-    r.t_error.max_rel = rel_err.back();
-    r.t_error.median_rel = percentile(rel_err, 0.5);
-    r.t_error.p99_rel = percentile(rel_err, 0.99);
-  }
+  for (auto& [name, kind] : r.by_kind)
+    kind.agreement = static_cast<double>(kind.agree) / static_cast<double>(kind.rays);
+  r.t_error = t_err.stats();
   return r;
 }
 
@@ -225,22 +195,24 @@ nlohmann::json to_json(const MpbrVerifyResult& r) {
   j["agreement"] = r.agreement;
   j["both_miss"] = r.both_miss;
   j["same_triangle"] = r.same_triangle;
+  j["any_hit_rays"] = r.any_hit_rays;
+  j["occlusion_agree"] = r.occlusion_agree;
   j["kernel_hits"] = r.kernel_hits;
   j["embree_hits"] = r.embree_hits;
   j["disagreements"] = nlohmann::json::object();
   for (const auto& [k, v] : r.disagreements) j["disagreements"][k] = v;
-  j["t_error"] = {
-      {"count", r.t_error.count},
-      {"abs",
-       {{"max", r.t_error.max_abs}, {"median", r.t_error.median_abs}, {"p99", r.t_error.p99_abs}}},
-      {"rel",
-       {{"max", r.t_error.max_rel}, {"median", r.t_error.median_rel}, {"p99", r.t_error.p99_rel}}},
-      {"unit", "world units; rel = |t_kernel - t_embree| / t_embree; nearest-rank percentiles; "
-               "Embree's t is single precision"}};
+  j["by_kind"] = nlohmann::json::object();
+  for (const auto& [k, v] : r.by_kind)
+    j["by_kind"][k] = {{"rays", v.rays}, {"agree", v.agree}, {"agreement", v.agreement}};
+  j["t_error"] = t_error_json(r.t_error,
+                              "world units; rel = |t_kernel - t_embree| / t_embree; nearest-rank "
+                              "percentiles; Embree's t is single precision");
   j["examples"] = nlohmann::json::array();
   for (const auto& ex : r.examples)
     j["examples"].push_back({{"index", ex.index},
                              {"class", ex.cls},
+                             {"kind", mpbr::to_string(ex.kernel.kind)},
+                             {"any_hit", ex.kernel.any_hit},
                              {"org", {ex.kernel.org.x, ex.kernel.org.y, ex.kernel.org.z}},
                              {"dir", {ex.kernel.dir.x, ex.kernel.dir.y, ex.kernel.dir.z}},
                              {"tmin", ex.kernel.tmin},

@@ -10,9 +10,7 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <random>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -24,6 +22,7 @@
 #include "firmware/mpbr/bbox_partition.hpp"
 #include "firmware/mpbr/intersect.hpp"
 #include "firmware/mpbr/ray_record.hpp"
+#include "scenes/mpbr/mesh.hpp"
 #include "verification/golden/mpbr_embree.hpp"
 
 namespace {
@@ -31,39 +30,7 @@ namespace {
 namespace mp = rtlm::mpbr;
 namespace gd = rtlm::golden;
 using Tri = std::array<std::uint32_t, 3>;
-
-struct Mesh {
-  std::vector<glm::vec3> pos;
-  std::vector<Tri> tri;
-};
-
-// v and f lines only; polygons fan-triangulated; "i/j/k" and negative indices accepted.
-Mesh read_obj(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot open " + path.string());
-  Mesh m;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ss(line);
-    std::string tag;
-    ss >> tag;
-    if (tag == "v") {
-      glm::vec3 p;
-      ss >> p.x >> p.y >> p.z;
-      m.pos.push_back(p);
-    } else if (tag == "f") {
-      std::vector<std::uint32_t> f;
-      std::string w;
-      while (ss >> w) {
-        const long i = std::stol(w.substr(0, w.find('/')));
-        const long n = static_cast<long>(m.pos.size());
-        f.push_back(static_cast<std::uint32_t>(i < 0 ? n + i : i - 1));
-      }
-      for (std::size_t k = 2; k < f.size(); ++k) m.tri.push_back({f[0], f[k - 1], f[k]});
-    }
-  }
-  return m;
-}
+using rtlm::scenes::mpbr::Mesh;
 
 std::filesystem::path models_dir() {
   return std::filesystem::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models";
@@ -82,8 +49,9 @@ class FixedObject {
  public:
   FixedObject(const Mesh& m, const mp::Partition& part, const mp::CoordFrame& f)
       : part_(part), frame_(f) {
-    for (const Tri& t : m.tri)
-      tris_.push_back(mp::quantize_triangle(f, m.pos[t[0]], m.pos[t[1]], m.pos[t[2]]));
+    const auto& p = m.positions;
+    for (const Tri& t : m.triangles)
+      tris_.push_back(mp::quantize_triangle(f, p[t[0]], p[t[1]], p[t[2]]));
     for (const auto& n : part.nodes) boxes_.push_back(mp::quantize_box(f, n.box.lo, n.box.hi));
   }
 
@@ -149,8 +117,9 @@ mp::RayRecord trace_reference(const Mesh& m, const mp::Partition& part, glm::dve
     const auto& s = part.segments[static_cast<std::size_t>(n.segment)];
     for (std::uint32_t i = s.first; i < s.first + s.count; ++i) {
       const std::uint32_t t = part.tri_order[i];
-      const auto h = mp::tie_reference(org, dir, m.pos[m.tri[t][0]], m.pos[m.tri[t][1]],
-                                       m.pos[m.tri[t][2]], 0.0, best);
+      const Tri& v = m.triangles[t];
+      const auto h = mp::tie_reference(org, dir, m.positions[v[0]], m.positions[v[1]],
+                                       m.positions[v[2]], 0.0, best);
       if (h.hit && (h.t < best || (h.t == best && t < rec.prim))) {
         best = h.t;
         rec.hit = true;
@@ -171,7 +140,7 @@ struct RaySet {
 RaySet random_rays(const Mesh& m, std::size_t n, std::uint64_t seed, glm::dvec3 lo, glm::dvec3 hi) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
-  std::uniform_int_distribution<std::size_t> pick(0, m.tri.size() - 1);
+  std::uniform_int_distribution<std::size_t> pick(0, m.triangles.size() - 1);
   const glm::dvec3 c = 0.5 * (lo + hi);
   const double r = 0.75 * glm::length(hi - lo);
   RaySet s;
@@ -181,11 +150,11 @@ RaySet random_rays(const Mesh& m, std::size_t n, std::uint64_t seed, glm::dvec3 
     const glm::dvec3 o = c + r * glm::dvec3(q * std::cos(ph), q * std::sin(ph), z);
     glm::dvec3 target;
     if (u01(rng) < 0.8) {
-      const Tri& t = m.tri[pick(rng)];
+      const Tri& t = m.triangles[pick(rng)];
       double a = u01(rng), b = u01(rng);
       if (a + b > 1) a = 1 - a, b = 1 - b;
-      target = glm::dvec3(m.pos[t[0]]) + a * (glm::dvec3(m.pos[t[1]]) - glm::dvec3(m.pos[t[0]])) +
-               b * (glm::dvec3(m.pos[t[2]]) - glm::dvec3(m.pos[t[0]]));
+      const glm::dvec3 p0(m.positions[t[0]]), p1(m.positions[t[1]]), p2(m.positions[t[2]]);
+      target = p0 + a * (p1 - p0) + b * (p2 - p0);
     } else {
       target = lo + glm::dvec3(u01(rng), u01(rng), u01(rng)) * (hi - lo);
     }
@@ -203,22 +172,23 @@ struct MeshCase {
 void run_mesh(const MeshCase& mc) {
   const auto path = models_dir() / mc.file;
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is absent";
-  const Mesh m = read_obj(path);
-  ASSERT_FALSE(m.tri.empty());
+  const Mesh m = rtlm::scenes::mpbr::load_obj(path);
+  ASSERT_FALSE(m.triangles.empty());
   const mp::Partition part =
-      mp::partition_mesh(m.pos, m.tri, mp::PartitionParams::from_objmem(mp::ObjMemParams{}));
+      mp::partition_mesh(m.positions, m.triangles,
+                         mp::PartitionParams::from_objmem(mp::ObjMemParams{}));
   glm::dvec3 lo(INFINITY), hi(-INFINITY);
-  for (auto p : m.pos) {
+  for (auto p : m.positions) {
     lo = glm::min(lo, glm::dvec3(p));
     hi = glm::max(hi, glm::dvec3(p));
   }
   const gd::EmbreeDevice dev;
-  const gd::EmbreeTriangles emb(dev, m.pos, m.tri);
+  const gd::EmbreeTriangles emb(dev, m.positions, m.triangles);
   // The frame covers the mesh and the ray origins (the camera sphere).
   const glm::dvec3 c = 0.5 * (lo + hi);
   const double r = 0.75 * glm::length(hi - lo) * 1.001;
   const glm::dvec3 flo = c - glm::dvec3(r), fhi = c + glm::dvec3(r);
-  const RaySet rays = random_rays(m, mc.rays64, 0x5eed0000 + m.tri.size(), lo, hi);
+  const RaySet rays = random_rays(m, mc.rays64, 0x5eed0000 + m.triangles.size(), lo, hi);
 
   // Double reference first: the algorithm itself against Embree.
   std::vector<mp::RayRecord> ref;
@@ -255,8 +225,8 @@ void run_mesh(const MeshCase& mc) {
     fmt::print("  per ray: {:.1f} BBIE, {:.1f} TIE calls (of {} triangles: {:.0f}x fewer than "
                "testing all)\n",
                static_cast<double>(obj.bbie_calls) / static_cast<double>(n), tie_per_ray,
-               m.tri.size(), static_cast<double>(m.tri.size()) / tie_per_ray);
-    EXPECT_LT(tie_per_ray, 0.05 * static_cast<double>(m.tri.size()));
+               m.triangles.size(), static_cast<double>(m.triangles.size()) / tie_per_ray);
+    EXPECT_LT(tie_per_ray, 0.05 * static_cast<double>(m.triangles.size()));
     // Against the double reference (same algorithm): how much the width itself costs.
     std::size_t same = 0;
     double max_rel = 0;
@@ -567,6 +537,87 @@ TEST(MpbrEmbreeGolden, VerifyClassifiesAndRejects) {
   EXPECT_THROW(gd::verify_rays(emb, rec), std::invalid_argument);
   const std::vector<Tri> bad{{0, 1, 7}};
   EXPECT_THROW(gd::EmbreeTriangles(dev, pos, bad), std::invalid_argument);
+}
+
+TEST(MpbrEmbreeGolden, AnyHitRaysCompareHitOrMiss) {
+  // A quad at z = 0 over a triangle at z = -1: a ray down through both has Embree's closest hit
+  // on the quad, while a shadow ray may stop at the triangle below.
+  const std::vector<glm::vec3> pos{{-1, -1, 0},  {1, -1, 0},  {1, 1, 0}, {-1, 1, 0},
+                                   {-1, -1, -1}, {1, -1, -1}, {1, 1, -1}};
+  const std::vector<Tri> tri{{0, 1, 2}, {0, 2, 3}, {4, 5, 6}};
+  const gd::EmbreeDevice dev;
+  const gd::EmbreeTriangles emb(dev, pos, tri);
+  const auto e = emb.intersect({0.5, -0.5, 1}, {0, 0, -1}, 0, INFINITY);
+  ASSERT_TRUE(e);
+  ASSERT_EQ(e->prim, 0u);
+  auto shadow = [](glm::dvec3 o, bool hit, std::uint32_t prim, double t) {
+    mp::RayRecord r{o, {0, 0, -1}, 0, INFINITY, hit, prim, t};
+    r.any_hit = true;
+    r.kind = mp::RayKind::Shadow;
+    return r;
+  };
+  auto closest = [](glm::dvec3 o, bool hit, std::uint32_t prim, double t, mp::RayKind kind) {
+    mp::RayRecord r{o, {0, 0, -1}, 0, INFINITY, hit, prim, t};
+    r.kind = kind;
+    return r;
+  };
+  const std::vector<mp::RayRecord> rec{
+      shadow({0.5, -0.5, 1}, true, 2, 2.0),  // agrees: another triangle than Embree's closest
+      shadow({0.5, -0.5, 1}, true, 0, 1.0),  // agrees: the closest one
+      shadow({3, 3, 1}, false, 0, 0),        // agrees: both miss
+      shadow({0.5, -0.5, 1}, false, 0, 0),   // disagrees: misses mid-triangle, Embree hits
+      shadow({3, 3, 1}, true, 0, 1.0),       // disagrees: hits where Embree finds nothing
+      closest({0.5, -0.5, 1}, true, 0, 1.0, mp::RayKind::Primary),  // agrees
+      closest({0.5, -0.5, 1}, true, 2, 2.0, mp::RayKind::Primary),  // disagrees: not the closest
+      closest({3, 3, 1}, false, 0, 0, mp::RayKind::Reflection),     // agrees: both miss
+  };
+  const auto v = gd::verify_rays(emb, rec);
+  EXPECT_EQ(v.rays, 8u);
+  EXPECT_EQ(v.agree, 5u);
+  EXPECT_EQ(v.any_hit_rays, 5u);
+  EXPECT_EQ(v.occlusion_agree, 3u);
+  EXPECT_EQ(v.same_triangle, 1u) << "only closest-hit rays count";
+  EXPECT_EQ(v.both_miss, 1u);
+  EXPECT_EQ(v.agree, v.both_miss + v.same_triangle + v.occlusion_agree);
+  EXPECT_EQ(v.t_error.count, 1u) << "any-hit rays stay out of the t error";
+  EXPECT_EQ(v.t_error.max_abs, std::fabs(1.0 - e->t));
+  // The two shadow disagreements are classified like closest-hit misses and false hits: away
+  // from every edge, vertex and threshold, face on: real errors.
+  EXPECT_EQ(v.disagreements.at("other"), 3u);
+  ASSERT_EQ(v.examples.size(), 3u);
+  EXPECT_EQ(v.examples[0].index, 3u);
+  EXPECT_EQ(v.examples[1].index, 4u);
+  EXPECT_EQ(v.examples[2].index, 6u);
+  // A shadow false miss at a vertex is classified by where Embree's hit lies.
+  const std::vector<mp::RayRecord> at_vertex{
+      shadow({-0.999999999, -0.999999999, 1}, false, 0, 0)};
+  EXPECT_EQ(gd::verify_rays(emb, at_vertex).disagreements.at("vertex"), 1u);
+
+  ASSERT_EQ(v.by_kind.size(), 3u) << "kinds that occur only";
+  EXPECT_FALSE(v.by_kind.contains("refraction"));
+  const auto& sh = v.by_kind.at("shadow");
+  EXPECT_EQ(sh.rays, 5u);
+  EXPECT_EQ(sh.agree, 3u);
+  EXPECT_DOUBLE_EQ(sh.agreement, 0.6);
+  const auto& pr = v.by_kind.at("primary");
+  EXPECT_EQ(pr.rays, 2u);
+  EXPECT_EQ(pr.agree, 1u);
+  EXPECT_DOUBLE_EQ(pr.agreement, 0.5);
+  const auto& rf = v.by_kind.at("reflection");
+  EXPECT_EQ(rf.rays, 1u);
+  EXPECT_EQ(rf.agree, 1u);
+  EXPECT_DOUBLE_EQ(rf.agreement, 1.0);
+
+  const auto j = gd::to_json(v);
+  EXPECT_EQ(j["occlusion_agree"], 3);
+  EXPECT_EQ(j["any_hit_rays"], 5);
+  EXPECT_EQ(j["by_kind"]["shadow"]["rays"], 5);
+  EXPECT_EQ(j["by_kind"]["shadow"]["agree"], 3);
+  EXPECT_DOUBLE_EQ(j["by_kind"]["primary"]["agreement"].get<double>(), 0.5);
+  EXPECT_FALSE(j["by_kind"].contains("refraction"));
+  EXPECT_EQ(j["examples"][0]["kind"], "shadow");
+  EXPECT_EQ(j["examples"][0]["any_hit"], true);
+  EXPECT_EQ(j["examples"][2]["kind"], "primary");
 }
 
 }  // namespace
