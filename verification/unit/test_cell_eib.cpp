@@ -55,7 +55,7 @@ struct EibBench {
       perfetto = std::make_unique<tlm::trace::PerfettoWriter>(trace_base + ".json");
     }
     ctx = std::make_unique<rtlm::ModelContext>(
-        rtlm::ModelContext{sim, reg, stats, vcd.get(), perfetto.get()});
+        rtlm::ModelContext{sim, reg, stats, vcd.get(), perfetto.get(), {}});
     eib = std::make_unique<Eib>(*ctx, "cell.chip0.eib", EibParams::declare(reg, "cell.eib"), hz, f);
     eib->set_observer([this](const EibTransferRecord& r) { records.push_back(r); });
   }

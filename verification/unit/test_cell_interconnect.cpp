@@ -55,7 +55,7 @@ struct Machine {
       perfetto = std::make_unique<tlm::trace::PerfettoWriter>(trace_base + ".json");
     }
     ctx = std::make_unique<rtlm::ModelContext>(
-        rtlm::ModelContext{sim, reg, stats, vcd.get(), perfetto.get()});
+        rtlm::ModelContext{sim, reg, stats, vcd.get(), perfetto.get(), {}});
     ic = std::make_unique<CellInterconnect>(*ctx, "cell", CellInterconnectConfig{hz, chips, f});
   }
   ~Machine() {

@@ -102,7 +102,7 @@ struct Bench {
       vcd = std::make_unique<tlm::trace::VcdWriter>(trace_stem + ".vcd");
       perfetto = std::make_unique<tlm::trace::PerfettoWriter>(trace_stem + ".json");
     }
-    ctx = std::make_unique<rtlm::ModelContext>(rtlm::ModelContext{sim, params, stats, vcd.get(), perfetto.get()});
+    ctx = std::make_unique<rtlm::ModelContext>(rtlm::ModelContext{sim, params, stats, vcd.get(), perfetto.get(), {}});
     std::mt19937 rng(7);
     for (auto& b : mem) b = static_cast<std::uint8_t>(rng());
     for (std::uint32_t i = 0; i < ls.size(); ++i) ls.data()[i] = static_cast<std::uint8_t>(rng());

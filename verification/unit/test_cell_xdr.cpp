@@ -39,7 +39,7 @@ struct XdrBench {
     for (const auto& [k, v] : set) cfg.set_override(k + "=" + v);
     if (!vcd_path.empty()) vcd = std::make_unique<tlm::trace::VcdWriter>(vcd_path);
     ctx = std::make_unique<rtlm::ModelContext>(
-        rtlm::ModelContext{sim, reg, stats, vcd.get(), nullptr});
+        rtlm::ModelContext{sim, reg, stats, vcd.get(), nullptr, {}});
     xdr = std::make_unique<Xdr>(*ctx, "cell.chip0.xdr", XdrParams::declare(reg, "cell.xdr"));
   }
   ~XdrBench() {

@@ -55,7 +55,7 @@ struct Machine {
     cfg.set("cell.memory", std::int64_t{4} << 20);
     for (const auto& [k, v] : set) cfg.set_override(k + "=" + v);
     reg = std::make_unique<tlm::ParamRegistry>(cfg);
-    ctx = std::make_unique<ModelContext>(ModelContext{sim, *reg, stats, nullptr, nullptr});
+    ctx = std::make_unique<ModelContext>(ModelContext{sim, *reg, stats, nullptr, nullptr, {}});
     cell = std::make_unique<CellSystem>(*ctx, f);
   }
   ~Machine() { cell.reset(); }
