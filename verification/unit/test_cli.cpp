@@ -317,9 +317,11 @@ TEST(Cli, MpbrCycleAndAtLevelsAgree) {
 
 TEST(Cli, MpbrConfigErrorsNameTheProblem) {
   fs::path d = scratch("mpbr_cfgerr");
-  Result r = rtlm("run mpbr-synthetic --fidelity lt --out " + d.string(), d);
+  // lt and functional schedule the same tasks without the RTTC: asking for them and an RTTC
+  // level at once is a contradiction.
+  Result r = rtlm("run mpbr-synthetic --fidelity lt --set mpbr.rttc.fidelity=cycle --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("offers: at, cycle"));
+  EXPECT_THAT(r.err, HasSubstr("contradicts mpbr.rttc.fidelity"));
   r = rtlm("run mpbr-synthetic --fidelity cycle --set mpbr.rttc.fidelity=at --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("mpbr.rttc.fidelity"));
