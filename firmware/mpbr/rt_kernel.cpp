@@ -490,23 +490,42 @@ struct RtKernel::Impl {
       *py = static_cast<int>(std::floor(sp.y));
       return sp.x >= 0 && sp.y >= 0 && *px < W && *py < H;
     };
-    bool behind = false;
+    bool behind = false, prev_front = true;  // the origin is in front of the map's surface
     double s_prev = 0;
     for (int i = 1; i <= steps; ++i) {
-      const double s = static_cast<double>(i) / steps;
+      double s = static_cast<double>(i) / steps;
       glm::dvec3 p;
       int px = 0, py = 0;
       t.mix(Stage::Shade, kMarchStep);
       ++f.stats.march_steps;
-      if (!at(s, &p, &px, &py)) break;
+      bool last = false;
+      if (!at(s, &p, &px, &py)) {
+        // The step left the view: test the last point inside it too (found by bisection on the
+        // projection alone), so a surface at the edge of the view is not stepped over.
+        double in = s_prev, out = s;
+        for (int b = 0; b < k.p_.march_refine + 3; ++b) {
+          const double mid = 0.5 * (in + out);
+          glm::dvec3 pm;
+          int mx = 0, my = 0;
+          t.mix(Stage::Shade, kMarchStep);
+          if (at(mid, &pm, &mx, &my)) in = mid;
+          else out = mid;
+        }
+        if (in <= s_prev || !at(in, &p, &px, &py)) break;
+        s = in;
+        last = true;
+      }
       const double zm = surface_depth(t, px, py);
       const double zr = -p.z;
       if (zr >= zm) {
-        if (zr - zm <= k.p_.march_thickness * zm) {
-          // Crossing: bisect between the previous step and this one.
+        // Behind the surface here. If the previous sample was in front, the ray crossed it in
+        // between: bisect to the crossing; it is a hit when the ray there lies within the
+        // thickness behind the surface (else it passed behind a foreground object).
+        glm::dvec3 ph = p;
+        int hx = px, hy = py;
+        double gap = zr - zm, zh = zm;
+        if (prev_front) {
           double lo = s_prev, hi = s;
-          glm::dvec3 ph = p;
-          int hx = px, hy = py;
           for (int b = 0; b < k.p_.march_refine; ++b) {
             const double mid = 0.5 * (lo + hi);
             glm::dvec3 pm;
@@ -522,10 +541,14 @@ struct RtKernel::Impl {
               ph = pm;
               hx = mx;
               hy = my;
+              gap = -pm.z - zmm;
+              zh = zmm;
             } else {
               lo = mid;
             }
           }
+        }
+        if (prev_front && gap <= k.p_.march_thickness * zh) {
           rec.outcome = BackgroundRayRecord::Outcome::Hit;
           rec.point = ph;
           rec.px = hx;
@@ -536,12 +559,16 @@ struct RtKernel::Impl {
         }
         if (!behind) {
           behind = true;
-          rec.point = p;
-          rec.px = px;
-          rec.py = py;
+          rec.point = ph;
+          rec.px = hx;
+          rec.py = hy;
         }
+        prev_front = false;
+      } else {
+        prev_front = true;
       }
       s_prev = s;
+      if (last) break;
     }
     if (behind) {
       rec.outcome = BackgroundRayRecord::Outcome::Behind;

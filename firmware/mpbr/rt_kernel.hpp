@@ -73,8 +73,8 @@ struct RtKernelParams {
   double ambient = 0.5;       // ambient = this x the mean shading of the unlit background
   int march_stride_px = 4;    // screen-space march step
   int march_max_steps = 256;
-  int march_refine = 3;       // bisection steps after a crossing
-  double march_thickness = 0.15;  // relative: a crossing within this share of the map depth hits
+  int march_refine = 5;       // bisection steps after a crossing
+  double march_thickness = 0.03;  // relative: a crossing within this share of the map depth hits
   double occlusion_slack = 0.1;   // a primary ray searches the object up to (1 + this) x the depth
   double shadow_margin = 0.5;  // background shadow region: at most this x the object box's
                                // size beyond each side of the box (assumed cap)
