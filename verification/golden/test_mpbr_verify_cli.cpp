@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "scenes/mpbr/background.hpp"
 #include "verification/golden/rtlm_cli.hpp"
 
 namespace {
@@ -106,6 +107,35 @@ TEST(MpbrRunCli, EveryFidelityLevelRunsTheSameTasks) {
   EXPECT_EQ(cycles_at, cycles_cycle);  // the event-skipping RTTC is exact
   EXPECT_LE(cycles_fn, cycles_lt);
   EXPECT_LE(cycles_fn, cycles_at);
+}
+
+TEST(MpbrRunCli, BackgroundFromMapFiles) {
+  // The synthetic room's maps written as PNG + EXR files, found under --assets: the same
+  // render as the built-in background up to the files' 8-bit albedo/normal quantisation.
+  namespace sm = rtlm::scenes::mpbr;
+  const fs::path assets = scratch("mpbr-files-assets");
+  const sm::SyntheticScene sc = sm::synthetic_indoor({});
+  sm::write_background({assets / "albedo.png", assets / "normal.png", assets / "depth.exr", assets / "lighting.exr"},
+                       sc.maps);
+  const fs::path d = scratch("mpbr-files"), b = scratch("mpbr-files-builtin");
+  const std::string files = " --set mpbr.background.source=files --set mpbr.background.albedo=albedo.png"
+                            " --set mpbr.background.normal=normal.png --set mpbr.background.depth=depth.exr"
+                            " --set mpbr.background.lighting=lighting.exr --set mpbr.object.view_share=0.1 -q";
+  const auto r = rtlm("run mpbr-default --out " + d.string() + " --assets " + assets.string() + files, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto rb = rtlm("run mpbr-default --out " + b.string() + " --set mpbr.object.view_share=0.1 -q", b);
+  ASSERT_EQ(rb.code, 0) << rb.err;
+  const auto rep = read_json(d / "report.json"), ref = read_json(b / "report.json");
+  EXPECT_EQ(rep["summary"]["workload"]["background"]["source"], "files");
+  EXPECT_TRUE(fs::exists(d / "image.png"));
+  const double px = rep["summary"]["workload"]["kernel"]["object_pixels"].get<double>();
+  const double px_ref = ref["summary"]["workload"]["kernel"]["object_pixels"].get<double>();
+  EXPECT_NEAR(px, px_ref, 0.05 * px_ref);  // the floor found in the maps places it the same way
+  // A missing map file is named.
+  const fs::path e = scratch("mpbr-files-missing");
+  const auto rm = rtlm("run mpbr-default --out " + e.string() + " --assets " + e.string() + files, e);
+  EXPECT_EQ(rm.code, 2) << rm.err;
+  EXPECT_NE(rm.err.find("albedo.png"), std::string::npos) << rm.err;
 }
 
 TEST(MpbrRunCli, ErrorsNameTheProblem) {
