@@ -316,6 +316,9 @@ class MpbrPlatform final : public Platform {
                                         "behind its box, without the layers above; segments = the file order's "
                                         "chunks, each behind its box; flat = every triangle (docs/mpbr-rt.md)");
     k.unpartitioned = un == "flat" ? Unpartitioned::Flat : un == "leaves" ? Unpartitioned::Leaves : Unpartitioned::Segments;
+    k.unpartitioned_samples = static_cast<int>(
+        reg.get_int(r + "unpartitioned_samples", k.unpartitioned_samples, 1, 256, "rays per axis",
+                    "camera rays per axis over the object's box that measure the unpartitioned cost"));
     k.ebbox = reg.get_bool(r + "ebbox", k.ebbox, "EBBOX skips during traversal");
     k.segment_load = reg.get_enum(r + "segment_load", "chain", {"chain", "free"},
                                   "chain: each leaf visit loads its segment (chain of TBBOXes + triangles) into "
