@@ -61,6 +61,13 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// Byte address spaces of the requests (each maps onto the banks by its 32-bit word): the frame
+// buffer at 0 (one word per pixel: primary, background-shadow and composite results), the
+// results of secondary and shadow rays after it (one word per task, in issue order: each goes
+// to its parent's accumulation), and the object store holding the segments (4 KB each).
+constexpr std::uint64_t kRayResultBase = 0x2000'0000u;
+constexpr std::uint64_t kObjectStoreBase = 0x8000'0000u;
+
 // Operation mixes charged for the parts of the kernel computed in double on the host (ray
 // generation, shading, the march): their cycles come from the PCU's cost table.
 struct OpMix {
@@ -269,8 +276,7 @@ struct RtKernel::Impl {
         const Segment& seg = part.segments[static_cast<std::size_t>(n.segment)];
         if (t && k.p_.segment_load == SegmentLoad::Chain) {
           // One request on the object store, then the fill.
-          t->access(TaskPhase::Kind::Read, (std::uint64_t{1} << 31) +
-                                               static_cast<std::uint64_t>(n.segment) * 4096u);
+          t->access(TaskPhase::Kind::Read, kObjectStoreBase + static_cast<std::uint64_t>(n.segment) * 4096u);
           t->compute(Stage::Triangle, static_cast<std::uint64_t>(
                                           (seg.bytes + k.p_.load_bytes_per_cycle - 1) /
                                           k.p_.load_bytes_per_cycle));
@@ -324,7 +330,7 @@ struct RtKernel::Impl {
       charge(t, Stage::Bbox, rb.ops);
       ++f.stats.bbie;
       if (rb.hit) {
-        t.access(TaskPhase::Kind::Read, std::uint64_t{1} << 31);
+        t.access(TaskPhase::Kind::Read, kObjectStoreBase);
         t.compute(Stage::Triangle, k.flat_cycles_ + k.flat_loads_);
         f.stats.tie += k.flat_ties_;
         f.stats.segment_loads += k.flat_load_count_;
@@ -402,7 +408,7 @@ struct RtKernel::Impl {
         Task st(*this, depth + 1);
         const Hit b = trace(st, p, ldir, secondary_tmin(), dist * (1.0 - 1e-6), true, RayKind::Shadow);
         ++f.stats.shadow_tasks;
-        st.finish(shadow_result_addr());
+        st.finish(ray_result_addr());
         if (b.hit) continue;
       } else if (!front) {
         continue;  // inside the object: no direct light
@@ -433,7 +439,7 @@ struct RtKernel::Impl {
     return out;
   }
 
-  std::uint64_t shadow_result_addr() const { return 0x4000'0000u; }
+  std::uint64_t ray_result_addr() const { return kRayResultBase + f.stats.writes * 4u; }
 
   // A reflection or refraction ray from a surface point: its own task.
   glm::dvec3 secondary(glm::dvec3 o, glm::dvec3 d, int depth, RayKind kind) {
@@ -442,7 +448,7 @@ struct RtKernel::Impl {
     else ++f.stats.refraction_tasks;
     const Hit h = trace(t, o, d, secondary_tmin(), std::numeric_limits<double>::infinity(), false, kind);
     glm::dvec3 c = h.hit ? shade(t, o, d, h, depth) : march(t, o, d, kind);
-    t.finish(0x2000'0000u + static_cast<std::uint64_t>(f.stats.writes) * 4u);
+    t.finish(ray_result_addr());
     return c;
   }
 
