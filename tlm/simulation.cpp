@@ -5,6 +5,9 @@
 
 namespace tlm {
 
+// The kernel's hot paths, inlined into the scheduler loop.
+#define RTLM_HOT [[gnu::always_inline]] inline
+
 // ---------------------------------------------------------------- Event
 Event::Event(Simulation& sim, std::string name) : sim_(&sim), name_(std::move(name)) {}
 
@@ -40,29 +43,8 @@ void Event::notify_pending(Time delay) {
 
 void Event::cancel_pending() { sim_->unschedule(*this); }
 
-// The kernel's hot paths, inlined into the scheduler loop.
-#define RTLM_HOT [[gnu::always_inline]] inline
 
-RTLM_HOT void Event::trigger_inline() {
-  ++sim_->events_triggered_;
-  for (const Waiter& w : waiters_) {
-    Process* p = w.p;
-    if (w.gen != p->wait_gen_) continue;  // woken by something else since it waited here
-    if (p->wait_ == Process::Wait::All && --p->all_remaining_ > 0) continue;
-    p->woken_by_ = this;
-    ++p->wait_gen_;
-    p->wait_ = Process::Wait::None;
-    sim_->make_runnable(p);
-  }
-  waiters_.clear();
-  for (Process* p : static_) {
-    if (p->wait_ != Process::Wait::Static || p->terminated_) continue;
-    p->woken_by_ = this;
-    sim_->make_runnable(p);
-  }
-}
-
-void Event::trigger() { trigger_inline(); }
+void Event::trigger() { sim_->trigger(*this); }
 
 // ---------------------------------------------------------------- Process
 Process::Process(Simulation& sim, std::string name, Kind kind)
@@ -113,11 +95,10 @@ Process& Simulation::spawn(std::string name, Co<void> body, bool daemon) {
   return *p;
 }
 
-Process& Simulation::method(std::string name, std::function<void()> fn,
-                            std::initializer_list<Event*> sensitivity, bool dont_initialize) {
+Process& Simulation::add_method(std::string name, std::initializer_list<Event*> sensitivity,
+                                bool dont_initialize) {
   procs_.push_back(std::unique_ptr<Process>(new Process(*this, std::move(name), Process::Kind::Method)));
   Process* p = procs_.back().get();
-  p->method_ = std::move(fn);
   for (Event* e : sensitivity) e->add_static(p);
   p->wait_ = Process::Wait::Static;
   if (!dont_initialize) make_runnable(p);
@@ -176,37 +157,78 @@ void Simulation::heap_push(const Timed& t) {
   std::push_heap(timed_.begin(), timed_.end(), Later{});
 }
 
+void Simulation::TimedFifo::grow() {
+  const std::size_t n = static_cast<std::size_t>(tail_ - head_);
+  const std::size_t cap = static_cast<std::size_t>(cap_ - buf_);
+  if (head_ != buf_ && n * 2 <= cap) {
+    // Half the array or more is consumed: slide the live entries down instead.
+    std::copy(head_, tail_, buf_);
+  } else {
+    const std::size_t new_cap = cap ? cap * 2 : 64;
+    Timed* b = new Timed[new_cap];
+    std::copy(head_, tail_, b);
+    delete[] buf_;
+    buf_ = b;
+    cap_ = b + new_cap;
+  }
+  head_ = buf_;
+  tail_ = buf_ + n;
+}
+
 RTLM_HOT void Simulation::pop_timed(const Timed* top) {
   if (!timed_.empty() && top == &timed_.front()) {
     std::pop_heap(timed_.begin(), timed_.end(), Later{});
     timed_.pop_back();
     return;
   }
-  if (++fifo_head_ == fifo_.size()) {
-    fifo_.clear();
-    fifo_head_ = 0;
-  } else if (fifo_head_ >= 4096 && fifo_head_ * 2 >= fifo_.size()) {
-    fifo_.erase(fifo_.begin(), fifo_.begin() + static_cast<std::ptrdiff_t>(fifo_head_));
-    fifo_head_ = 0;
-  }
+  fifo_.pop_to(fifo_.begin() + 1);
 }
 
 RTLM_HOT bool Simulation::live(const Timed& e) const {
-  if (e.ev) return e.gen == e.ev->gen_ && e.ev->pending_ == Event::Pending::Timed;
-  return e.gen == e.proc->wait_gen_ && e.proc->wait_ == Process::Wait::Time;
+  if (!e.is_process()) {
+    const Event* ev = e.event();
+    return e.gen == ev->gen_ && ev->pending_ == Event::Pending::Timed;
+  }
+  const Process* p = e.process();
+  return e.gen == p->wait_gen_ && p->wait_ == Process::Wait::Time;
 }
 
 RTLM_HOT void Simulation::release(const Timed& e) {
-  if (e.ev) --e.ev->heap_refs_;
+  if (!e.is_process()) --e.event()->heap_refs_;
 }
 
-RTLM_HOT void Simulation::fire(const Timed& e) {
-  if (e.ev) {
-    e.ev->pending_ = Event::Pending::None;
-    e.ev->trigger_inline();
+RTLM_HOT void Simulation::trigger(Event& e) {
+  ++events_triggered_;
+  if (!e.waiters_.empty()) {
+    for (const Event::Waiter& w : e.waiters_) {
+      Process* p = w.p;
+      if (w.gen != p->wait_gen_) continue;  // woken by something else since it waited here
+      if (p->wait_ == Process::Wait::All && --p->all_remaining_ > 0) continue;
+      p->woken_by_ = &e;
+      ++p->wait_gen_;
+      p->wait_ = Process::Wait::None;
+      make_runnable(p);
+    }
+    e.waiters_.clear();
+  }
+  for (Process* p : e.static_) {
+    if (p->wait_ != Process::Wait::Static || p->terminated_) continue;
+    p->woken_by_ = &e;
+    make_runnable(p);
+  }
+}
+
+RTLM_HOT void Simulation::dispatch(const Timed& e) {
+  if (!e.is_process()) {
+    Event* ev = e.event();
+    --ev->heap_refs_;
+    if (e.gen != ev->gen_ || ev->pending_ != Event::Pending::Timed) return;
+    ev->pending_ = Event::Pending::None;
+    trigger(*ev);
     return;
   }
-  Process* p = e.proc;
+  Process* p = e.process();
+  if (e.gen != p->wait_gen_ || p->wait_ != Process::Wait::Time) return;
   ++events_triggered_;
   ++p->wait_gen_;
   p->wait_ = Process::Wait::None;
@@ -215,15 +237,10 @@ RTLM_HOT void Simulation::fire(const Timed& e) {
 }
 
 void Simulation::drop_timed_entries(const Event* e) {
-  auto refers = [e](const Timed& t) { return t.ev == e; };
+  auto refers = [e](const Timed& t) { return !t.is_process() && t.event() == e; };
   timed_.erase(std::remove_if(timed_.begin(), timed_.end(), refers), timed_.end());
   std::make_heap(timed_.begin(), timed_.end(), Later{});
-  fifo_.erase(std::remove_if(fifo_.begin() + static_cast<std::ptrdiff_t>(fifo_head_), fifo_.end(), refers),
-              fifo_.end());
-  if (fifo_head_ == fifo_.size()) {
-    fifo_.clear();
-    fifo_head_ = 0;
-  }
+  fifo_.erase_from(std::remove_if(fifo_.begin(), fifo_.end(), refers));
 }
 
 void Simulation::unschedule(Event& e) {
@@ -250,7 +267,7 @@ RTLM_HOT void Simulation::run_process(Process* p) {
     }
   } else {
     p->wait_ = Process::Wait::None;
-    p->method_();
+    p->call_(p->callee_);
     current_ = nullptr;
     if (p->wait_ == Process::Wait::None) p->wait_ = Process::Wait::Static;
   }
@@ -287,6 +304,14 @@ void Simulation::check_deadlock() {
   throw DeadlockError(os.str());
 }
 
+void Simulation::run_updates() {
+  for (std::size_t i = 0; i < updates_.size(); ++i) {
+    updates_[i]->update_requested_ = false;
+    updates_[i]->update();
+  }
+  updates_.clear();
+}
+
 void Simulation::run(Time until) {
   stop_requested_ = false;
   interrupted_ = false;
@@ -294,11 +319,10 @@ void Simulation::run(Time until) {
     if (!runnable_.empty()) evaluate();
     if (stop_requested_) return;
     if (!updates_.empty()) [[unlikely]] {
-      for (std::size_t i = 0; i < updates_.size(); ++i) {
-        updates_[i]->update_requested_ = false;
-        updates_[i]->update();
-      }
-      updates_.clear();
+      run_updates();
+      // Immediate notifications from the update phase: evaluate them unless a delta cycle
+      // (which evaluates them too) follows.
+      if (delta_.empty() && !runnable_.empty()) continue;
     }
     if (!delta_.empty()) {
       ++delta_count_;
@@ -306,15 +330,44 @@ void Simulation::run(Time until) {
       for (Event* e : delta_) {
         if (!e) continue;
         e->pending_ = Event::Pending::None;
-        e->trigger_inline();
+        trigger(*e);
       }
       delta_.clear();
       continue;
     }
-    if (!runnable_.empty()) continue;  // immediate notifications from an update phase
     if (interrupt_poll_ && interrupt_poll_()) [[unlikely]] {
       interrupted_ = true;
       return;
+    }
+    if (timed_.empty()) [[likely]] {
+      // Only the FIFO holds entries (the usual case). Drop stale entries (cancelled or
+      // overridden notifications), then fire every entry of the earliest time. Triggering
+      // runs no process, so nothing is queued while this loop walks the FIFO.
+      Timed* it = fifo_.begin();
+      Timed* end = fifo_.end();
+      while (it != end && !live(*it)) {
+        release(*it);
+        ++it;
+      }
+      if (it == end) {
+        fifo_.pop_to(it);
+        check_deadlock();
+        return;
+      }
+      const Time t = it->t;
+      if (t > until) {
+        fifo_.pop_to(it);
+        now_ = until;
+        return;
+      }
+      now_ = t;
+      ++delta_count_;
+      do {
+        dispatch(*it);
+        ++it;
+      } while (it != end && it->t == t);
+      fifo_.pop_to(it);
+      continue;
     }
     // Drop stale entries (cancelled or overridden notifications).
     const Timed* top = top_timed();
@@ -334,32 +387,10 @@ void Simulation::run(Time until) {
     }
     now_ = t;
     ++delta_count_;
-    if (timed_.empty()) {
-      // Only the FIFO holds entries (the usual case). Triggering runs no process, so nothing
-      // is queued while this loop walks it.
-      Timed* it = fifo_.data() + fifo_head_;
-      Timed* end = fifo_.data() + fifo_.size();
-      for (; it != end && it->t == t; ++it) {
-        release(*it);
-        if (live(*it)) fire(*it);
-      }
-      if (it == end) {
-        fifo_.clear();
-        fifo_head_ = 0;
-      } else {
-        fifo_head_ = static_cast<std::size_t>(it - fifo_.data());
-        if (fifo_head_ >= 4096 && fifo_head_ * 2 >= fifo_.size()) {
-          fifo_.erase(fifo_.begin(), fifo_.begin() + static_cast<std::ptrdiff_t>(fifo_head_));
-          fifo_head_ = 0;
-        }
-      }
-      continue;
-    }
     do {
       const Timed entry = *top;
       pop_timed(top);
-      release(entry);
-      if (live(entry)) fire(entry);
+      dispatch(entry);
       top = top_timed();
     } while (top && top->t == t);
   }

@@ -78,7 +78,6 @@ class Event {
   void notify_pending(Time delay);  // notify(delay) while a notification is pending
   void cancel_pending();
   void trigger();
-  void trigger_inline();
 
   Simulation* sim_;
   std::string name_;
@@ -133,9 +132,12 @@ class Process {
   std::vector<const Event*> waiting_on_;  // Wait::Any / Wait::All: the events
   const Event* woken_by_ = nullptr;
   std::coroutine_handle<> resume_point_;
-  std::shared_ptr<void> closure_;  // a spawned lambda's captures: outlives the frame below
+  std::shared_ptr<void> closure_;  // a spawned lambda's captures, or a method's callable
   Co<void> body_;
-  std::function<void()> method_;
+  // A method's callable, type-erased to a plain function pointer: one indirect call per
+  // activation, where std::function adds an emptiness check and a second indirection.
+  void (*call_)(void*) = nullptr;
+  void* callee_ = nullptr;
   std::unique_ptr<Event> timeout_;  // timed waits and next_trigger(t)
 
 };
@@ -180,8 +182,18 @@ class Simulation {
   }
   // A method process run on each trigger of its static sensitivity (and once at start
   // unless dont_initialize). Inside, next_trigger() replaces the sensitivity for one call.
-  Process& method(std::string name, std::function<void()> fn,
-                  std::initializer_list<Event*> sensitivity = {}, bool dont_initialize = false);
+  template <class F>
+    requires std::is_invocable_v<F&>
+  Process& method(std::string name, F&& fn, std::initializer_list<Event*> sensitivity = {},
+                  bool dont_initialize = false) {
+    using Fn = std::decay_t<F>;
+    auto holder = std::make_shared<Fn>(std::forward<F>(fn));
+    Process& p = add_method(std::move(name), sensitivity, dont_initialize);
+    p.callee_ = holder.get();
+    p.call_ = [](void* f) { (*static_cast<Fn*>(f))(); };
+    p.closure_ = std::move(holder);
+    return p;
+  }
   void next_trigger(Event& e);
   void next_trigger(Time delay);
 
@@ -220,12 +232,44 @@ class Simulation {
   friend void on_process_body_done(Process* p) noexcept;
   // A timed notification of an event, or (ev == nullptr) the end of a thread's timed wait:
   // a thread waiting for time sits in the queue itself, with no timeout event to trigger.
+  // 32 bytes: `target` is an Event*, or a Process* with the low bit set.
   struct Timed {
     Time t;
     std::uint64_t seq;
-    Event* ev;
+    std::uintptr_t target;
     std::uint64_t gen;  // the event's or the process's generation when queued
-    Process* proc;
+    bool is_process() const { return target & 1; }
+    Event* event() const { return reinterpret_cast<Event*>(target); }
+    Process* process() const { return reinterpret_cast<Process*>(target - 1); }
+  };
+  // The sorted FIFO of timed entries: an array consumed from the front, refilled at the back.
+  class TimedFifo {
+   public:
+    TimedFifo() = default;
+    TimedFifo(const TimedFifo&) = delete;
+    TimedFifo& operator=(const TimedFifo&) = delete;
+    ~TimedFifo() { delete[] buf_; }
+    bool empty() const { return head_ == tail_; }
+    Timed* begin() const { return head_; }
+    Timed* end() const { return tail_; }
+    const Timed& back() const { return tail_[-1]; }
+    void push(const Timed& t) {
+      if (tail_ == cap_) [[unlikely]] grow();
+      *tail_++ = t;
+    }
+    // Consumes every entry before `it` (the storage is reused once the FIFO runs empty).
+    void pop_to(Timed* it) {
+      head_ = it;
+      if (it == tail_) head_ = tail_ = buf_;
+    }
+    void erase_from(Timed* it) { tail_ = it; pop_to(head_); }
+
+   private:
+    void grow();
+    Timed* buf_ = nullptr;
+    Timed* head_ = nullptr;
+    Timed* tail_ = nullptr;
+    Timed* cap_ = nullptr;
   };
   struct Later {
     bool operator()(const Timed& a, const Timed& b) const {
@@ -249,10 +293,13 @@ class Simulation {
     ++e.heap_refs_;
     // Most notifications are for a time at or after every one already queued: those go to
     // the sorted FIFO in O(1); the others into the heap.
-    if (fifo_head_ == fifo_.size() || fifo_.back().t <= at)
-      fifo_.push_back({at, seq_++, &e, e.gen_, nullptr});
+    push_timed({at, seq_++, reinterpret_cast<std::uintptr_t>(&e), e.gen_});
+  }
+  void push_timed(const Timed& entry) {
+    if (fifo_.empty() || fifo_.back().t <= entry.t)
+      fifo_.push(entry);
     else
-      heap_push({at, seq_++, &e, e.gen_, nullptr});
+      heap_push(entry);
   }
   void heap_push(const Timed& t);
   void schedule_delta(Event& e) {
@@ -264,18 +311,21 @@ class Simulation {
   void unschedule(Event& e);
   // The earliest timed entry (live or stale), nullptr when none; pop_timed removes it.
   const Timed* top_timed() const {
-    bool f = fifo_head_ < fifo_.size();
-    if (timed_.empty()) return f ? &fifo_[fifo_head_] : nullptr;
-    if (!f || Later{}(fifo_[fifo_head_], timed_.front())) return &timed_.front();
-    return &fifo_[fifo_head_];
+    bool f = !fifo_.empty();
+    if (timed_.empty()) return f ? fifo_.begin() : nullptr;
+    if (!f || Later{}(*fifo_.begin(), timed_.front())) return &timed_.front();
+    return fifo_.begin();
   }
   void pop_timed(const Timed* top);
   bool live(const Timed& e) const;  // not cancelled, overridden or otherwise woken
   void release(const Timed& e);
-  void fire(const Timed& e);
+  void dispatch(const Timed& e);  // release, and fire when live
+  void trigger(Event& e);
   void drop_timed_entries(const Event* e);
+  Process& add_method(std::string name, std::initializer_list<Event*> sensitivity, bool dont_initialize);
   void run_process(Process* p);
   void evaluate();
+  void run_updates();
   void check_deadlock();
 
   std::string name_;
@@ -290,8 +340,7 @@ class Simulation {
   // Timed notifications, ordered by (time, seq) across two containers: a sorted FIFO that
   // takes every notification not earlier than its last entry, and a binary heap for the rest.
   std::vector<Timed> timed_;  // binary heap on (time, seq)
-  std::vector<Timed> fifo_;   // sorted on (time, seq) from fifo_head_ on
-  std::size_t fifo_head_ = 0;
+  TimedFifo fifo_;            // sorted on (time, seq)
   std::vector<Event*> delta_;
   std::vector<Process*> runnable_;
   std::vector<Updatable*> updates_;
@@ -317,11 +366,7 @@ inline void Event::suspend(Process* p, std::coroutine_handle<> h) {
 inline void Simulation::wait_time(Process* p, Time t, std::coroutine_handle<> h) {
   if (t != Time::zero()) {
     p->begin_wait(Process::Wait::Time, h);
-    const Timed entry{now_ + t, seq_++, nullptr, p->wait_gen_, p};
-    if (fifo_head_ == fifo_.size() || fifo_.back().t <= entry.t)
-      fifo_.push_back(entry);
-    else
-      heap_push(entry);
+    push_timed({now_ + t, seq_++, reinterpret_cast<std::uintptr_t>(p) | 1, p->wait_gen_});
     return;
   }
   Event& e = p->timeout_ ? *p->timeout_ : make_timeout(p);
