@@ -152,6 +152,13 @@ void Simulation::request_update(Updatable& u) {
   updates_.push_back(&u);
 }
 
+void Simulation::push_timed_slow(Time t, std::uintptr_t target, std::uint64_t gen) {
+  if (fifo_.empty() || fifo_.back().t <= t)
+    *fifo_.push() = {t, seq_++, target, gen};
+  else
+    heap_push({t, seq_++, target, gen});
+}
+
 void Simulation::heap_push(const Timed& t) {
   timed_.push_back(t);
   std::push_heap(timed_.begin(), timed_.end(), Later{});
@@ -212,23 +219,28 @@ RTLM_HOT void Simulation::trigger(Event& e) {
     e.waiters_.clear();
   }
   for (Process* p : e.static_) {
-    if (p->wait_ != Process::Wait::Static || p->terminated_) continue;
+    if (p->wait_ != Process::Wait::Static) continue;  // only methods wait so, and never end
     p->woken_by_ = &e;
     make_runnable(p);
   }
 }
 
 RTLM_HOT void Simulation::dispatch(const Timed& e) {
+  if (live(e))
+    fire_live(e);
+  else
+    release(e);
+}
+
+RTLM_HOT void Simulation::fire_live(const Timed& e) {
   if (!e.is_process()) {
     Event* ev = e.event();
     --ev->heap_refs_;
-    if (e.gen != ev->gen_ || ev->pending_ != Event::Pending::Timed) return;
     ev->pending_ = Event::Pending::None;
     trigger(*ev);
     return;
   }
   Process* p = e.process();
-  if (e.gen != p->wait_gen_ || p->wait_ != Process::Wait::Time) return;
   ++events_triggered_;
   ++p->wait_gen_;
   p->wait_ = Process::Wait::None;
@@ -249,6 +261,7 @@ void Simulation::unschedule(Event& e) {
   ++e.gen_;
 }
 
+// current_ stays set after the process returns: evaluate() clears it once per phase.
 RTLM_HOT void Simulation::run_process(Process* p) {
   current_ = p;
   ++activations_;
@@ -256,8 +269,7 @@ RTLM_HOT void Simulation::run_process(Process* p) {
     std::coroutine_handle<> h = p->resume_point_;
     p->resume_point_ = {};
     h.resume();
-    current_ = nullptr;
-    if (p->terminated_) {
+    if (p->terminated_) [[unlikely]] {
       auto& promise = p->body_.handle().promise();
       if (promise.exception) {
         auto ex = promise.exception;
@@ -268,25 +280,29 @@ RTLM_HOT void Simulation::run_process(Process* p) {
   } else {
     p->wait_ = Process::Wait::None;
     p->call_(p->callee_);
-    current_ = nullptr;
     if (p->wait_ == Process::Wait::None) p->wait_ = Process::Wait::Static;
   }
 }
 
+// Runs every runnable process, including those made runnable meanwhile (immediate
+// notifications): the list may grow, so it is walked by index.
 RTLM_HOT void Simulation::evaluate() {
-  for (std::size_t i = 0; i < runnable_.size(); ++i) {
-    Process* p = runnable_[i];
-    p->queued_ = false;
-    try {
+  std::size_t i = 0;
+  try {
+    do {
+      Process* p = runnable_[i];
+      p->queued_ = false;
       run_process(p);
-    } catch (...) {
-      // Leave the queue consistent so the simulation can be inspected or destroyed.
-      for (std::size_t j = i + 1; j < runnable_.size(); ++j) runnable_[j]->queued_ = false;
-      runnable_.clear();
-      throw;
-    }
+    } while (++i < runnable_.size());
+  } catch (...) {
+    // Leave the queue consistent so the simulation can be inspected or destroyed.
+    for (std::size_t j = i + 1; j < runnable_.size(); ++j) runnable_[j]->queued_ = false;
+    runnable_.clear();
+    current_ = nullptr;
+    throw;
   }
   runnable_.clear();
+  current_ = nullptr;
 }
 
 void Simulation::check_deadlock() {
@@ -345,14 +361,14 @@ void Simulation::run(Time until) {
       // runs no process, so nothing is queued while this loop walks the FIFO.
       Timed* it = fifo_.begin();
       Timed* end = fifo_.end();
-      while (it != end && !live(*it)) {
+      for (;; ++it) {
+        if (it == end) {
+          fifo_.pop_to(it);
+          check_deadlock();
+          return;
+        }
+        if (live(*it)) break;
         release(*it);
-        ++it;
-      }
-      if (it == end) {
-        fifo_.pop_to(it);
-        check_deadlock();
-        return;
       }
       const Time t = it->t;
       if (t > until) {
@@ -362,10 +378,8 @@ void Simulation::run(Time until) {
       }
       now_ = t;
       ++delta_count_;
-      do {
-        dispatch(*it);
-        ++it;
-      } while (it != end && it->t == t);
+      fire_live(*it);
+      for (++it; it != end && it->t == t; ++it) dispatch(*it);
       fifo_.pop_to(it);
       continue;
     }

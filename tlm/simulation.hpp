@@ -2,6 +2,7 @@
 // The discrete-event scheduler: SystemC's evaluate / update / delta-notify / timed-notify
 // loop, with C++20 coroutine threads and callback methods. All state lives in a Simulation
 // object, so several simulations can run in one process without interfering.
+#include <algorithm>
 #include <coroutine>
 #include <cstdint>
 #include <functional>
@@ -232,6 +233,39 @@ class Simulation {
   friend void on_process_body_done(Process* p) noexcept;
   // A timed notification of an event, or (ev == nullptr) the end of a thread's timed wait:
   // a thread waiting for time sits in the queue itself, with no timeout event to trigger.
+  // A growable array of pointers (runnable processes, delta notifications): the append is
+  // inline and growing is an out-of-line call, so the kernel loop keeps few registers live.
+  template <class T>
+  class PtrList {
+   public:
+    PtrList() = default;
+    PtrList(const PtrList&) = delete;
+    PtrList& operator=(const PtrList&) = delete;
+    ~PtrList() { delete[] data_; }
+    bool empty() const { return n_ == 0; }
+    std::size_t size() const { return n_; }
+    T*& operator[](std::size_t i) { return data_[i]; }
+    T** begin() const { return data_; }
+    T** end() const { return data_ + n_; }
+    void push(T* p) {
+      if (n_ == cap_) [[unlikely]] grow();
+      data_[n_++] = p;
+    }
+    void clear() { n_ = 0; }
+
+   private:
+    [[gnu::noinline]] void grow() {
+      const std::size_t cap = cap_ ? cap_ * 2 : 64;
+      T** d = new T*[cap];
+      std::copy(data_, data_ + n_, d);
+      delete[] data_;
+      data_ = d;
+      cap_ = cap;
+    }
+    T** data_ = nullptr;
+    std::size_t n_ = 0;
+    std::size_t cap_ = 0;
+  };
   // 32 bytes: `target` is an Event*, or a Process* with the low bit set.
   struct Timed {
     Time t;
@@ -253,10 +287,13 @@ class Simulation {
     Timed* begin() const { return head_; }
     Timed* end() const { return tail_; }
     const Timed& back() const { return tail_[-1]; }
-    void push(const Timed& t) {
-      if (tail_ == cap_) [[unlikely]] grow();
-      *tail_++ = t;
+    bool full() const { return tail_ == cap_; }
+    // The slot for a new last entry, to be filled in place.
+    Timed* push() {
+      if (full()) [[unlikely]] grow();
+      return tail_++;
     }
+    Timed* push_unchecked() { return tail_++; }
     // Consumes every entry before `it` (the storage is reused once the FIFO runs empty).
     void pop_to(Timed* it) {
       head_ = it;
@@ -280,7 +317,7 @@ class Simulation {
   void make_runnable(Process* p) {
     if (p->queued_) return;
     p->queued_ = true;
-    runnable_.push_back(p);
+    runnable_.push(p);
   }
   inline void wait_time(Process* p, Time t, std::coroutine_handle<> h);
   Event& make_timeout(Process* p);
@@ -293,20 +330,28 @@ class Simulation {
     ++e.heap_refs_;
     // Most notifications are for a time at or after every one already queued: those go to
     // the sorted FIFO in O(1); the others into the heap.
-    push_timed({at, seq_++, reinterpret_cast<std::uintptr_t>(&e), e.gen_});
+    push_timed(at, reinterpret_cast<std::uintptr_t>(&e), e.gen_);
   }
-  void push_timed(const Timed& entry) {
-    if (fifo_.empty() || fifo_.back().t <= entry.t)
-      fifo_.push(entry);
-    else
-      heap_push(entry);
+  // The usual case inline (a free FIFO slot, not earlier than the last entry); a tail call
+  // for the rest, so the inline part keeps no registers live across a call.
+  void push_timed(Time t, std::uintptr_t target, std::uint64_t gen) {
+    if (!fifo_.full() && (fifo_.empty() || fifo_.back().t <= t)) [[likely]] {
+      Timed* s = fifo_.push_unchecked();
+      s->t = t;
+      s->seq = seq_++;
+      s->target = target;
+      s->gen = gen;
+      return;
+    }
+    push_timed_slow(t, target, gen);
   }
+  [[gnu::noinline]] void push_timed_slow(Time t, std::uintptr_t target, std::uint64_t gen);
   void heap_push(const Timed& t);
   void schedule_delta(Event& e) {
     e.pending_ = Event::Pending::Delta;
     ++e.gen_;
     e.delta_slot_ = delta_.size();
-    delta_.push_back(&e);
+    delta_.push(&e);
   }
   void unschedule(Event& e);
   // The earliest timed entry (live or stale), nullptr when none; pop_timed removes it.
@@ -319,7 +364,8 @@ class Simulation {
   void pop_timed(const Timed* top);
   bool live(const Timed& e) const;  // not cancelled, overridden or otherwise woken
   void release(const Timed& e);
-  void dispatch(const Timed& e);  // release, and fire when live
+  void dispatch(const Timed& e);   // release, and fire when live
+  void fire_live(const Timed& e);  // release and fire
   void trigger(Event& e);
   void drop_timed_entries(const Event* e);
   Process& add_method(std::string name, std::initializer_list<Event*> sensitivity, bool dont_initialize);
@@ -328,25 +374,26 @@ class Simulation {
   void run_updates();
   void check_deadlock();
 
-  std::string name_;
+  // The scheduler loop's state first, in two cache lines.
   Time now_;
-  std::uint64_t delta_count_ = 0;
   std::uint64_t seq_ = 0;
+  // Timed notifications, ordered by (time, seq) across two containers: a sorted FIFO that
+  // takes every notification not earlier than its last entry, and a binary heap for the rest.
+  TimedFifo fifo_;            // sorted on (time, seq)
+  PtrList<Process> runnable_;
+  PtrList<Event> delta_;
+  Process* current_ = nullptr;
+  std::vector<Timed> timed_;  // binary heap on (time, seq)
+  std::vector<Updatable*> updates_;
   std::uint64_t events_triggered_ = 0;
   std::uint64_t activations_ = 0;
+  std::uint64_t delta_count_ = 0;
   bool stop_requested_ = false;
   bool interrupted_ = false;
   bool tearing_down_ = false;
-  // Timed notifications, ordered by (time, seq) across two containers: a sorted FIFO that
-  // takes every notification not earlier than its last entry, and a binary heap for the rest.
-  std::vector<Timed> timed_;  // binary heap on (time, seq)
-  TimedFifo fifo_;            // sorted on (time, seq)
-  std::vector<Event*> delta_;
-  std::vector<Process*> runnable_;
-  std::vector<Updatable*> updates_;
-  std::vector<std::unique_ptr<Process>> procs_;
-  Process* current_ = nullptr;
   std::function<bool()> interrupt_poll_;
+  std::string name_;
+  std::vector<std::unique_ptr<Process>> procs_;
 };
 
 inline void Event::notify(Time delay) {
@@ -366,7 +413,7 @@ inline void Event::suspend(Process* p, std::coroutine_handle<> h) {
 inline void Simulation::wait_time(Process* p, Time t, std::coroutine_handle<> h) {
   if (t != Time::zero()) {
     p->begin_wait(Process::Wait::Time, h);
-    push_timed({now_ + t, seq_++, reinterpret_cast<std::uintptr_t>(p) | 1, p->wait_gen_});
+    push_timed(now_ + t, reinterpret_cast<std::uintptr_t>(p) | 1, p->wait_gen_);
     return;
   }
   Event& e = p->timeout_ ? *p->timeout_ : make_timeout(p);
