@@ -112,7 +112,7 @@ void Simulation::next_trigger(Event& e) {
   ++p->wait_gen_;
   if (p->timeout_) p->timeout_->cancel();
   p->wait_ = Process::Wait::One;
-  e.waiters_.push_back({p, p->wait_gen_});
+  e.waiters_.push({p, p->wait_gen_});
   p->waiting_one_ = &e;
 }
 
@@ -137,7 +137,7 @@ void Simulation::wait_multi(Process* p, const Event* const* evs, std::size_t n, 
   for (std::size_t i = 0; i < n; ++i) {
     if (std::find(p->waiting_on_.begin(), p->waiting_on_.end(), evs[i]) != p->waiting_on_.end()) continue;
     p->waiting_on_.push_back(evs[i]);
-    const_cast<Event*>(evs[i])->waiters_.push_back({p, p->wait_gen_});
+    const_cast<Event*>(evs[i])->waiters_.push({p, p->wait_gen_});
   }
   p->all_remaining_ = static_cast<int>(p->waiting_on_.size());
 }
@@ -149,7 +149,7 @@ Simulation::TimeAwaiter wait_cycles(Simulation& sim, const Clock& clock, std::ui
 void Simulation::request_update(Updatable& u) {
   if (u.update_requested_) return;
   u.update_requested_ = true;
-  updates_.push_back(&u);
+  updates_.push(&u);
 }
 
 void Simulation::push_timed_slow(Time t, std::uintptr_t target, std::uint64_t gen) {
@@ -160,7 +160,7 @@ void Simulation::push_timed_slow(Time t, std::uintptr_t target, std::uint64_t ge
 }
 
 void Simulation::heap_push(const Timed& t) {
-  timed_.push_back(t);
+  timed_.push(t);
   std::push_heap(timed_.begin(), timed_.end(), Later{});
 }
 
@@ -218,10 +218,19 @@ RTLM_HOT void Simulation::trigger(Event& e) {
     }
     e.waiters_.clear();
   }
-  for (Process* p : e.static_) {
-    if (p->wait_ != Process::Wait::Static) continue;  // only methods wait so, and never end
-    p->woken_by_ = &e;
-    make_runnable(p);
+  // Only methods wait on static sensitivity, and they never end.
+  if (Process* p = e.static_first_) {
+    if (p->wait_ == Process::Wait::Static) {
+      p->woken_by_ = &e;
+      make_runnable(p);
+    }
+    if (!e.static_.empty()) [[unlikely]] {
+      for (Process* q : e.static_) {
+        if (q->wait_ != Process::Wait::Static) continue;
+        q->woken_by_ = &e;
+        make_runnable(q);
+      }
+    }
   }
 }
 
@@ -250,7 +259,7 @@ RTLM_HOT void Simulation::fire_live(const Timed& e) {
 
 void Simulation::drop_timed_entries(const Event* e) {
   auto refers = [e](const Timed& t) { return !t.is_process() && t.event() == e; };
-  timed_.erase(std::remove_if(timed_.begin(), timed_.end(), refers), timed_.end());
+  timed_.truncate(std::remove_if(timed_.begin(), timed_.end(), refers));
   std::make_heap(timed_.begin(), timed_.end(), Later{});
   fifo_.erase_from(std::remove_if(fifo_.begin(), fifo_.end(), refers));
 }
@@ -279,7 +288,7 @@ RTLM_HOT void Simulation::run_process(Process* p) {
     }
   } else {
     p->wait_ = Process::Wait::None;
-    p->call_(p->callee_);
+    p->call_(p);
     if (p->wait_ == Process::Wait::None) p->wait_ = Process::Wait::Static;
   }
 }
@@ -380,7 +389,7 @@ void Simulation::run(Time until) {
       ++delta_count_;
       fire_live(*it);
       for (++it; it != end && it->t == t; ++it) dispatch(*it);
-      fifo_.pop_to(it);
+      fifo_.pop_to(it, end);
       continue;
     }
     // Drop stale entries (cancelled or overridden notifications).

@@ -8,6 +8,7 @@
 #include <functional>
 #include <initializer_list>
 #include <memory>
+#include <new>
 #include <stdexcept>
 #include <type_traits>
 #include <string>
@@ -20,6 +21,46 @@ namespace tlm {
 
 class Simulation;
 class Process;
+
+namespace detail {
+// A growable array of trivially copyable values (waiters, runnable processes, delta
+// notifications): the append is inline and growing is an out-of-line call, so the kernel's
+// inlined paths keep few registers live across it.
+template <class T>
+class FlatList {
+ public:
+  FlatList() = default;
+  FlatList(const FlatList&) = delete;
+  FlatList& operator=(const FlatList&) = delete;
+  ~FlatList() { delete[] data_; }
+  bool empty() const { return n_ == 0; }
+  std::size_t size() const { return n_; }
+  T& operator[](std::size_t i) { return data_[i]; }
+  T* begin() const { return data_; }
+  T* end() const { return data_ + n_; }
+  void push(const T& v) {
+    if (n_ == cap_) [[unlikely]] grow();
+    data_[n_++] = v;
+  }
+  void clear() { n_ = 0; }
+  T& front() const { return data_[0]; }
+  void pop_back() { --n_; }
+  void truncate(T* new_end) { n_ = static_cast<std::size_t>(new_end - data_); }
+
+ private:
+  [[gnu::noinline]] void grow() {
+    const std::size_t cap = cap_ ? cap_ * 2 : 8;
+    T* d = new T[cap];
+    std::copy(data_, data_ + n_, d);
+    delete[] data_;
+    data_ = d;
+    cap_ = cap;
+  }
+  T* data_ = nullptr;
+  std::size_t n_ = 0;
+  std::size_t cap_ = 0;
+};
+}  // namespace detail
 
 // A simulation error raised by the kernel or a model (reported with exit code 1 by rtlm).
 class SimulationError : public std::runtime_error {
@@ -55,7 +96,12 @@ class Event {
   Simulation& sim() const { return *sim_; }
 
   // Static sensitivity of a method process (see Simulation::method).
-  void add_static(Process* p) { static_.push_back(p); }
+  void add_static(Process* p) {
+    if (!static_first_)
+      static_first_ = p;
+    else
+      static_.push(p);
+  }
 
   // `co_await event` suspends the calling thread process until the next trigger.
   struct Awaiter {
@@ -87,13 +133,21 @@ class Event {
   std::uint64_t gen_ = 0;       // invalidates queued notifications on cancel / override
   std::size_t delta_slot_ = 0;  // index in the delta list while Pending::Delta
   std::uint32_t heap_refs_ = 0; // entries in the timed queue that point here
-  std::vector<Waiter> waiters_;
-  std::vector<Process*> static_;
+  detail::FlatList<Waiter> waiters_;
+  // Static sensitivity: the first process in the event itself (one load less on the
+  // trigger path, which is the common case of one method per event), the others after it.
+  Process* static_first_ = nullptr;
+  detail::FlatList<Process*> static_;
 };
 
 // One process: a coroutine thread or a callback method.
 class Process {
  public:
+  ~Process() {
+    if (destroy_inline_) destroy_inline_(inline_callable_);
+  }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
   enum class Kind : std::uint8_t { Thread, Method };
   const std::string& name() const { return name_; }
   Kind kind() const { return kind_; }
@@ -135,10 +189,15 @@ class Process {
   std::coroutine_handle<> resume_point_;
   std::shared_ptr<void> closure_;  // a spawned lambda's captures, or a method's callable
   Co<void> body_;
-  // A method's callable, type-erased to a plain function pointer: one indirect call per
-  // activation, where std::function adds an emptiness check and a second indirection.
-  void (*call_)(void*) = nullptr;
+  // A method's callable, type-erased to a plain function pointer taking the process: one
+  // indirect call per activation, where std::function adds an emptiness check and a second
+  // indirection. A small callable lives in the process itself (no pointer to load on the way
+  // to it), a larger one in closure_ (callee_).
+  void (*call_)(Process*) = nullptr;
   void* callee_ = nullptr;
+  void (*destroy_inline_)(void*) = nullptr;
+  static constexpr std::size_t kInlineCallable = 48;
+  alignas(16) unsigned char inline_callable_[kInlineCallable];
   std::unique_ptr<Event> timeout_;  // timed waits and next_trigger(t)
 
 };
@@ -188,11 +247,17 @@ class Simulation {
   Process& method(std::string name, F&& fn, std::initializer_list<Event*> sensitivity = {},
                   bool dont_initialize = false) {
     using Fn = std::decay_t<F>;
-    auto holder = std::make_shared<Fn>(std::forward<F>(fn));
     Process& p = add_method(std::move(name), sensitivity, dont_initialize);
-    p.callee_ = holder.get();
-    p.call_ = [](void* f) { (*static_cast<Fn*>(f))(); };
-    p.closure_ = std::move(holder);
+    if constexpr (sizeof(Fn) <= Process::kInlineCallable && alignof(Fn) <= 16) {
+      ::new (static_cast<void*>(p.inline_callable_)) Fn(std::forward<F>(fn));
+      p.destroy_inline_ = [](void* f) { static_cast<Fn*>(f)->~Fn(); };
+      p.call_ = [](Process* q) { (*std::launder(reinterpret_cast<Fn*>(q->inline_callable_)))(); };
+    } else {
+      auto holder = std::make_shared<Fn>(std::forward<F>(fn));
+      p.callee_ = holder.get();
+      p.call_ = [](Process* q) { (*static_cast<Fn*>(q->callee_))(); };
+      p.closure_ = std::move(holder);
+    }
     return p;
   }
   void next_trigger(Event& e);
@@ -233,39 +298,6 @@ class Simulation {
   friend void on_process_body_done(Process* p) noexcept;
   // A timed notification of an event, or (ev == nullptr) the end of a thread's timed wait:
   // a thread waiting for time sits in the queue itself, with no timeout event to trigger.
-  // A growable array of pointers (runnable processes, delta notifications): the append is
-  // inline and growing is an out-of-line call, so the kernel loop keeps few registers live.
-  template <class T>
-  class PtrList {
-   public:
-    PtrList() = default;
-    PtrList(const PtrList&) = delete;
-    PtrList& operator=(const PtrList&) = delete;
-    ~PtrList() { delete[] data_; }
-    bool empty() const { return n_ == 0; }
-    std::size_t size() const { return n_; }
-    T*& operator[](std::size_t i) { return data_[i]; }
-    T** begin() const { return data_; }
-    T** end() const { return data_ + n_; }
-    void push(T* p) {
-      if (n_ == cap_) [[unlikely]] grow();
-      data_[n_++] = p;
-    }
-    void clear() { n_ = 0; }
-
-   private:
-    [[gnu::noinline]] void grow() {
-      const std::size_t cap = cap_ ? cap_ * 2 : 64;
-      T** d = new T*[cap];
-      std::copy(data_, data_ + n_, d);
-      delete[] data_;
-      data_ = d;
-      cap_ = cap;
-    }
-    T** data_ = nullptr;
-    std::size_t n_ = 0;
-    std::size_t cap_ = 0;
-  };
   // 32 bytes: `target` is an Event*, or a Process* with the low bit set.
   struct Timed {
     Time t;
@@ -294,11 +326,15 @@ class Simulation {
       return tail_++;
     }
     Timed* push_unchecked() { return tail_++; }
-    // Consumes every entry before `it` (the storage is reused once the FIFO runs empty).
-    void pop_to(Timed* it) {
-      head_ = it;
-      if (it == tail_) head_ = tail_ = buf_;
+    // Consumes every entry before `it` (the storage is reused once the FIFO runs empty);
+    // `end` is end() (passed in: the caller holds it in a register).
+    void pop_to(Timed* it, Timed* end) {
+      if (it == end)
+        head_ = tail_ = buf_;
+      else
+        head_ = it;
     }
+    void pop_to(Timed* it) { pop_to(it, tail_); }
     void erase_from(Timed* it) { tail_ = it; pop_to(head_); }
 
    private:
@@ -380,11 +416,11 @@ class Simulation {
   // Timed notifications, ordered by (time, seq) across two containers: a sorted FIFO that
   // takes every notification not earlier than its last entry, and a binary heap for the rest.
   TimedFifo fifo_;            // sorted on (time, seq)
-  PtrList<Process> runnable_;
-  PtrList<Event> delta_;
+  detail::FlatList<Process*> runnable_;
+  detail::FlatList<Event*> delta_;
   Process* current_ = nullptr;
-  std::vector<Timed> timed_;  // binary heap on (time, seq)
-  std::vector<Updatable*> updates_;
+  detail::FlatList<Timed> timed_;  // binary heap on (time, seq)
+  detail::FlatList<Updatable*> updates_;
   std::uint64_t events_triggered_ = 0;
   std::uint64_t activations_ = 0;
   std::uint64_t delta_count_ = 0;
@@ -406,7 +442,7 @@ inline void Event::notify(Time delay) {
 
 inline void Event::suspend(Process* p, std::coroutine_handle<> h) {
   p->begin_wait(Process::Wait::One, h);
-  waiters_.push_back({p, p->wait_gen_});
+  waiters_.push({p, p->wait_gen_});
   p->waiting_one_ = this;
 }
 
