@@ -2,7 +2,7 @@
 // and prints one JSON line. bench_kernel_systemc.cpp runs the same workloads on SystemC;
 // scripts/bench-kernel runs both and compares. Every workload goes through the ordinary
 // kernel paths (Event notification and its cancellation bookkeeping, delta cycles, the timed
-// queue, coroutine threads, std::function methods, sockets, QuantumKeeper): nothing here is
+// queue, coroutine threads, lambda methods, sockets, QuantumKeeper): nothing here is
 // a fast path. Each workload checks the work it did, so a broken kernel cannot look fast.
 #include <chrono>
 #include <cstdint>
