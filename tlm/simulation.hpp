@@ -2,11 +2,13 @@
 // The discrete-event scheduler: SystemC's evaluate / update / delta-notify / timed-notify
 // loop, with C++20 coroutine threads and callback methods. All state lives in a Simulation
 // object, so several simulations can run in one process without interfering.
+#include <algorithm>
 #include <coroutine>
 #include <cstdint>
 #include <functional>
 #include <initializer_list>
 #include <memory>
+#include <new>
 #include <stdexcept>
 #include <type_traits>
 #include <string>
@@ -19,6 +21,46 @@ namespace tlm {
 
 class Simulation;
 class Process;
+
+namespace detail {
+// A growable array of trivially copyable values (waiters, runnable processes, delta
+// notifications): the append is inline and growing is an out-of-line call, so the kernel's
+// inlined paths keep few registers live across it.
+template <class T>
+class FlatList {
+ public:
+  FlatList() = default;
+  FlatList(const FlatList&) = delete;
+  FlatList& operator=(const FlatList&) = delete;
+  ~FlatList() { delete[] data_; }
+  bool empty() const { return n_ == 0; }
+  std::size_t size() const { return n_; }
+  T& operator[](std::size_t i) { return data_[i]; }
+  T* begin() const { return data_; }
+  T* end() const { return data_ + n_; }
+  void push(const T& v) {
+    if (n_ == cap_) [[unlikely]] grow();
+    data_[n_++] = v;
+  }
+  void clear() { n_ = 0; }
+  T& front() const { return data_[0]; }
+  void pop_back() { --n_; }
+  void truncate(T* new_end) { n_ = static_cast<std::size_t>(new_end - data_); }
+
+ private:
+  [[gnu::noinline]] void grow() {
+    const std::size_t cap = cap_ ? cap_ * 2 : 8;
+    T* d = new T[cap];
+    std::copy(data_, data_ + n_, d);
+    delete[] data_;
+    data_ = d;
+    cap_ = cap;
+  }
+  T* data_ = nullptr;
+  std::size_t n_ = 0;
+  std::size_t cap_ = 0;
+};
+}  // namespace detail
 
 // A simulation error raised by the kernel or a model (reported with exit code 1 by rtlm).
 class SimulationError : public std::runtime_error {
@@ -54,7 +96,12 @@ class Event {
   Simulation& sim() const { return *sim_; }
 
   // Static sensitivity of a method process (see Simulation::method).
-  void add_static(Process* p) { static_.push_back(p); }
+  void add_static(Process* p) {
+    if (!static_first_)
+      static_first_ = p;
+    else
+      static_.push(p);
+  }
 
   // `co_await event` suspends the calling thread process until the next trigger.
   struct Awaiter {
@@ -78,7 +125,6 @@ class Event {
   void notify_pending(Time delay);  // notify(delay) while a notification is pending
   void cancel_pending();
   void trigger();
-  void trigger_inline();
 
   Simulation* sim_;
   std::string name_;
@@ -87,13 +133,21 @@ class Event {
   std::uint64_t gen_ = 0;       // invalidates queued notifications on cancel / override
   std::size_t delta_slot_ = 0;  // index in the delta list while Pending::Delta
   std::uint32_t heap_refs_ = 0; // entries in the timed queue that point here
-  std::vector<Waiter> waiters_;
-  std::vector<Process*> static_;
+  detail::FlatList<Waiter> waiters_;
+  // Static sensitivity: the first process in the event itself (one load less on the
+  // trigger path, which is the common case of one method per event), the others after it.
+  Process* static_first_ = nullptr;
+  detail::FlatList<Process*> static_;
 };
 
 // One process: a coroutine thread or a callback method.
 class Process {
  public:
+  ~Process() {
+    if (destroy_inline_) destroy_inline_(inline_callable_);
+  }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
   enum class Kind : std::uint8_t { Thread, Method };
   const std::string& name() const { return name_; }
   Kind kind() const { return kind_; }
@@ -133,9 +187,17 @@ class Process {
   std::vector<const Event*> waiting_on_;  // Wait::Any / Wait::All: the events
   const Event* woken_by_ = nullptr;
   std::coroutine_handle<> resume_point_;
-  std::shared_ptr<void> closure_;  // a spawned lambda's captures: outlives the frame below
+  std::shared_ptr<void> closure_;  // a spawned lambda's captures, or a method's callable
   Co<void> body_;
-  std::function<void()> method_;
+  // A method's callable, type-erased to a plain function pointer taking the process: one
+  // indirect call per activation, where std::function adds an emptiness check and a second
+  // indirection. A small callable lives in the process itself (no pointer to load on the way
+  // to it), a larger one in closure_ (callee_).
+  void (*call_)(Process*) = nullptr;
+  void* callee_ = nullptr;
+  void (*destroy_inline_)(void*) = nullptr;
+  static constexpr std::size_t kInlineCallable = 48;
+  alignas(16) unsigned char inline_callable_[kInlineCallable];
   std::unique_ptr<Event> timeout_;  // timed waits and next_trigger(t)
 
 };
@@ -180,8 +242,24 @@ class Simulation {
   }
   // A method process run on each trigger of its static sensitivity (and once at start
   // unless dont_initialize). Inside, next_trigger() replaces the sensitivity for one call.
-  Process& method(std::string name, std::function<void()> fn,
-                  std::initializer_list<Event*> sensitivity = {}, bool dont_initialize = false);
+  template <class F>
+    requires std::is_invocable_v<F&>
+  Process& method(std::string name, F&& fn, std::initializer_list<Event*> sensitivity = {},
+                  bool dont_initialize = false) {
+    using Fn = std::decay_t<F>;
+    Process& p = add_method(std::move(name), sensitivity, dont_initialize);
+    if constexpr (sizeof(Fn) <= Process::kInlineCallable && alignof(Fn) <= 16) {
+      ::new (static_cast<void*>(p.inline_callable_)) Fn(std::forward<F>(fn));
+      p.destroy_inline_ = [](void* f) { static_cast<Fn*>(f)->~Fn(); };
+      p.call_ = [](Process* q) { (*std::launder(reinterpret_cast<Fn*>(q->inline_callable_)))(); };
+    } else {
+      auto holder = std::make_shared<Fn>(std::forward<F>(fn));
+      p.callee_ = holder.get();
+      p.call_ = [](Process* q) { (*static_cast<Fn*>(q->callee_))(); };
+      p.closure_ = std::move(holder);
+    }
+    return p;
+  }
   void next_trigger(Event& e);
   void next_trigger(Time delay);
 
@@ -220,12 +298,51 @@ class Simulation {
   friend void on_process_body_done(Process* p) noexcept;
   // A timed notification of an event, or (ev == nullptr) the end of a thread's timed wait:
   // a thread waiting for time sits in the queue itself, with no timeout event to trigger.
+  // 32 bytes: `target` is an Event*, or a Process* with the low bit set.
   struct Timed {
     Time t;
     std::uint64_t seq;
-    Event* ev;
+    std::uintptr_t target;
     std::uint64_t gen;  // the event's or the process's generation when queued
-    Process* proc;
+    bool is_process() const { return target & 1; }
+    Event* event() const { return reinterpret_cast<Event*>(target); }
+    Process* process() const { return reinterpret_cast<Process*>(target - 1); }
+  };
+  // The sorted FIFO of timed entries: an array consumed from the front, refilled at the back.
+  class TimedFifo {
+   public:
+    TimedFifo() = default;
+    TimedFifo(const TimedFifo&) = delete;
+    TimedFifo& operator=(const TimedFifo&) = delete;
+    ~TimedFifo() { delete[] buf_; }
+    bool empty() const { return head_ == tail_; }
+    Timed* begin() const { return head_; }
+    Timed* end() const { return tail_; }
+    const Timed& back() const { return tail_[-1]; }
+    bool full() const { return tail_ == cap_; }
+    // The slot for a new last entry, to be filled in place.
+    Timed* push() {
+      if (full()) [[unlikely]] grow();
+      return tail_++;
+    }
+    Timed* push_unchecked() { return tail_++; }
+    // Consumes every entry before `it` (the storage is reused once the FIFO runs empty);
+    // `end` is end() (passed in: the caller holds it in a register).
+    void pop_to(Timed* it, Timed* end) {
+      if (it == end)
+        head_ = tail_ = buf_;
+      else
+        head_ = it;
+    }
+    void pop_to(Timed* it) { pop_to(it, tail_); }
+    void erase_from(Timed* it) { tail_ = it; pop_to(head_); }
+
+   private:
+    void grow();
+    Timed* buf_ = nullptr;
+    Timed* head_ = nullptr;
+    Timed* tail_ = nullptr;
+    Timed* cap_ = nullptr;
   };
   struct Later {
     bool operator()(const Timed& a, const Timed& b) const {
@@ -236,7 +353,7 @@ class Simulation {
   void make_runnable(Process* p) {
     if (p->queued_) return;
     p->queued_ = true;
-    runnable_.push_back(p);
+    runnable_.push(p);
   }
   inline void wait_time(Process* p, Time t, std::coroutine_handle<> h);
   Event& make_timeout(Process* p);
@@ -249,55 +366,70 @@ class Simulation {
     ++e.heap_refs_;
     // Most notifications are for a time at or after every one already queued: those go to
     // the sorted FIFO in O(1); the others into the heap.
-    if (fifo_head_ == fifo_.size() || fifo_.back().t <= at)
-      fifo_.push_back({at, seq_++, &e, e.gen_, nullptr});
-    else
-      heap_push({at, seq_++, &e, e.gen_, nullptr});
+    push_timed(at, reinterpret_cast<std::uintptr_t>(&e), e.gen_);
   }
+  // The usual case inline (a free FIFO slot, not earlier than the last entry); a tail call
+  // for the rest, so the inline part keeps no registers live across a call.
+  void push_timed(Time t, std::uintptr_t target, std::uint64_t gen) {
+    if (!fifo_.full() && (fifo_.empty() || fifo_.back().t <= t)) [[likely]] {
+      Timed* s = fifo_.push_unchecked();
+      s->t = t;
+      s->seq = seq_++;
+      s->target = target;
+      s->gen = gen;
+      return;
+    }
+    push_timed_slow(t, target, gen);
+  }
+  [[gnu::noinline]] void push_timed_slow(Time t, std::uintptr_t target, std::uint64_t gen);
   void heap_push(const Timed& t);
   void schedule_delta(Event& e) {
     e.pending_ = Event::Pending::Delta;
     ++e.gen_;
     e.delta_slot_ = delta_.size();
-    delta_.push_back(&e);
+    delta_.push(&e);
   }
   void unschedule(Event& e);
   // The earliest timed entry (live or stale), nullptr when none; pop_timed removes it.
   const Timed* top_timed() const {
-    bool f = fifo_head_ < fifo_.size();
-    if (timed_.empty()) return f ? &fifo_[fifo_head_] : nullptr;
-    if (!f || Later{}(fifo_[fifo_head_], timed_.front())) return &timed_.front();
-    return &fifo_[fifo_head_];
+    bool f = !fifo_.empty();
+    if (timed_.empty()) return f ? fifo_.begin() : nullptr;
+    if (!f || Later{}(*fifo_.begin(), timed_.front())) return &timed_.front();
+    return fifo_.begin();
   }
   void pop_timed(const Timed* top);
   bool live(const Timed& e) const;  // not cancelled, overridden or otherwise woken
   void release(const Timed& e);
-  void fire(const Timed& e);
+  void dispatch(const Timed& e);   // release, and fire when live
+  void fire_live(const Timed& e);  // release and fire
+  void trigger(Event& e);
   void drop_timed_entries(const Event* e);
+  Process& add_method(std::string name, std::initializer_list<Event*> sensitivity, bool dont_initialize);
   void run_process(Process* p);
   void evaluate();
+  void run_updates();
   void check_deadlock();
 
-  std::string name_;
+  // The scheduler loop's state first, in two cache lines.
   Time now_;
-  std::uint64_t delta_count_ = 0;
   std::uint64_t seq_ = 0;
+  // Timed notifications, ordered by (time, seq) across two containers: a sorted FIFO that
+  // takes every notification not earlier than its last entry, and a binary heap for the rest.
+  TimedFifo fifo_;            // sorted on (time, seq)
+  detail::FlatList<Process*> runnable_;
+  detail::FlatList<Event*> delta_;
+  Process* current_ = nullptr;
+  detail::FlatList<Timed> timed_;  // binary heap on (time, seq)
+  detail::FlatList<Updatable*> updates_;
   std::uint64_t events_triggered_ = 0;
   std::uint64_t activations_ = 0;
+  std::uint64_t delta_count_ = 0;
   bool stop_requested_ = false;
   bool interrupted_ = false;
   bool tearing_down_ = false;
-  // Timed notifications, ordered by (time, seq) across two containers: a sorted FIFO that
-  // takes every notification not earlier than its last entry, and a binary heap for the rest.
-  std::vector<Timed> timed_;  // binary heap on (time, seq)
-  std::vector<Timed> fifo_;   // sorted on (time, seq) from fifo_head_ on
-  std::size_t fifo_head_ = 0;
-  std::vector<Event*> delta_;
-  std::vector<Process*> runnable_;
-  std::vector<Updatable*> updates_;
-  std::vector<std::unique_ptr<Process>> procs_;
-  Process* current_ = nullptr;
   std::function<bool()> interrupt_poll_;
+  std::string name_;
+  std::vector<std::unique_ptr<Process>> procs_;
 };
 
 inline void Event::notify(Time delay) {
@@ -310,18 +442,14 @@ inline void Event::notify(Time delay) {
 
 inline void Event::suspend(Process* p, std::coroutine_handle<> h) {
   p->begin_wait(Process::Wait::One, h);
-  waiters_.push_back({p, p->wait_gen_});
+  waiters_.push({p, p->wait_gen_});
   p->waiting_one_ = this;
 }
 
 inline void Simulation::wait_time(Process* p, Time t, std::coroutine_handle<> h) {
   if (t != Time::zero()) {
     p->begin_wait(Process::Wait::Time, h);
-    const Timed entry{now_ + t, seq_++, nullptr, p->wait_gen_, p};
-    if (fifo_head_ == fifo_.size() || fifo_.back().t <= entry.t)
-      fifo_.push_back(entry);
-    else
-      heap_push(entry);
+    push_timed(now_ + t, reinterpret_cast<std::uintptr_t>(p) | 1, p->wait_gen_);
     return;
   }
   Event& e = p->timeout_ ? *p->timeout_ : make_timeout(p);
