@@ -41,7 +41,7 @@ G5Frame run_g5_frame(const View& view, const RenderSettings& rs, const MapView& 
     };
     render_cut(plan.header, b, shade, map.info, fetch, splat, out.cuts, nullptr);
     BlockInstructions n = block_instructions(mix, before, out.cuts, shade_t, shade_s);
-    n.misses -= mix.miss_per_block;  // the G5 run has never charged the SPE's per-block branch misses
+    n.misses -= mix.miss_per_block;  // the G5 has always left these out (kept: the same results)
     core.execute(n.total());
   }
   out.seconds = core.seconds();
