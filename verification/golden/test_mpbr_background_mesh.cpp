@@ -19,6 +19,7 @@
 #include <glm/geometric.hpp>
 
 #include "scenes/mpbr/background.hpp"
+#include "verification/support/expect_error.hpp"
 
 namespace {
 
@@ -29,16 +30,7 @@ using rtlm::scenes::mpbr::SyntheticLight;
 using rtlm::scenes::mpbr::SyntheticScene;
 using Outcome = mp::BackgroundRayRecord::Outcome;
 
-template <class E, class F>
-void expect_error(F&& f, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no exception";
-  } catch (const E& e) {
-    for (const auto& p : parts)
-      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what() << " / " << p;
-  }
-}
+using rtlm::testing::expect_error;
 
 const SyntheticScene& scene() {
   static const SyntheticScene s = rtlm::scenes::mpbr::synthetic_indoor();
