@@ -18,6 +18,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "models/mpbr/workload.hpp"
 #include "scenes/mpbr/background.hpp"
 #include "verification/support/expect_error.hpp"
 
@@ -48,20 +49,10 @@ bool touches_skipped(const gd::DepthMesh& m, int x, int y) {
          m.quad_skipped(x, y);
 }
 
-// splitmix64: the same draws with any standard library.
-struct Rng {
-  std::uint64_t s;
-  std::uint64_t next() {
-    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform(double lo, double hi) {
-    return lo + (hi - lo) * static_cast<double>(next() >> 11) * 0x1.0p-53;
-  }
-  int below(int n) { return static_cast<int>(next() % static_cast<std::uint64_t>(n)); }
-};
+// Uniform draws from the project's splitmix64 (the same on every standard library).
+int below(rtlm::mpbr::SplitMix64& rng, int n) {
+  return static_cast<int>(rng.uniform(0, static_cast<std::uint64_t>(n) - 1));
+}
 
 // Whether the segment from `org` to pixel b's point runs in front of the depth map all the
 // way (checked in screen space, independently of the mesh): every sample farther than 5 cm
@@ -95,13 +86,13 @@ struct ExactRays {
 ExactRays exact_rays(int count, std::uint64_t seed) {
   const BackgroundMaps& maps = scene().maps;
   const gd::DepthMesh& m = mesh();
-  Rng rng{seed};
+  rtlm::mpbr::SplitMix64 rng{seed};
   ExactRays out;
   while (static_cast<int>(out.rays.size()) < count && out.tried < 100000) {
     ++out.tried;
-    const int ax = rng.below(maps.width), ay = rng.below(maps.height);
-    const glm::dvec3 org = rng.uniform(0.3, 0.8) * maps.point(ax, ay);
-    const int bx = 3 + rng.below(maps.width - 6), by = 3 + rng.below(maps.height - 6);
+    const int ax = below(rng, maps.width), ay = below(rng, maps.height);
+    const glm::dvec3 org = (0.3 + 0.5 * rng.unit()) * maps.point(ax, ay);
+    const int bx = 3 + below(rng, maps.width - 6), by = 3 + below(rng, maps.height - 6);
     bool near_skip = false;
     for (int dy = -3; dy <= 3 && !near_skip; ++dy)
       for (int dx = -3; dx <= 3 && !near_skip; ++dx) near_skip = m.quad_skipped(bx + dx, by + dy);
