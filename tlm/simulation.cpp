@@ -7,6 +7,20 @@ namespace tlm {
 
 // The kernel's hot paths, inlined into the scheduler loop.
 #define RTLM_HOT [[gnu::always_inline]] inline
+// Kernel invariants, checked in debug and sanitizer builds only.
+#if !defined(NDEBUG) || defined(__SANITIZE_ADDRESS__)
+#include <cstdio>
+#include <cstdlib>
+#define RTLM_KERNEL_ASSERT(c)                                                              \
+  do {                                                                                     \
+    if (!(c)) {                                                                            \
+      std::fprintf(stderr, "%s:%d: kernel invariant broken: %s\n", __FILE__, __LINE__, #c); \
+      std::abort();                                                                        \
+    }                                                                                      \
+  } while (0)
+#else
+#define RTLM_KERNEL_ASSERT(c) ((void)0)
+#endif
 
 // ---------------------------------------------------------------- Event
 Event::Event(Simulation& sim, std::string name) : sim_(&sim), name_(std::move(name)) {}
@@ -100,8 +114,10 @@ Process& Simulation::add_method(std::string name, std::initializer_list<Event*> 
   procs_.push_back(std::unique_ptr<Process>(new Process(*this, std::move(name), Process::Kind::Method)));
   Process* p = procs_.back().get();
   for (Event* e : sensitivity) e->add_static(p);
-  p->wait_ = Process::Wait::Static;
-  if (!dont_initialize) make_runnable(p);
+  if (dont_initialize)
+    p->wait_ = Process::Wait::Static;
+  else
+    make_runnable(p);  // Wait::None: runnable
   return *p;
 }
 
@@ -153,9 +169,10 @@ void Simulation::request_update(Updatable& u) {
 }
 
 void Simulation::push_timed_slow(Time t, std::uintptr_t target, std::uint64_t gen) {
-  if (fifo_.empty() || fifo_.back().t <= t)
+  if (fifo_last_ <= t) {
+    fifo_last_ = t;
     *fifo_.push() = {t, seq_++, target, gen};
-  else
+  } else
     heap_push({t, seq_++, target, gen});
 }
 
@@ -191,13 +208,20 @@ RTLM_HOT void Simulation::pop_timed(const Timed* top) {
   fifo_.pop_to(fifo_.begin() + 1);
 }
 
+// The generation alone says whether an entry is live: an event's generation changes on every
+// schedule and unschedule (so at most one queued entry carries the current one, and it is
+// consumed when it fires), a process's on every wake-up.
 RTLM_HOT bool Simulation::live(const Timed& e) const {
   if (!e.is_process()) {
     const Event* ev = e.event();
-    return e.gen == ev->gen_ && ev->pending_ == Event::Pending::Timed;
+    bool l = e.gen == ev->gen_;
+    RTLM_KERNEL_ASSERT(!l || ev->pending_ == Event::Pending::Timed);
+    return l;
   }
   const Process* p = e.process();
-  return e.gen == p->wait_gen_ && p->wait_ == Process::Wait::Time;
+  bool l = e.gen == p->wait_gen_;
+  RTLM_KERNEL_ASSERT(!l || p->wait_ == Process::Wait::Time);
+  return l;
 }
 
 RTLM_HOT void Simulation::release(const Timed& e) {
@@ -222,12 +246,14 @@ RTLM_HOT void Simulation::trigger(Event& e) {
   if (Process* p = e.static_first_) {
     if (p->wait_ == Process::Wait::Static) {
       p->woken_by_ = &e;
+      p->wait_ = Process::Wait::None;
       make_runnable(p);
     }
     if (!e.static_.empty()) [[unlikely]] {
       for (Process* q : e.static_) {
         if (q->wait_ != Process::Wait::Static) continue;
         q->woken_by_ = &e;
+        q->wait_ = Process::Wait::None;
         make_runnable(q);
       }
     }
@@ -236,12 +262,13 @@ RTLM_HOT void Simulation::trigger(Event& e) {
 
 RTLM_HOT void Simulation::dispatch(const Timed& e) {
   if (live(e))
-    fire_live(e);
+    fire_live(e.target);
   else
     release(e);
 }
 
-RTLM_HOT void Simulation::fire_live(const Timed& e) {
+RTLM_HOT void Simulation::fire_live(std::uintptr_t target) {
+  const Timed e{Time::zero(), 0, target, 0};
   if (!e.is_process()) {
     Event* ev = e.event();
     --ev->heap_refs_;
@@ -262,6 +289,7 @@ void Simulation::drop_timed_entries(const Event* e) {
   timed_.truncate(std::remove_if(timed_.begin(), timed_.end(), refers));
   std::make_heap(timed_.begin(), timed_.end(), Later{});
   fifo_.erase_from(std::remove_if(fifo_.begin(), fifo_.end(), refers));
+  fifo_last_ = fifo_.empty() ? Time::zero() : fifo_.back().t;
 }
 
 void Simulation::unschedule(Event& e) {
@@ -287,7 +315,7 @@ RTLM_HOT void Simulation::run_process(Process* p) {
       }
     }
   } else {
-    p->wait_ = Process::Wait::None;
+    // Woken methods are in Wait::None already.
     p->call_(p);
     if (p->wait_ == Process::Wait::None) p->wait_ = Process::Wait::Static;
   }
@@ -299,13 +327,13 @@ RTLM_HOT void Simulation::evaluate() {
   std::size_t i = 0;
   try {
     do {
-      Process* p = runnable_[i];
-      p->queued_ = false;
-      run_process(p);
+      run_process(runnable_[i]);
     } while (++i < runnable_.size());
   } catch (...) {
     // Leave the queue consistent so the simulation can be inspected or destroyed.
-    for (std::size_t j = i + 1; j < runnable_.size(); ++j) runnable_[j]->queued_ = false;
+    // The processes not run yet wait again: methods on their static sensitivity.
+    for (std::size_t j = i + 1; j < runnable_.size(); ++j)
+      if (runnable_[j]->kind_ == Process::Kind::Method) runnable_[j]->wait_ = Process::Wait::Static;
     runnable_.clear();
     current_ = nullptr;
     throw;
@@ -379,7 +407,9 @@ void Simulation::run(Time until) {
         if (live(*it)) break;
         release(*it);
       }
+      // Copies: the stores below may alias the entry as far as the compiler knows.
       const Time t = it->t;
+      const std::uintptr_t target = it->target;
       if (t > until) {
         fifo_.pop_to(it);
         now_ = until;
@@ -387,7 +417,7 @@ void Simulation::run(Time until) {
       }
       now_ = t;
       ++delta_count_;
-      fire_live(*it);
+      fire_live(target);
       for (++it; it != end && it->t == t; ++it) dispatch(*it);
       fifo_.pop_to(it, end);
       continue;

@@ -179,7 +179,8 @@ class Process {
   Kind kind_;
   bool terminated_ = false;
   bool daemon_ = false;
-  bool queued_ = false;
+  // Wait::None while runnable (queued or running): every wake-up moves the process out of
+  // its wait state before queueing it, so a process is never queued twice without a flag.
   Wait wait_ = Wait::None;
   std::uint64_t wait_gen_ = 0;
   int all_remaining_ = 0;
@@ -350,11 +351,9 @@ class Simulation {
     }
   };
 
-  void make_runnable(Process* p) {
-    if (p->queued_) return;
-    p->queued_ = true;
-    runnable_.push(p);
-  }
+  // The caller has just moved p out of its wait state (to Wait::None), which is what keeps
+  // it from being queued a second time.
+  void make_runnable(Process* p) { runnable_.push(p); }
   inline void wait_time(Process* p, Time t, std::coroutine_handle<> h);
   Event& make_timeout(Process* p);
   void wait_multi(Process* p, const Event* const* evs, std::size_t n, bool all,
@@ -371,7 +370,8 @@ class Simulation {
   // The usual case inline (a free FIFO slot, not earlier than the last entry); a tail call
   // for the rest, so the inline part keeps no registers live across a call.
   void push_timed(Time t, std::uintptr_t target, std::uint64_t gen) {
-    if (!fifo_.full() && (fifo_.empty() || fifo_.back().t <= t)) [[likely]] {
+    if (!fifo_.full() && fifo_last_ <= t) [[likely]] {
+      fifo_last_ = t;
       Timed* s = fifo_.push_unchecked();
       s->t = t;
       s->seq = seq_++;
@@ -401,7 +401,7 @@ class Simulation {
   bool live(const Timed& e) const;  // not cancelled, overridden or otherwise woken
   void release(const Timed& e);
   void dispatch(const Timed& e);   // release, and fire when live
-  void fire_live(const Timed& e);  // release and fire
+  void fire_live(std::uintptr_t target);  // release and fire (the entry's target)
   void trigger(Event& e);
   void drop_timed_entries(const Event* e);
   Process& add_method(std::string name, std::initializer_list<Event*> sensitivity, bool dont_initialize);
@@ -416,6 +416,9 @@ class Simulation {
   // Timed notifications, ordered by (time, seq) across two containers: a sorted FIFO that
   // takes every notification not earlier than its last entry, and a binary heap for the rest.
   TimedFifo fifo_;            // sorted on (time, seq)
+  // The time of the last entry appended to the FIFO (not below any entry in it; it may be
+  // above them all after entries were erased, which only sends more entries to the heap).
+  Time fifo_last_;
   detail::FlatList<Process*> runnable_;
   detail::FlatList<Event*> delta_;
   Process* current_ = nullptr;
