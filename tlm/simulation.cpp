@@ -58,7 +58,10 @@ void Event::notify_pending(Time delay) {
 void Event::cancel_pending() { sim_->unschedule(*this); }
 
 
-void Event::trigger() { sim_->trigger(*this); }
+void Event::trigger() {
+  Process* first = nullptr;
+  sim_->trigger(*this, first);
+}
 
 // ---------------------------------------------------------------- Process
 Process::Process(Simulation& sim, std::string name, Kind kind)
@@ -228,7 +231,7 @@ RTLM_HOT void Simulation::release(const Timed& e) {
   if (!e.is_process()) --e.event()->heap_refs_;
 }
 
-RTLM_HOT void Simulation::trigger(Event& e) {
+RTLM_HOT void Simulation::trigger(Event& e, Process*& first) {
   ++events_triggered_;
   if (!e.waiters_.empty()) {
     for (const Event::Waiter& w : e.waiters_) {
@@ -238,7 +241,7 @@ RTLM_HOT void Simulation::trigger(Event& e) {
       p->woken_by_ = &e;
       ++p->wait_gen_;
       p->wait_ = Process::Wait::None;
-      make_runnable(p);
+      make_runnable(p, first);
     }
     e.waiters_.clear();
   }
@@ -247,33 +250,33 @@ RTLM_HOT void Simulation::trigger(Event& e) {
     if (p->wait_ == Process::Wait::Static) {
       p->woken_by_ = &e;
       p->wait_ = Process::Wait::None;
-      make_runnable(p);
+      make_runnable(p, first);
     }
     if (!e.static_.empty()) [[unlikely]] {
       for (Process* q : e.static_) {
         if (q->wait_ != Process::Wait::Static) continue;
         q->woken_by_ = &e;
         q->wait_ = Process::Wait::None;
-        make_runnable(q);
+        make_runnable(q, first);
       }
     }
   }
 }
 
-RTLM_HOT void Simulation::dispatch(const Timed& e) {
+RTLM_HOT void Simulation::dispatch(const Timed& e, Process*& first) {
   if (live(e))
-    fire_live(e.target);
+    fire_live(e.target, first);
   else
     release(e);
 }
 
-RTLM_HOT void Simulation::fire_live(std::uintptr_t target) {
+RTLM_HOT void Simulation::fire_live(std::uintptr_t target, Process*& first) {
   const Timed e{Time::zero(), 0, target, 0};
   if (!e.is_process()) {
     Event* ev = e.event();
     --ev->heap_refs_;
     ev->pending_ = Event::Pending::None;
-    trigger(*ev);
+    trigger(*ev, first);
     return;
   }
   Process* p = e.process();
@@ -281,7 +284,7 @@ RTLM_HOT void Simulation::fire_live(std::uintptr_t target) {
   ++p->wait_gen_;
   p->wait_ = Process::Wait::None;
   p->woken_by_ = nullptr;
-  make_runnable(p);
+  make_runnable(p, first);
 }
 
 void Simulation::drop_timed_entries(const Event* e) {
@@ -323,12 +326,14 @@ RTLM_HOT void Simulation::run_process(Process* p) {
 
 // Runs every runnable process, including those made runnable meanwhile (immediate
 // notifications): the list may grow, so it is walked by index.
-RTLM_HOT void Simulation::evaluate() {
+RTLM_HOT void Simulation::evaluate(Process* p) {
   std::size_t i = 0;
   try {
-    do {
-      run_process(runnable_[i]);
-    } while (++i < runnable_.size());
+    for (;;) {
+      run_process(p);
+      if (++i >= runnable_.size()) break;
+      p = runnable_[i];
+    }
   } catch (...) {
     // Leave the queue consistent so the simulation can be inspected or destroyed.
     // The processes not run yet wait again: methods on their static sensitivity.
@@ -368,8 +373,18 @@ void Simulation::run_updates() {
 void Simulation::run(Time until) {
   stop_requested_ = false;
   interrupted_ = false;
+  // The first process of the runnable list when a phase has just queued it: the evaluation
+  // starts from this register copy instead of loading back what was just stored (a
+  // store-to-load round trip on the path from one event to the next).
+  Process* first = nullptr;
   for (;;) {
-    if (!runnable_.empty()) evaluate();
+    if (!first) {
+      if (runnable_.empty()) goto evaluated;
+      first = runnable_[0];
+    }
+    evaluate(first);
+    first = nullptr;
+  evaluated:
     if (stop_requested_) return;
     if (!updates_.empty()) [[unlikely]] {
       run_updates();
@@ -379,11 +394,13 @@ void Simulation::run(Time until) {
     }
     if (!delta_.empty()) {
       ++delta_count_;
+      // The update phase may have queued processes already.
+      if (!runnable_.empty()) [[unlikely]] first = runnable_[0];
       // Triggering runs no process, so the list does not change under the loop.
       for (Event* e : delta_) {
         if (!e) continue;
         e->pending_ = Event::Pending::None;
-        trigger(*e);
+        trigger(*e, first);
       }
       delta_.clear();
       continue;
@@ -395,7 +412,8 @@ void Simulation::run(Time until) {
     if (timed_.empty()) [[likely]] {
       // Only the FIFO holds entries (the usual case). Drop stale entries (cancelled or
       // overridden notifications), then fire every entry of the earliest time. Triggering
-      // runs no process, so nothing is queued while this loop walks the FIFO.
+      // runs no process, so nothing is queued while this loop walks the FIFO (and the
+      // runnable list is empty here: `first` will be its first entry).
       Timed* it = fifo_.begin();
       Timed* end = fifo_.end();
       for (;; ++it) {
@@ -417,8 +435,8 @@ void Simulation::run(Time until) {
       }
       now_ = t;
       ++delta_count_;
-      fire_live(target);
-      for (++it; it != end && it->t == t; ++it) dispatch(*it);
+      fire_live(target, first);
+      for (++it; it != end && it->t == t; ++it) dispatch(*it, first);
       fifo_.pop_to(it, end);
       continue;
     }
@@ -443,7 +461,7 @@ void Simulation::run(Time until) {
     do {
       const Timed entry = *top;
       pop_timed(top);
-      dispatch(entry);
+      dispatch(entry, first);
       top = top_timed();
     } while (top && top->t == t);
   }

@@ -354,6 +354,11 @@ class Simulation {
   // The caller has just moved p out of its wait state (to Wait::None), which is what keeps
   // it from being queued a second time.
   void make_runnable(Process* p) { runnable_.push(p); }
+  // The same, also noting the first process queued (in a register, for evaluate).
+  void make_runnable(Process* p, Process*& first) {
+    if (!first) first = p;
+    runnable_.push(p);
+  }
   inline void wait_time(Process* p, Time t, std::coroutine_handle<> h);
   Event& make_timeout(Process* p);
   void wait_multi(Process* p, const Event* const* evs, std::size_t n, bool all,
@@ -400,13 +405,14 @@ class Simulation {
   void pop_timed(const Timed* top);
   bool live(const Timed& e) const;  // not cancelled, overridden or otherwise woken
   void release(const Timed& e);
-  void dispatch(const Timed& e);   // release, and fire when live
-  void fire_live(std::uintptr_t target);  // release and fire (the entry's target)
-  void trigger(Event& e);
+  void dispatch(const Timed& e, Process*& first);  // release, and fire when live
+  // `first` is set to the first process these queue when it is still null.
+  void fire_live(std::uintptr_t target, Process*& first);  // release and fire (the entry's target)
+  void trigger(Event& e, Process*& first);
   void drop_timed_entries(const Event* e);
   Process& add_method(std::string name, std::initializer_list<Event*> sensitivity, bool dont_initialize);
   void run_process(Process* p);
-  void evaluate();
+  void evaluate(Process* first);  // first == runnable_[0]
   void run_updates();
   void check_deadlock();
 
