@@ -183,6 +183,59 @@ TEST(Scheduler, NestedCoroutinesReturnValuesAndExceptions) {
   EXPECT_EQ(sim.now(), 3_ns);
 }
 
+// A woken process is queued once however many of its events trigger before it runs (the
+// wait state, not a flag, keeps it out of the runnable list), and a method's immediate
+// notification of its own sensitivity does not run it again.
+TEST(Scheduler, ProcessIsQueuedOncePerWakeUp) {
+  Simulation sim;
+  Event a(sim, "a"), b(sim, "b"), self(sim, "self");
+  Log log;
+  sim.method("m", [&] { log.push_back("m@" + sim.now().str()); }, {&a, &b}, /*dont_initialize=*/true);
+  int self_calls = 0;
+  sim.method("s", [&] {
+    ++self_calls;
+    self.notify();
+  }, {&self}, /*dont_initialize=*/true);
+  sim.spawn("p1", [&]() -> Co<void> {
+    a.notify(1_ns);  // both at 1 ns: one run
+    b.notify(1_ns);
+    co_await wait(2_ns);
+    a.notify();  // three immediate triggers in one evaluation phase: one run
+    b.notify();
+    a.notify();
+    self.notify(Time::zero());
+    co_return;
+  });
+  sim.spawn("p2", [&]() -> Co<void> {
+    co_await wait(2_ns);  // the same evaluation phase as p1's, after it
+    a.notify();
+    co_return;
+  });
+  sim.run();
+  EXPECT_EQ(log, (Log{"m@1 ns", "m@2 ns"}));
+  EXPECT_EQ(self_calls, 1);
+  EXPECT_EQ(sim.process_activations(), 2u + 2u + 2u + 1u);  // p1 x2, p2 x2, m x2, s x1
+}
+
+// After a method's exception, the methods that were queued behind it but not run wait on
+// their static sensitivity again, so a later run still wakes them.
+TEST(Scheduler, QueuedMethodsWaitAgainAfterAnException) {
+  Simulation sim;
+  Event e(sim, "e");
+  bool fail = true;
+  int second = 0;
+  sim.method("first", [&] { if (fail) throw SimulationError("boom"); }, {&e}, /*dont_initialize=*/true);
+  sim.method("second", [&] { ++second; }, {&e}, /*dont_initialize=*/true);
+  e.notify(1_ns);
+  EXPECT_THROW(sim.run(), SimulationError);
+  EXPECT_EQ(second, 0);
+  fail = false;
+  e.notify(1_ns);
+  sim.run();
+  EXPECT_EQ(second, 1);
+  EXPECT_EQ(sim.now(), 2_ns);
+}
+
 TEST(Scheduler, UncaughtProcessExceptionReachesRun) {
   Simulation sim;
   sim.spawn("bad", []() -> Co<void> {
