@@ -1,0 +1,808 @@
+#!/usr/bin/env python3
+"""Architecture sweeps: run `rtlm run` over a grid, a list or a seeded random sample of
+parameters, in parallel on Dask, into an SQLite database (docs/sweeps.md).
+
+    .venv/bin/python scripts/sweep.py scripts/sweeps/tre-spes.yaml            # all local cores
+    .venv/bin/python scripts/sweep.py FILE --workers 2 --out out/sweeps/x      # 2 local workers
+    .venv/bin/python scripts/sweep.py FILE --scheduler tcp://host:8786         # a Dask cluster
+    .venv/bin/python scripts/sweep.py FILE --dry-run                           # validate, list points
+    .venv/bin/python scripts/sweep.py --db out/sweeps/x/results.sqlite --export-csv x.csv
+
+A sweep file (YAML or JSON) holds:
+    name: tre-spes                 # optional; default: the file's stem
+    scenes: [tre-default]          # required: one scene or a list (a grid axis)
+    fidelity: lt                   # optional: fixed --fidelity
+    frames: 3                      # optional: fixed --frames
+    assets: [../shared/data/models]  # optional: --assets folders
+    set: {tre.g5.enable: false}    # optional: fixed --set parameters
+    grid:                          # optional: the Cartesian product of these axes
+      cell.chips: [1, 2]
+      cell.spes: {range: [1, 8]}   # also {linspace: [a, b, n]}, {geomspace: [a, b, n]}
+    list:                          # optional: explicit points (each a mapping)
+      - {cell.clock: 2400000000}
+      - {cell.clock: 3200000000}
+    random:                        # optional: a seeded random sample
+      samples: 10
+      seed: 1
+      params:
+        mpbr.rttc.fifo_depth: {int: [1, 64]}        # also uniform, loguniform, choice
+The points are scenes x grid x list x random (each part that is absent counts once); list
+entries may name their own `scene` (then leave out `scenes`) to mix platforms. Any
+axis may also be `fidelity`, `frames` or `assets`. Every point runs `rtlm run` into its own
+directory OUT/points/KEY, where KEY hashes the point's inputs; the database OUT/results.sqlite
+holds one row per point, committed as each point finishes, so a rerun skips finished points and
+a sweep killed midway loses none.
+
+Exit codes: 0 the sweep ran (failed points are rows with status 'failed'; --fail-on-error
+makes them exit 1), 2 a sweep-file or usage error, 130 interrupted (finished points kept).
+"""
+import argparse
+import csv
+import difflib
+import hashlib
+import itertools
+import json
+import math
+import os
+import random
+import re
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import time
+
+RESERVED = ("scene", "fidelity", "frames", "assets")
+FIDELITIES = ("functional", "lt", "at", "cycle", "auto")
+TOP_KEYS = ("name", "description", "scenes", "fidelity", "frames", "assets", "set", "grid",
+            "list", "random")
+RANDOM_KINDS = ("uniform", "loguniform", "int", "choice")
+# Columns the sweep itself writes; report metrics with these names get a "report." prefix.
+META_COLUMNS = ("key", "sweep", "idx", "status", "exit_code", "stderr_tail", "wall_s", "worker",
+                "started_at", "finished_at", "out_dir", "command", "inputs", "report")
+# Test-only hook (verification/scripts/test_sweep.py): points whose index is >= this number
+# sleep for an hour before running, so a test can kill the sweep at a known point.
+HANG_ENV = "RTLM_SWEEP_TEST_HANG_FROM"
+STDERR_TAIL = 2000
+
+
+class SweepError(Exception):
+    """A sweep-file or usage error: exit code 2."""
+
+
+# ---------------------------------------------------------------- the sweep file
+
+def load_file(path):
+    try:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except OSError as e:
+        raise SweepError(f"{path}: cannot read: {e.strerror}")
+    if path.endswith(".json"):
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise SweepError(f"{path}:{e.lineno}:{e.colno}: invalid JSON: {e.msg}")
+    else:
+        import yaml
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            mark = getattr(e, "problem_mark", None)
+            where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else path
+            raise SweepError(f"{where}: invalid YAML: {getattr(e, 'problem', None) or e}")
+    if not isinstance(data, dict):
+        raise SweepError(f"{path}: the sweep must be a mapping (name, scenes, grid, ...), "
+                         f"not {type(data).__name__}")
+    return data
+
+
+def is_scalar(v):
+    return isinstance(v, (str, int, float, bool))
+
+
+def expand_values(where, spec):
+    """The values of one grid axis: a list, or a {range|linspace|geomspace: [...]} mapping."""
+    if isinstance(spec, list):
+        if not spec:
+            raise SweepError(f"{where}: empty list of values")
+        for i, v in enumerate(spec):
+            if not (is_scalar(v) or (isinstance(v, list) and all(isinstance(a, str) for a in v))):
+                raise SweepError(f"{where}[{i}]: a value must be a number, string or boolean, "
+                                 f"not {type(v).__name__}")
+        return list(spec)
+    if isinstance(spec, dict) and len(spec) == 1:
+        (kind, args), = spec.items()
+        nums = isinstance(args, list) and all(isinstance(a, (int, float)) and
+                                              not isinstance(a, bool) for a in args)
+        if kind == "range":
+            if not nums or len(args) not in (2, 3) or not all(isinstance(a, int) for a in args):
+                raise SweepError(f"{where}.range: needs [start, stop] or [start, stop, step] "
+                                 f"integers (stop included), got {args!r}")
+            step = args[2] if len(args) == 3 else 1
+            if step == 0:
+                raise SweepError(f"{where}.range: step must not be 0")
+            vals = list(range(args[0], args[1] + (1 if step > 0 else -1), step))
+            if not vals:
+                raise SweepError(f"{where}.range: {args!r} gives no values")
+            return vals
+        if kind in ("linspace", "geomspace"):
+            if not nums or len(args) != 3 or not isinstance(args[2], int) or args[2] < 1:
+                raise SweepError(f"{where}.{kind}: needs [first, last, count] with count a "
+                                 f"positive integer, got {args!r}")
+            a, b, n = args
+            if kind == "geomspace" and (a <= 0 or b <= 0):
+                raise SweepError(f"{where}.geomspace: first and last must be > 0, got {args!r}")
+            if n == 1:
+                return [a]
+            if kind == "linspace":
+                return [a + (b - a) * i / (n - 1) for i in range(n)]
+            return [a * (b / a) ** (i / (n - 1)) for i in range(n)]
+        raise SweepError(f"{where}: unknown value generator '{kind}' "
+                         f"(valid: a list, range, linspace, geomspace)")
+    raise SweepError(f"{where}: expected a list of values or one of "
+                     f"{{range|linspace|geomspace: [...]}}, got {spec!r}")
+
+
+def sample_value(where, spec, rng):
+    if not (isinstance(spec, dict) and len(spec) == 1):
+        raise SweepError(f"{where}: expected one of {{{'|'.join(RANDOM_KINDS)}: [...]}}, "
+                         f"got {spec!r}")
+    (kind, args), = spec.items()
+    if kind == "choice":
+        if not isinstance(args, list) or not args or not all(is_scalar(a) for a in args):
+            raise SweepError(f"{where}.choice: needs a non-empty list of values, got {args!r}")
+        return args[rng.randrange(len(args))]
+    if kind not in RANDOM_KINDS:
+        raise SweepError(f"{where}: unknown distribution '{kind}' "
+                         f"(valid: {', '.join(RANDOM_KINDS)})")
+    if not (isinstance(args, list) and len(args) == 2 and
+            all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args)):
+        raise SweepError(f"{where}.{kind}: needs [low, high] numbers, got {args!r}")
+    lo, hi = args
+    if lo > hi:
+        raise SweepError(f"{where}.{kind}: low {lo} is above high {hi}")
+    if kind == "int":
+        if not all(isinstance(a, int) for a in args):
+            raise SweepError(f"{where}.int: needs integer bounds, got {args!r}")
+        return rng.randint(lo, hi)
+    if kind == "uniform":
+        return rng.uniform(lo, hi)
+    if lo <= 0:
+        raise SweepError(f"{where}.loguniform: low must be > 0, got {lo}")
+    return math.exp(rng.uniform(math.log(lo), math.log(hi)))
+
+
+def build_points(path, data):
+    """The sweep's name, its points (a list of {input: (value, where)}, in a fixed order) and
+    the random distributions' bounds and choices to check as well."""
+    for k in data:
+        if k not in TOP_KEYS:
+            hint = difflib.get_close_matches(str(k), TOP_KEYS, 1)
+            raise SweepError(f"{path}: unknown key '{k}'" +
+                             (f" (did you mean '{hint[0]}'?)" if hint else "") +
+                             f"; valid keys: {', '.join(TOP_KEYS)}")
+    name = data.get("name", os.path.splitext(os.path.basename(path))[0])
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+        raise SweepError(f"{path}: name: must be letters, digits, '_', '.', '-', got {name!r}")
+
+    lst = data.get("list")
+    list_scenes_only = isinstance(lst, list) and lst and \
+        all(isinstance(e, dict) and "scene" in e for e in lst)
+    if "scenes" not in data and not list_scenes_only:
+        raise SweepError(f"{path}: scenes: missing (one scene or a list; see `rtlm list`; "
+                         f"or give a scene in every list entry)")
+    scenes = data.get("scenes", [])
+    if isinstance(scenes, str):
+        scenes = [scenes]
+    if "scenes" in data and not (isinstance(scenes, list) and scenes and
+                                 all(isinstance(s, str) for s in scenes)):
+        raise SweepError(f"{path}: scenes: must be a scene name or a non-empty list of names, "
+                         f"got {data['scenes']!r}")
+    if scenes and list_scenes_only:
+        raise SweepError(f"{path}: list: entries name their scene, so drop the top-level "
+                         f"'scenes' (or the entries' 'scene')")
+
+    fixed = {}  # input -> (value, where)
+    for k in ("fidelity", "frames", "assets"):
+        if k in data:
+            fixed[k] = (data[k], f"{path}: {k}")
+    sets = data.get("set", {})
+    if not isinstance(sets, dict):
+        raise SweepError(f"{path}: set: must be a mapping parameter: value, got {sets!r}")
+    for k, v in sets.items():
+        if k in RESERVED:
+            raise SweepError(f"{path}: set.{k}: '{k}' is not a --set parameter; give it at the "
+                             f"top level")
+        fixed[str(k)] = (v, f"{path}: set.{k}")
+
+    extra = []  # (input, value, where): values to check that are not in any point
+    axes = [[{"scene": (s, f"{path}: scenes[{i}]")} for i, s in enumerate(scenes)]] \
+        if scenes else []
+    owner = {k: "set" if k not in RESERVED else k for k in fixed}
+
+    def claim(k, section):
+        if k == "scene" and not (section == "list" and list_scenes_only):
+            raise SweepError(f"{path}: {section}.scene: sweep scenes with the top-level "
+                             f"'scenes' (or give a scene in every list entry)")
+        if k in owner and owner[k] != section:
+            raise SweepError(f"{path}: {section}.{k}: '{k}' is also given in {owner[k]}; "
+                             f"give each input in one place")
+        owner[k] = section
+
+    grid = data.get("grid", {})
+    if not isinstance(grid, dict):
+        raise SweepError(f"{path}: grid: must be a mapping parameter: values, got {grid!r}")
+    for k, spec in grid.items():
+        claim(str(k), "grid")
+        vals = expand_values(f"{path}: grid.{k}", spec)
+        axes.append([{str(k): (v, f"{path}: grid.{k}[{i}]")} for i, v in enumerate(vals)])
+
+    if lst is not None:
+        if not (isinstance(lst, list) and lst):
+            raise SweepError(f"{path}: list: must be a non-empty list of mappings, got {lst!r}")
+        entries = []
+        for i, e in enumerate(lst):
+            if not isinstance(e, dict) or not e:
+                raise SweepError(f"{path}: list[{i}]: must be a non-empty mapping "
+                                 f"parameter: value, got {e!r}")
+            for k in e:
+                claim(str(k), "list")
+            entries.append({str(k): (v, f"{path}: list[{i}].{k}") for k, v in e.items()})
+            if not isinstance(e.get("scene", ""), str):
+                raise SweepError(f"{path}: list[{i}].scene: must be a scene name")
+        axes.append(entries)
+
+    rnd = data.get("random")
+    if rnd is not None:
+        if not isinstance(rnd, dict):
+            raise SweepError(f"{path}: random: must be a mapping (samples, seed, params)")
+        for k in rnd:
+            if k not in ("samples", "seed", "params"):
+                raise SweepError(f"{path}: random.{k}: unknown key (valid: samples, seed, params)")
+        n = rnd.get("samples")
+        if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+            raise SweepError(f"{path}: random.samples: must be a positive integer, got {n!r}")
+        seed = rnd.get("seed")
+        if not isinstance(seed, int) or isinstance(seed, bool):
+            raise SweepError(f"{path}: random.seed: must be an integer (the sample is seeded so "
+                             f"a rerun draws the same points), got {seed!r}")
+        params = rnd.get("params")
+        if not isinstance(params, dict) or not params:
+            raise SweepError(f"{path}: random.params: must be a non-empty mapping "
+                             f"parameter: {{distribution: [...]}}")
+        for k, spec in params.items():
+            claim(str(k), "random")
+            # the distribution's bounds (or choices) are checked against the parameter's
+            # range too, not only the values this seed happens to draw
+            if isinstance(spec, dict) and len(spec) == 1:
+                (kind, a), = spec.items()
+                if isinstance(a, list):
+                    extra += [(str(k), v, f"{path}: random.params.{k}.{kind}[{i}]")
+                              for i, v in enumerate(a) if is_scalar(v)]
+        rng = random.Random(seed)
+        entries = []
+        for i in range(n):
+            entries.append({str(k): (sample_value(f"{path}: random.params.{k}", spec, rng),
+                                     f"{path}: random.params.{k} (sample {i})")
+                            for k, spec in params.items()})
+        axes.append(entries)
+
+    return name, points_of(axes, fixed), extra
+
+
+def points_of(axes, fixed):
+    points = []
+    for combo in itertools.product(*axes):
+        p = dict(fixed)
+        for part in combo:
+            p.update(part)
+        points.append(p)
+    return points
+
+
+# ---------------------------------------------------------------- checking against rtlm
+
+_LIST_CACHE = {}
+
+
+def rtlm_output(rtlm, args):
+    """The stdout of `rtlm ARGS` (a `list` command), cached per binary and arguments."""
+    ck = (os.path.abspath(rtlm), tuple(args))
+    if ck in _LIST_CACHE:
+        return _LIST_CACHE[ck]
+    try:
+        r = subprocess.run([rtlm] + args, capture_output=True, text=True, timeout=120)
+    except OSError as e:
+        raise SweepError(f"cannot run {rtlm}: {e.strerror} (build it: cmake --build "
+                         f"build/release --target rtlm, or pass --rtlm PATH)")
+    if r.returncode != 0:
+        raise SweepError(f"`{rtlm} {' '.join(args)}` failed ({r.returncode}): {r.stderr.strip()}")
+    _LIST_CACHE[ck] = r.stdout
+    return r.stdout
+
+
+def list_scenes(rtlm):
+    out = rtlm_output(rtlm, ["list"])
+    scenes, on = [], False
+    for line in out.splitlines():
+        if line.startswith("Scenes:"):
+            on = True
+        elif on and line.startswith("  "):
+            scenes.append(line.split()[0])
+        elif on and line.strip():
+            on = False
+    return scenes
+
+
+def parse_params_table(text):
+    """{name: (range text)} from the table `rtlm list --params --scene S` prints."""
+    params, cols = {}, None
+    for line in text.splitlines():
+        if line.startswith("NAME "):
+            cols = {h: line.index(h) for h in ("NAME", "VALUE", "DEFAULT", "UNIT",
+                                               "RANGE/CHOICES", "DESCRIPTION")}
+            continue
+        if cols is None or not line.strip() or line.startswith("Parameters"):
+            continue
+        name = line[:cols["VALUE"]].strip()
+        rng = line[cols["RANGE/CHOICES"]:cols["DESCRIPTION"]].strip()
+        params[name] = rng
+    return params
+
+
+def check_range(where, name, value, rng):
+    """An error text if value is outside the range/choices rtlm lists, else None."""
+    if isinstance(value, bool):
+        value = "true" if value else "false"
+    if "|" in rng and not rng.startswith("["):
+        choices = rng.split("|")
+        if str(value) not in choices:
+            return f"{where}: {name} = {value!r} is not one of {rng}"
+        return None
+    m = re.fullmatch(r"\[([-+0-9.eE]+), ([-+0-9.eE]+)\]", rng)
+    if not m:
+        return None  # durations ('[0 s, 10 ms]') and free text: rtlm checks them itself
+    lo, hi = float(m.group(1)), float(m.group(2))
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return f"{where}: {name} = {value!r} is not a number (range {rng})"
+    if not (lo <= x <= hi):
+        return f"{where}: {name} = {value!r} is outside {rng}"
+    return None
+
+
+def validate(points, extra, rtlm):
+    """Every scene exists, every parameter belongs to its scene's platform and lies in range."""
+    scenes = list_scenes(rtlm)
+    tables = {}
+    checked_extra = set()
+    for p in points:
+        scene, where = p["scene"]
+        if scene not in scenes:
+            hint = difflib.get_close_matches(scene, scenes, 1)
+            raise SweepError(f"{where}: unknown scene '{scene}'" +
+                             (f" (did you mean '{hint[0]}'?)" if hint else "") +
+                             " (see `rtlm list`)")
+        if scene not in tables:
+            tables[scene] = parse_params_table(
+                rtlm_output(rtlm, ["list", "--params", "--scene", scene]))
+        table = tables[scene]
+        checks = list(p.items())
+        if scene not in checked_extra:
+            checked_extra.add(scene)
+            checks += [(k, (v, where)) for k, v, where in extra]
+        for k, (v, where) in checks:
+            if k == "scene":
+                continue
+            if k == "fidelity":
+                if v not in FIDELITIES:
+                    raise SweepError(f"{where}: fidelity = {v!r} is not one of "
+                                     f"{', '.join(FIDELITIES)}")
+            elif k == "frames":
+                if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                    raise SweepError(f"{where}: frames = {v!r} must be a positive integer")
+            elif k == "assets":
+                dirs = [v] if isinstance(v, str) else v
+                if not (isinstance(dirs, list) and all(isinstance(d, str) for d in dirs)):
+                    raise SweepError(f"{where}: assets must be a folder or a list of folders")
+                for d in dirs:
+                    if not os.path.isdir(d):
+                        raise SweepError(f"{where}: assets folder '{d}' does not exist")
+            else:
+                if k not in table:
+                    hint = difflib.get_close_matches(k, list(table), 1)
+                    raise SweepError(f"{where}: unknown parameter '{k}' for scene '{scene}'" +
+                                     (f" (did you mean '{hint[0]}'?)" if hint else "") +
+                                     f" (see `rtlm list --params --scene {scene}`)")
+                if not is_scalar(v):
+                    raise SweepError(f"{where}: {k}: a value must be a number, string or "
+                                     f"boolean, got {v!r}")
+                err = check_range(where, k, v, table[k])
+                if err:
+                    raise SweepError(err)
+
+
+# ---------------------------------------------------------------- one point
+
+def set_text(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(int(v)) if v.is_integer() and abs(v) < 2**53 else repr(v)
+    return str(v)
+
+
+def point_inputs(p):
+    """The point's inputs as plain values: {scene, fidelity?, frames?, assets?, param: text}."""
+    out = {}
+    for k, (v, _) in p.items():
+        if k == "assets":
+            out[k] = [v] if isinstance(v, str) else list(v)
+        elif k in RESERVED:
+            out[k] = v
+        else:
+            out[k] = set_text(v)
+    return out
+
+
+def point_key(inputs):
+    canon = json.dumps(inputs, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canon.encode()).hexdigest()[:16]
+
+
+def command_of(rtlm, inputs, out_dir):
+    cmd = [rtlm, "run", inputs["scene"], "--out", out_dir, "--quiet"]
+    if "fidelity" in inputs:
+        cmd += ["--fidelity", inputs["fidelity"]]
+    if "frames" in inputs:
+        cmd += ["--frames", str(inputs["frames"])]
+    for d in inputs.get("assets", []):
+        cmd += ["--assets", d]
+    for k in sorted(inputs):
+        if k not in RESERVED:
+            cmd += ["--set", f"{k}={inputs[k]}"]
+    return cmd
+
+
+def _die_with_parent():
+    # The rtlm child dies with the worker that started it (Linux), so a killed sweep leaves
+    # no orphaned simulations behind.
+    try:
+        import ctypes
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def run_point(task):
+    """Runs on a Dask worker: one `rtlm run`, its report.json read back. Returns a plain dict."""
+    if task.get("hang"):
+        time.sleep(3600)
+    os.makedirs(task["out_dir"], exist_ok=True)
+    report_path = os.path.join(task["out_dir"], "report.json")
+    if os.path.exists(report_path):
+        os.remove(report_path)  # a stale report from a killed run must not pass for this one
+    started = time.time()
+    t0 = time.monotonic()
+    res = {"key": task["key"], "worker": socket.gethostname(), "started_at": started}
+    try:
+        r = subprocess.run(task["cmd"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                           text=True, errors="replace", timeout=task.get("timeout"),
+                           preexec_fn=_die_with_parent)
+        res["exit_code"] = r.returncode
+        res["stderr_tail"] = r.stderr[-STDERR_TAIL:]
+    except subprocess.TimeoutExpired as e:
+        res["exit_code"] = None
+        err = e.stderr.decode(errors="replace") if isinstance(e.stderr, bytes) else (e.stderr or "")
+        res["stderr_tail"] = (err + f"\nsweep: timed out after {task['timeout']} s")[-STDERR_TAIL:]
+    except OSError as e:
+        res["exit_code"] = None
+        res["stderr_tail"] = f"sweep: cannot run {task['cmd'][0]}: {e.strerror}"
+    res["wall_s"] = time.monotonic() - t0
+    res["finished_at"] = time.time()
+    report = None
+    try:
+        with open(report_path, encoding="utf-8") as f:
+            report = json.load(f)
+    except (OSError, json.JSONDecodeError):
+        pass
+    res["report"] = report
+    ok = res["exit_code"] == 0 and report is not None
+    if res["exit_code"] == 0 and report is None:
+        res["stderr_tail"] += "\nsweep: rtlm exited 0 but wrote no readable report.json"
+    res["status"] = "ok" if ok else "failed"
+    return res
+
+
+# ---------------------------------------------------------------- the database
+
+def flatten(obj, prefix, out, with_stats):
+    """Scalars of report.json by dotted path; lists stay in the `report` JSON column."""
+    for k, v in obj.items():
+        name = f"{prefix}{k}"
+        if prefix == "" and k == "params":
+            continue  # every parameter's value: kept in the report column
+        if prefix == "" and k == "stats":
+            if with_stats:
+                flatten_stats(v, "stats.", out)
+            continue
+        if isinstance(v, dict):
+            flatten(v, name + ".", out, with_stats)
+        elif isinstance(v, bool):
+            out[name] = int(v)
+        elif isinstance(v, (int, float, str)) or v is None:
+            out[name] = v
+
+
+def flatten_stats(obj, prefix, out):
+    for k, v in obj.items():
+        if isinstance(v, dict) and "value" in v and not isinstance(v["value"], dict):
+            if isinstance(v["value"], (int, float)):
+                out[f"{prefix}{k}"] = v["value"]
+        elif isinstance(v, dict):
+            flatten_stats(v, f"{prefix}{k}.", out)
+
+
+class Store:
+    """The sweep's SQLite database: table `points`, one row per point, keyed by its hash."""
+
+    def __init__(self, path):
+        d = os.path.dirname(path)
+        if d:
+            os.makedirs(d, exist_ok=True)
+        self.db = sqlite3.connect(path)
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute(
+            "CREATE TABLE IF NOT EXISTS points (key TEXT PRIMARY KEY, sweep TEXT, idx INTEGER, "
+            "status TEXT, exit_code INTEGER, stderr_tail TEXT, wall_s REAL, worker TEXT, "
+            "started_at REAL, finished_at REAL, out_dir TEXT, command TEXT, inputs TEXT, "
+            "report TEXT)")
+        self.db.commit()
+        self.columns = self._columns()
+
+    def _columns(self):
+        return [r[1] for r in self.db.execute("PRAGMA table_info(points)")]
+
+    def done(self, retry_failed):
+        q = "SELECT key FROM points WHERE status = 'ok'" if retry_failed else \
+            "SELECT key FROM points WHERE status IN ('ok', 'failed')"
+        return {r[0] for r in self.db.execute(q)}
+
+    def touch(self, key, sweep, idx):
+        self.db.execute("UPDATE points SET sweep = ?, idx = ? WHERE key = ?", (sweep, idx, key))
+
+    def add(self, row):
+        for c in row:
+            if c not in self.columns:
+                self.db.execute(f'ALTER TABLE points ADD COLUMN "{c.replace(chr(34), "")}"')
+                self.columns.append(c)
+        cols = ", ".join(f'"{c}"' for c in row)
+        marks = ", ".join("?" for _ in row)
+        self.db.execute(f"INSERT OR REPLACE INTO points ({cols}) VALUES ({marks})",
+                        list(row.values()))
+        self.db.commit()  # per point: a killed sweep keeps every finished result
+
+    def export_csv(self, path):
+        cols = [c for c in self._columns() if c != "report"]
+        rows = self.db.execute("SELECT " + ", ".join(f'"{c}"' for c in cols) +
+                               " FROM points ORDER BY sweep, idx")
+        d = os.path.dirname(path)
+        if d:
+            os.makedirs(d, exist_ok=True)
+        with open(path, "w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(cols)
+            n = 0
+            for r in rows:
+                w.writerow(["" if v is None else v for v in r])
+                n += 1
+        return n
+
+
+def column_value(v):
+    """A parameter's --set text as the database stores it: a number if it reads as one."""
+    if isinstance(v, str):
+        for conv in (int, float):
+            try:
+                x = conv(v)
+                return x if conv is int or math.isfinite(x) else v
+            except ValueError:
+                pass
+    return v
+
+
+def make_row(task, res, with_stats):
+    row = {"key": task["key"], "sweep": task["sweep"], "idx": task["idx"],
+           "status": res["status"], "exit_code": res["exit_code"],
+           "stderr_tail": res["stderr_tail"], "wall_s": res["wall_s"], "worker": res["worker"],
+           "started_at": res["started_at"], "finished_at": res["finished_at"],
+           "out_dir": task["out_dir"], "command": " ".join(task["cmd"]),
+           "inputs": json.dumps(task["inputs"], sort_keys=True)}
+    for k, v in task["inputs"].items():
+        row[k] = json.dumps(v) if isinstance(v, list) else column_value(v)
+    rep = res["report"]
+    if rep is not None:
+        row["report"] = json.dumps({k: v for k, v in rep.items() if k != "stats"})
+        metrics = {}
+        flatten(rep, "", metrics, with_stats)
+        for k, v in metrics.items():
+            row[f"report.{k}" if k in row or k in META_COLUMNS else k] = v
+    return row
+
+
+# ---------------------------------------------------------------- running
+
+class Progress:
+    """tqdm on a terminal, nothing otherwise."""
+
+    def __init__(self, total, skipped):
+        self.bar = None
+        if sys.stderr.isatty() and total:
+            try:
+                from tqdm import tqdm
+                self.bar = tqdm(total=total, file=sys.stderr, unit="point",
+                                desc=f"sweep ({skipped} already done)", dynamic_ncols=True)
+            except ImportError:
+                pass
+
+    def update(self, failed):
+        if self.bar:
+            self.bar.set_postfix(failed=failed)
+            self.bar.update(1)
+
+    def close(self):
+        if self.bar:
+            self.bar.close()
+
+
+def run_sweep(args, name, points):
+    rtlm = os.path.abspath(args.rtlm)
+    out = os.path.abspath(args.out or os.path.join("out", "sweeps", name))
+    db_path = os.path.abspath(args.db or os.path.join(out, "results.sqlite"))
+    store = Store(db_path)
+    hang_from = os.environ.get(HANG_ENV)
+    hang_from = int(hang_from) if hang_from else None
+
+    done = set() if args.force else store.done(args.retry_failed)
+    todo, skipped = [], 0
+    for idx, p in enumerate(points):
+        inputs = point_inputs(p)
+        key = point_key(inputs)
+        if key in done:
+            store.touch(key, name, idx)
+            skipped += 1
+            continue
+        pdir = os.path.join(out, "points", key)
+        todo.append({"key": key, "sweep": name, "idx": idx, "inputs": inputs, "out_dir": pdir,
+                     "cmd": command_of(rtlm, inputs, pdir), "timeout": args.timeout,
+                     "hang": hang_from is not None and idx >= hang_from})
+    store.db.commit()
+    print(f"sweep {name}: {len(points)} points, {skipped} already in {db_path}, "
+          f"{len(todo)} to run", file=sys.stderr)
+    if not todo:
+        return 0, 0
+
+    from dask.distributed import Client, LocalCluster, as_completed
+    cluster = None
+    if args.scheduler:
+        client = Client(args.scheduler)
+    else:
+        workers = args.workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                               processes=not args.threads, dashboard_address=None)
+        client = Client(cluster)
+    failed = ok = 0
+    bar = Progress(len(todo), skipped)
+    by_key = {t["key"]: t for t in todo}
+    futures = [client.submit(run_point, t, key=f"rtlm-point-{t['key']}", pure=False,
+                             retries=0) for t in todo]
+    try:
+        for fut in as_completed(futures):
+            try:
+                res = fut.result()
+            except Exception as e:  # the worker died: not stored, so a rerun retries it
+                print(f"sweep: point lost ({type(e).__name__}: {e}); rerun to retry it",
+                      file=sys.stderr)
+                continue
+            task = by_key[res["key"]]
+            store.add(make_row(task, res, args.stats))
+            if res["status"] == "ok":
+                ok += 1
+            else:
+                failed += 1
+                lines = [l for l in res["stderr_tail"].splitlines() if l.strip()]
+                first = next((l for l in lines if l.startswith(("rtlm:", "sweep:"))),
+                             lines[0] if lines else "")
+                msg = f"sweep: point {task['idx']} failed (exit {res['exit_code']}): {first}"
+                if bar.bar:
+                    bar.bar.write(msg, file=sys.stderr)
+                else:
+                    print(msg, file=sys.stderr)
+            bar.update(failed)
+    finally:
+        bar.close()
+        client.cancel(futures)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    print(f"sweep {name}: {ok} ok, {failed} failed, {skipped} skipped; results in {db_path}",
+          file=sys.stderr)
+    return ok, failed
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(
+        description="Run rtlm over a sweep of parameters into an SQLite database "
+                    "(docs/sweeps.md).")
+    ap.add_argument("sweep", nargs="?", help="sweep file (.yaml, .yml or .json)")
+    ap.add_argument("--rtlm", default=os.environ.get("RTLM", "build/release/rtlm"),
+                    help="the rtlm binary (default $RTLM or build/release/rtlm)")
+    ap.add_argument("--out", help="output folder (default out/sweeps/NAME): points/KEY/ per "
+                                  "point and results.sqlite")
+    ap.add_argument("--db", help="SQLite database (default OUT/results.sqlite)")
+    ap.add_argument("--scheduler", metavar="ADDRESS",
+                    help="a running Dask scheduler (tcp://host:8786); default: a LocalCluster")
+    ap.add_argument("--workers", type=int, help="LocalCluster workers (default: all cores)")
+    ap.add_argument("--threads", action="store_true",
+                    help="LocalCluster workers as threads of this process, not processes")
+    ap.add_argument("--timeout", type=float, help="seconds one point may run (default: no limit)")
+    ap.add_argument("--force", action="store_true", help="rerun points already in the database")
+    ap.add_argument("--retry-failed", action="store_true",
+                    help="rerun points stored as failed (finished ok ones are still skipped)")
+    ap.add_argument("--stats", action="store_true",
+                    help="also store every stats value of report.json as a stats.* column")
+    ap.add_argument("--dry-run", action="store_true",
+                    help="validate the sweep file and print the points, run nothing")
+    ap.add_argument("--no-validate", action="store_true",
+                    help="do not check scenes and parameters against `rtlm list`")
+    ap.add_argument("--export-csv", metavar="FILE", help="write the database's rows to FILE")
+    ap.add_argument("--fail-on-error", action="store_true",
+                    help="exit 1 if a point failed")
+    args = ap.parse_args(argv)
+    try:
+        if args.workers is not None and args.workers < 1:
+            raise SweepError(f"--workers {args.workers}: must be at least 1")
+        if args.timeout is not None and args.timeout <= 0:
+            raise SweepError(f"--timeout {args.timeout}: must be > 0")
+        if args.sweep is None:
+            if not (args.db and args.export_csv):
+                raise SweepError("give a sweep file, or --db DB --export-csv FILE to export only")
+            if not os.path.exists(args.db):
+                raise SweepError(f"--db {args.db}: no such database")
+            n = Store(args.db).export_csv(args.export_csv)
+            print(f"sweep: {n} rows -> {args.export_csv}", file=sys.stderr)
+            return 0
+        name, points, extra = build_points(args.sweep, load_file(args.sweep))
+        if not args.no_validate:
+            validate(points, extra, args.rtlm)
+        if args.dry_run:
+            for idx, p in enumerate(points):
+                inputs = point_inputs(p)
+                print(idx, point_key(inputs), json.dumps(inputs, sort_keys=True))
+            print(f"sweep {name}: {len(points)} points (dry run)", file=sys.stderr)
+            return 0
+        if not os.access(args.rtlm, os.X_OK):
+            raise SweepError(f"--rtlm {args.rtlm}: not an executable (build it: cmake --build "
+                             f"build/release --target rtlm)")
+        try:
+            ok, failed = run_sweep(args, name, points)
+        except KeyboardInterrupt:
+            print("sweep: interrupted; finished points are in the database, rerun to continue",
+                  file=sys.stderr)
+            return 130
+        if args.export_csv:
+            db = args.db or os.path.join(args.out or os.path.join("out", "sweeps", name),
+                                         "results.sqlite")
+            n = Store(db).export_csv(args.export_csv)
+            print(f"sweep: {n} rows -> {args.export_csv}", file=sys.stderr)
+        return 1 if (failed and args.fail_on_error) else 0
+    except SweepError as e:
+        print(f"sweep: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

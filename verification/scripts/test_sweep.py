@@ -1,0 +1,404 @@
+#!/usr/bin/env python3
+"""Tests of scripts/sweep.py and scripts/plot_sweep.py against the real rtlm binary (CTest
+sweep_run, sweep_kill, sweep_errors, sweep_plot; docs/sweeps.md).
+
+    python verification/scripts/test_sweep.py --rtlm build/release/rtlm --scratch DIR GROUP
+GROUP is run (a tiny sweep on a 2-worker LocalCluster: rows, metrics, CSV, rerun skips,
+--retry-failed), kill (a sweep killed midway keeps its finished rows and the rerun completes
+the rest), errors (sweep-file errors name file, key and problem; generators; the seeded random
+sample), or plot (line chart and heat map from a database).
+"""
+import argparse
+import contextlib
+import csv
+import io
+import json
+import os
+import shutil
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+import unittest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SWEEP = os.path.join(ROOT, "scripts", "sweep.py")
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+import plot_sweep  # noqa: E402
+import sweep  # noqa: E402
+
+RTLM = None
+SCRATCH = None
+
+
+def write(path, text):
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+    return path
+
+
+def rows(db, where="1"):
+    con = sqlite3.connect(db)
+    con.row_factory = sqlite3.Row
+    out = [dict(r) for r in con.execute(f"SELECT * FROM points WHERE {where} ORDER BY idx")]
+    con.close()
+    return out
+
+
+def run_sweep(args, env=None):
+    e = dict(os.environ)
+    e.pop(sweep.HANG_ENV, None)
+    e.update(env or {})
+    return subprocess.run([sys.executable, SWEEP, "--rtlm", RTLM] + args, capture_output=True,
+                          text=True, env=e, timeout=300)
+
+
+# A point of each cheap scene at two levels, and a point that fails (the example platform's
+# deadlock fault: rtlm exits 1 with a partial report).
+RUN_SWEEP = """\
+name: t-run
+frames: 1
+grid:
+  fidelity: [lt, at]
+list:
+  - {scene: example, example.generator.transactions: 100}
+  - {scene: example, example.generator.transactions: 100, example.inject_fault: deadlock}
+  - {scene: cell-memory, cell.traffic.bytes: 65536}
+  - {scene: mpbr-synthetic, mpbr.workload.tasks: 200}
+"""
+
+
+class Run(unittest.TestCase):
+    def test_sweep_rows_csv_rerun(self):
+        d = os.path.join(SCRATCH, "run")
+        shutil.rmtree(d, ignore_errors=True)
+        os.makedirs(d)
+        f = write(os.path.join(d, "t.yaml"), RUN_SWEEP)
+        out, csv_path = os.path.join(d, "out"), os.path.join(d, "t.csv")
+        r = run_sweep([f, "--workers", "2", "--out", out, "--export-csv", csv_path])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("8 points, 0 already", r.stderr)
+        self.assertIn("6 ok, 2 failed, 0 skipped", r.stderr)
+        db = os.path.join(out, "results.sqlite")
+        rs = rows(db)
+        self.assertEqual([x["idx"] for x in rs], list(range(8)))
+        self.assertEqual(len({x["key"] for x in rs}), 8)
+        # the points' order: the grid (fidelity) outside, the list inside
+        self.assertEqual([(x["fidelity"], x["scene"]) for x in rs],
+                         [(f, s) for f in ("lt", "at") for s in
+                          ("example", "example", "cell-memory", "mpbr-synthetic")])
+        for x in rs:
+            inputs = json.loads(x["inputs"])
+            self.assertEqual(x["key"], sweep.point_key(inputs))
+            self.assertEqual(x["out_dir"], os.path.join(out, "points", x["key"]))
+            self.assertGreater(x["wall_s"], 0)
+            self.assertTrue(x["worker"])
+            if inputs.get("example.inject_fault") == "deadlock":
+                self.assertEqual(x["status"], "failed")
+                self.assertEqual(x["exit_code"], 1)
+                self.assertIn("deadlock", x["stderr_tail"])
+                self.assertIn("deadlock", x["error"])  # the partial report's error field
+                continue
+            self.assertEqual(x["status"], "ok", x["stderr_tail"])
+            self.assertEqual(x["exit_code"], 0)
+            self.assertEqual(x["report.fidelity"], x["fidelity"])
+            self.assertEqual(x["report.frames"], 1)
+            self.assertGreater(x["fps"], 0)
+            # every number of report.json is a column, with report.json's value
+            with open(os.path.join(x["out_dir"], "report.json")) as fh:
+                rep = json.load(fh)
+            self.assertEqual(x["fps"], rep["fps"])
+            self.assertEqual(x["sim_time_s"], rep["sim_time_s"])
+            self.assertEqual(x["platform"], rep["platform"])
+            flat = {}
+            sweep.flatten(rep, "", flat, False)
+            for k, v in flat.items():
+                col = f"report.{k}" if k in ("scene", "fidelity", "frames") else k
+                self.assertEqual(x[col], v, col)
+            if x["scene"] == "mpbr-synthetic":
+                self.assertEqual(x["mpbr.workload.tasks"], 200)
+                self.assertEqual(x["summary.workload.tasks_per_frame"], 200)
+                self.assertGreater(x["summary.frames_per_joule"], 0)
+            if x["scene"] == "cell-memory":
+                self.assertEqual(x["cell.traffic.bytes"], 65536)
+        # the CSV holds the same rows and columns (less the report JSON)
+        with open(csv_path, newline="") as fh:
+            table = list(csv.DictReader(fh))
+        self.assertEqual(len(table), 8)
+        self.assertNotIn("report", table[0])
+        for x, c in zip(rs, table):
+            self.assertEqual(c["key"], x["key"])
+            self.assertEqual(c["status"], x["status"])
+            if x["status"] == "ok":
+                self.assertAlmostEqual(float(c["fps"]), x["fps"])
+        # a rerun skips every finished point (ok and failed): nothing changes
+        r = run_sweep([f, "--workers", "2", "--out", out])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("8 points, 8 already", r.stderr)
+        self.assertIn("0 to run", r.stderr)
+        self.assertEqual(rows(db), rs)
+        # --retry-failed runs the failed points only; --fail-on-error makes them exit 1
+        r = run_sweep([f, "--workers", "2", "--threads", "--out", out, "--retry-failed",
+                       "--fail-on-error"])
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("8 points, 6 already", r.stderr)
+        after = rows(db)
+        for a, b in zip(rs, after):
+            changed = a["finished_at"] != b["finished_at"]
+            self.assertEqual(changed, a["status"] == "failed", a["idx"])
+        # export only, from the database
+        csv2 = os.path.join(d, "again.csv")
+        r = run_sweep(["--db", db, "--export-csv", csv2])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(csv2, newline="") as fh:
+            self.assertEqual(len(list(csv.DictReader(fh))), 8)
+
+
+class Kill(unittest.TestCase):
+    def test_killed_sweep_keeps_finished_rows(self):
+        d = os.path.join(SCRATCH, "kill")
+        shutil.rmtree(d, ignore_errors=True)
+        os.makedirs(d)
+        f = write(os.path.join(d, "k.yaml"), """\
+name: t-kill
+scenes: example
+frames: 1
+set: {example.generator.transactions: 100}
+grid:
+  example.generators: {range: [1, 6]}
+""")
+        out = os.path.join(d, "out")
+        db = os.path.join(out, "results.sqlite")
+        env = dict(os.environ)
+        env[sweep.HANG_ENV] = "3"  # points 3, 4, 5 hang: exactly 0, 1, 2 can finish
+        log = open(os.path.join(d, "first.log"), "w")
+        p = subprocess.Popen([sys.executable, SWEEP, "--rtlm", RTLM, f, "--workers", "2",
+                              "--out", out], stdout=log, stderr=log, env=env,
+                             start_new_session=True)
+        try:
+            deadline = time.monotonic() + 90
+            n = 0
+            while time.monotonic() < deadline:
+                if os.path.exists(db):
+                    try:
+                        n = len(rows(db))
+                    except sqlite3.OperationalError:
+                        n = 0  # the table is being created
+                if n >= 3:
+                    break
+                self.assertIsNone(p.poll(), "the sweep ended before it was killed")
+                time.sleep(0.2)
+            self.assertEqual(n, 3)
+            time.sleep(1.0)  # nothing else finishes: the other points hang
+            self.assertEqual(len(rows(db)), 3)
+        finally:
+            os.killpg(p.pid, signal.SIGKILL)  # the sweep, its Dask workers and rtlm children
+            p.wait()
+            log.close()
+        kept = rows(db)
+        self.assertEqual([x["idx"] for x in kept], [0, 1, 2])
+        self.assertTrue(all(x["status"] == "ok" for x in kept))
+        r = run_sweep([f, "--workers", "2", "--threads", "--out", out])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("6 points, 3 already", r.stderr)
+        self.assertIn("3 ok, 0 failed, 3 skipped", r.stderr)
+        final = rows(db)
+        self.assertEqual([x["idx"] for x in final], list(range(6)))
+        self.assertTrue(all(x["status"] == "ok" for x in final))
+        self.assertEqual(final[:3], kept)  # the finished rows were not rerun
+        self.assertEqual([x["summary.generators"] for x in final], [1, 2, 3, 4, 5, 6])
+
+
+class Errors(unittest.TestCase):
+    def check(self, name, text, *needles):
+        path = write(os.path.join(SCRATCH, name), text)
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            rc = sweep.main([path, "--rtlm", RTLM, "--dry-run"])
+        self.assertEqual(rc, 2, err.getvalue())
+        msg = err.getvalue()
+        self.assertIn(path, msg)
+        for n in needles:
+            self.assertIn(n, msg)
+        return msg
+
+    def points(self, name, text):
+        path = write(os.path.join(SCRATCH, name), text)
+        out = io.StringIO()
+        with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(out):
+            rc = sweep.main([path, "--rtlm", RTLM, "--dry-run"])
+        self.assertEqual(rc, 0)
+        return [json.loads(line.split(" ", 2)[2]) for line in out.getvalue().splitlines()]
+
+    def setUp(self):
+        os.makedirs(SCRATCH, exist_ok=True)
+
+    def test_file_errors(self):
+        self.check("e1.yaml", "scenes: [example]\ngrdi: {}\n", "unknown key 'grdi'",
+                   "did you mean 'grid'")
+        self.check("e2.yaml", "scenes: [tre-default]\ngrid: {cell.spe: [1, 2]}\n",
+                   "grid.cell.spe", "unknown parameter 'cell.spe'", "did you mean 'cell.spes'")
+        self.check("e3.yaml", "scenes: [tre-default]\ngrid: {cell.spes: [2, 9]}\n",
+                   "grid.cell.spes[1]", "9 is outside [1, 8]")
+        self.check("e4.yaml", "scenes: example\nset: {example.inject_fault: sometimes}\n",
+                   "set.example.inject_fault", "'sometimes' is not one of none|address|deadlock")
+        self.check("e5.yaml", "scenes: [example, tre-defualt]\n", "scenes[1]",
+                   "unknown scene 'tre-defualt'", "did you mean 'tre-default'")
+        self.check("e6.yaml", "scenes: example\ngrid: {fidelity: [lt, fast]}\n",
+                   "grid.fidelity[1]", "'fast' is not one of functional")
+        self.check("e7.yaml", "scenes: example\ngrid: {example.generators: {range: [1]}}\n",
+                   "grid.example.generators.range", "[start, stop]")
+        self.check("e8.yaml", "scenes: example\nrandom: {samples: 3, params: "
+                   "{example.generators: {int: [1, 4]}}}\n", "random.seed", "integer")
+        self.check("e9.yaml", "scenes: example\nset: {example.generators: 2}\n"
+                   "grid: {example.generators: [1, 2]}\n", "grid.example.generators",
+                   "also given in set")
+        self.check("e10.yaml", "scenes: example\ngrid: {example.generators: [1, 2\n",
+                   "invalid YAML")
+        self.check("e11.json", '{"scenes": ["example"],\n "grid": {"example.generators": [1,]}}',
+                   "e11.json:2:", "invalid JSON")
+        self.check("e12.yaml", "grid: {example.generators: [1, 2]}\n", "scenes: missing")
+        self.check("e13.yaml", "scenes: example\nframes: 0\n", "frames = 0",
+                   "positive integer")
+        self.check("e14.yaml", "scenes: example\nrandom: {samples: 2, seed: 1, params: "
+                   "{example.generators: {normal: [1, 4]}}}\n",
+                   "random.params.example.generators", "unknown distribution 'normal'")
+        self.check("e15.yaml", "- just\n- a list\n", "must be a mapping")
+        self.check("e16.yaml", "scenes: example\nset: {example.memory.dmi: maybe}\n",
+                   "'maybe' is not one of true|false")
+        self.check("e17.yaml", "scenes: example\ngrid: {example.generators: []}\n",
+                   "grid.example.generators", "empty list")
+        # a parameter of another platform
+        self.check("e18.yaml", "scenes: [example]\nset: {cell.spes: 2}\n",
+                   "unknown parameter 'cell.spes' for scene 'example'")
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            rc = sweep.main([os.path.join(SCRATCH, "missing.yaml"), "--rtlm", RTLM])
+        self.assertEqual(rc, 2)
+        self.assertIn("missing.yaml: cannot read", err.getvalue())
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            rc = sweep.main([os.path.join(SCRATCH, "e13.yaml"), "--rtlm",
+                             os.path.join(SCRATCH, "no-rtlm")])
+        self.assertEqual(rc, 2)
+        self.assertIn("cannot run", err.getvalue())
+
+    def test_generators_and_random(self):
+        pts = self.points("g1.yaml", """\
+scenes: [example]
+grid:
+  example.generators: {range: [2, 8, 3]}
+  example.generator.write_fraction: {linspace: [0, 1, 3]}
+  example.generator.transactions: {geomspace: [10, 1000, 3]}
+""")
+        self.assertEqual(len(pts), 27)
+        self.assertEqual(sorted({p["example.generators"] for p in pts}), ["2", "5", "8"])
+        self.assertEqual(sorted({p["example.generator.write_fraction"] for p in pts}),
+                         ["0", "0.5", "1"])
+        self.assertEqual(sorted({float(p["example.generator.transactions"]) for p in pts}),
+                         [10.0, 100.0, 1000.0])
+        rnd = """\
+scenes: [example, example-single]
+random:
+  samples: 5
+  seed: SEED
+  params:
+    example.generators: {int: [1, 64]}
+    example.generator.write_fraction: {uniform: [0.1, 0.9]}
+    example.memory.latency: {choice: [10 ns, 20 ns]}
+    example.generator.think_cycles: {loguniform: [1, 1000]}
+"""
+        a = self.points("r1.yaml", rnd.replace("SEED", "3"))
+        b = self.points("r2.yaml", rnd.replace("SEED", "3"))
+        c = self.points("r3.yaml", rnd.replace("SEED", "4"))
+        self.assertEqual(len(a), 10)
+        self.assertEqual(a, b)  # seeded: the same sample every time
+        self.assertNotEqual(a, c)
+        for p in a:
+            self.assertTrue(1 <= int(p["example.generators"]) <= 64)
+            self.assertTrue(0.1 <= float(p["example.generator.write_fraction"]) <= 0.9)
+            self.assertIn(p["example.memory.latency"], ("10 ns", "20 ns"))
+        # out-of-range random bounds are caught too
+        self.check("r4.yaml", rnd.replace("SEED", "1").replace("[1, 64]", "[1, 65]"),
+                   "random.params.example.generators", "outside [1, 64]")
+        # keys: the same inputs give the same key, whatever the order or section
+        k1 = sweep.point_key(sweep.point_inputs({"scene": ("example", ""),
+                                                 "example.generators": (2, "")}))
+        k2 = sweep.point_key(sweep.point_inputs({"example.generators": ("2", ""),
+                                                 "scene": ("example", "")}))
+        self.assertEqual(k1, k2)
+
+
+class Plot(unittest.TestCase):
+    def test_line_and_heatmap(self):
+        d = os.path.join(SCRATCH, "plot")
+        shutil.rmtree(d, ignore_errors=True)
+        os.makedirs(d)
+        db = os.path.join(d, "p.sqlite")
+        store = sweep.Store(db)
+        i = 0
+        for g in (1, 2, 4):
+            for t in (100, 200):
+                store.add({"key": f"k{i}", "sweep": "p", "idx": i, "status": "ok",
+                           "example.generators": str(g), "example.generator.transactions": t,
+                           "fps": 1000.0 / (g * t), "fidelity": "lt"})
+                i += 1
+        store.add({"key": "bad", "sweep": "p", "idx": i, "status": "failed",
+                   "example.generators": "8", "example.generator.transactions": 100})
+        for args in (["line", "--x", "example.generators", "--y", "fps", "--group",
+                      "example.generator.transactions", "--logy"],
+                     ["heatmap", "--x", "example.generators", "--y",
+                      "example.generator.transactions", "--z", "fps"],
+                     ["line", "--x", "example.generators*2", "--y", "fps*1000",
+                      "--where", "\"example.generator.transactions\" = 100"]):
+            png = os.path.join(d, f"{args[0]}{len(args)}.png")
+            data = png + ".csv"
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err):
+                rc = plot_sweep.main([db] + args + ["--out", png, "--data", data])
+            self.assertEqual(rc, 0, err.getvalue())
+            with open(png, "rb") as fh:
+                self.assertEqual(fh.read(8), b"\x89PNG\r\n\x1a\n")
+            with open(data, newline="") as fh:
+                table = list(csv.reader(fh))
+            if args[0] == "heatmap":
+                self.assertEqual(len(table), 1 + 2)  # two transactions rows, header
+                self.assertEqual(len(table[0]), 1 + 3)  # three generator columns
+                self.assertAlmostEqual(float(table[1][1]), 10.0)  # g = 1, t = 100
+            elif len(args) == 8:
+                self.assertEqual(len(table), 1 + 6)  # the failed point is left out
+            else:
+                self.assertEqual([r[0] for r in table[1:]], ["2", "4", "8"])
+                self.assertAlmostEqual(float(table[1][1]), 10000.0)
+        for bad, needle in ((["line", "--x", "example.generatrs", "--y", "fps"],
+                             "no column 'example.generatrs' (did you mean 'example.generators'"),
+                            (["line", "--x", "example.generators", "--y", "fsp"],
+                             "no column 'fsp' (did you mean 'fps'"),
+                            (["heatmap", "--x", "example.generators", "--y", "fps"],
+                             "give --z"),
+                            (["line", "--x", "example.generators", "--y", "fps", "--where",
+                              "fps < 0"], "no points")):
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err):
+                rc = plot_sweep.main([db] + bad + ["--out", os.path.join(d, "x.png")])
+            self.assertEqual(rc, 2)
+            self.assertIn(needle, err.getvalue())
+
+
+def main():
+    global RTLM, SCRATCH
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--rtlm", required=True)
+    ap.add_argument("--scratch", required=True)
+    ap.add_argument("group", choices=["run", "kill", "errors", "plot"])
+    a, rest = ap.parse_known_args()
+    RTLM, SCRATCH = os.path.abspath(a.rtlm), os.path.abspath(a.scratch)
+    cls = {"run": Run, "kill": Kill, "errors": Errors, "plot": Plot}[a.group]
+    suite = unittest.defaultTestLoader.loadTestsFromTestCase(cls)
+    res = unittest.TextTestRunner(verbosity=2).run(suite)
+    sys.exit(0 if res.wasSuccessful() else 1)
+
+
+if __name__ == "__main__":
+    main()
