@@ -25,10 +25,11 @@ A sweep file (YAML or JSON) holds:
       samples: 10
       seed: 1
       params:
-        mpbr.rttc.fifo_depth: {int: [1, 64]}        # also uniform, loguniform, choice
+        mpbr.rttc.fifo_depth: {int: [1, 64]}   # also logint, uniform, loguniform, choice
 The points are scenes x grid x list x random (each part that is absent counts once); list
 entries may name their own `scene` (then leave out `scenes`) to mix platforms. Any
-axis may also be `fidelity`, `frames` or `assets`. Every point runs `rtlm run` into its own
+axis may also be `fidelity`, `frames`, `assets` or `label` (a text column for grouping in
+charts, not passed to rtlm). Every point runs `rtlm run` into its own
 directory OUT/points/KEY, where KEY hashes the point's inputs; the database OUT/results.sqlite
 holds one row per point, committed as each point finishes, so a rerun skips finished points and
 a sweep killed midway loses none.
@@ -53,11 +54,13 @@ import subprocess
 import sys
 import time
 
-RESERVED = ("scene", "fidelity", "frames", "assets")
+# Inputs that are not --set parameters; `label` is a free text column for grouping in charts
+# (part of the point's key, not passed to rtlm).
+RESERVED = ("scene", "fidelity", "frames", "assets", "label")
 FIDELITIES = ("functional", "lt", "at", "cycle", "auto")
 TOP_KEYS = ("name", "description", "scenes", "fidelity", "frames", "assets", "set", "grid",
             "list", "random")
-RANDOM_KINDS = ("uniform", "loguniform", "int", "choice")
+RANDOM_KINDS = ("uniform", "loguniform", "int", "logint", "choice")
 # Columns the sweep itself writes; report metrics with these names get a "report." prefix.
 META_COLUMNS = ("key", "sweep", "idx", "status", "exit_code", "stderr_tail", "wall_s", "worker",
                 "started_at", "finished_at", "out_dir", "command", "inputs", "report")
@@ -163,10 +166,15 @@ def sample_value(where, spec, rng):
     lo, hi = args
     if lo > hi:
         raise SweepError(f"{where}.{kind}: low {lo} is above high {hi}")
-    if kind == "int":
+    if kind in ("int", "logint"):
         if not all(isinstance(a, int) for a in args):
-            raise SweepError(f"{where}.int: needs integer bounds, got {args!r}")
-        return rng.randint(lo, hi)
+            raise SweepError(f"{where}.{kind}: needs integer bounds, got {args!r}")
+        if kind == "int":
+            return rng.randint(lo, hi)
+        if lo <= 0:
+            raise SweepError(f"{where}.logint: low must be > 0, got {lo}")
+        # log-uniform over [lo, hi + 1), rounded down: every integer in range can be drawn
+        return min(hi, int(math.exp(rng.uniform(math.log(lo), math.log(hi + 1)))))
     if kind == "uniform":
         return rng.uniform(lo, hi)
     if lo <= 0:
@@ -404,6 +412,9 @@ def validate(points, extra, rtlm):
             elif k == "frames":
                 if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                     raise SweepError(f"{where}: frames = {v!r} must be a positive integer")
+            elif k == "label":
+                if not isinstance(v, str):
+                    raise SweepError(f"{where}: label must be a string, got {v!r}")
             elif k == "assets":
                 dirs = [v] if isinstance(v, str) else v
                 if not (isinstance(dirs, list) and all(isinstance(d, str) for d in dirs)):
@@ -692,7 +703,7 @@ def run_sweep(args, name, points):
     else:
         workers = args.workers or os.cpu_count() or 1
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                               processes=not args.threads, dashboard_address=None)
+                               processes=args.processes, dashboard_address=None)
         client = Client(cluster)
     failed = ok = 0
     bar = Progress(len(todo), skipped)
@@ -746,8 +757,10 @@ def main(argv=None):
     ap.add_argument("--scheduler", metavar="ADDRESS",
                     help="a running Dask scheduler (tcp://host:8786); default: a LocalCluster")
     ap.add_argument("--workers", type=int, help="LocalCluster workers (default: all cores)")
-    ap.add_argument("--threads", action="store_true",
-                    help="LocalCluster workers as threads of this process, not processes")
+    ap.add_argument("--processes", action="store_true",
+                    help="LocalCluster workers as separate processes (default: threads of this "
+                         "process, enough since every point is an rtlm subprocess; processes "
+                         "take ~4 s more to start and stop)")
     ap.add_argument("--timeout", type=float, help="seconds one point may run (default: no limit)")
     ap.add_argument("--force", action="store_true", help="rerun points already in the database")
     ap.add_argument("--retry-failed", action="store_true",

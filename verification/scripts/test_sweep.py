@@ -76,7 +76,8 @@ class Run(unittest.TestCase):
         os.makedirs(d)
         f = write(os.path.join(d, "t.yaml"), RUN_SWEEP)
         out, csv_path = os.path.join(d, "out"), os.path.join(d, "t.csv")
-        r = run_sweep([f, "--workers", "2", "--out", out, "--export-csv", csv_path])
+        r = run_sweep([f, "--workers", "2", "--processes", "--out", out, "--export-csv",
+                       csv_path])
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("8 points, 0 already", r.stderr)
         self.assertIn("6 ok, 2 failed, 0 skipped", r.stderr)
@@ -139,7 +140,7 @@ class Run(unittest.TestCase):
         self.assertIn("0 to run", r.stderr)
         self.assertEqual(rows(db), rs)
         # --retry-failed runs the failed points only; --fail-on-error makes them exit 1
-        r = run_sweep([f, "--workers", "2", "--threads", "--out", out, "--retry-failed",
+        r = run_sweep([f, "--workers", "2", "--out", out, "--retry-failed",
                        "--fail-on-error"])
         self.assertEqual(r.returncode, 1, r.stderr)
         self.assertIn("8 points, 6 already", r.stderr)
@@ -199,7 +200,7 @@ grid:
         kept = rows(db)
         self.assertEqual([x["idx"] for x in kept], [0, 1, 2])
         self.assertTrue(all(x["status"] == "ok" for x in kept))
-        r = run_sweep([f, "--workers", "2", "--threads", "--out", out])
+        r = run_sweep([f, "--workers", "2", "--out", out])
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("6 points, 3 already", r.stderr)
         self.assertIn("3 ok, 0 failed, 3 skipped", r.stderr)
@@ -307,7 +308,9 @@ random:
     example.generators: {int: [1, 64]}
     example.generator.write_fraction: {uniform: [0.1, 0.9]}
     example.memory.latency: {choice: [10 ns, 20 ns]}
-    example.generator.think_cycles: {loguniform: [1, 1000]}
+    example.generator.think_cycles: {logint: [1, 1000]}
+    example.router.latency: {choice: [1 ns, 2 ns]}
+    example.generator.bytes: {loguniform: [16, 256]}
 """
         a = self.points("r1.yaml", rnd.replace("SEED", "3"))
         b = self.points("r2.yaml", rnd.replace("SEED", "3"))
@@ -319,6 +322,8 @@ random:
             self.assertTrue(1 <= int(p["example.generators"]) <= 64)
             self.assertTrue(0.1 <= float(p["example.generator.write_fraction"]) <= 0.9)
             self.assertIn(p["example.memory.latency"], ("10 ns", "20 ns"))
+            self.assertTrue(1 <= int(p["example.generator.think_cycles"]) <= 1000)
+            self.assertTrue(16 <= float(p["example.generator.bytes"]) <= 256)
         # out-of-range random bounds are caught too
         self.check("r4.yaml", rnd.replace("SEED", "1").replace("[1, 64]", "[1, 65]"),
                    "random.params.example.generators", "outside [1, 64]")
