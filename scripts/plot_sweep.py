@@ -8,7 +8,8 @@
 --x, --y and --z take a column name of the `points` table (a parameter such as `cell.spes`,
 a report metric such as `summary.fps`) or an SQL expression over columns
 (`cell.chips*cell.spes`, `1/summary.energy_per_frame_j`); column names need no quotes.
---group draws one line per value (or value combination) of the named columns. Only points
+--group draws one line per value (or value combination) of the named columns; --relative-to X
+divides each line by its value at x = X. Only points
 with status 'ok' are drawn; --where adds an SQL condition. Points that share x (and group)
 are aggregated with --agg (default mean). --data writes the plotted numbers as CSV.
 Exit codes: 0 ok, 2 usage error (unknown column, empty selection).
@@ -55,9 +56,21 @@ def sql_of(expr, columns, what):
     return TOKEN.sub(sub, expr)
 
 
+def connect(db):
+    """The database, or a CSV that sweep.py --export-csv wrote, loaded as table `points`."""
+    if not db.endswith(".csv"):
+        return sqlite3.connect(db)
+    con = sqlite3.connect(":memory:")
+    try:
+        pd.read_csv(db, float_precision="round_trip").to_sql("points", con, index=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as e:
+        raise PlotError(f"{db}: not a sweep CSV: {e}")
+    return con
+
+
 def query(db, args, exprs):
     """A DataFrame with one column per (label, expression), plus the group columns."""
-    con = sqlite3.connect(db)
+    con = connect(db)
     columns = [r[1] for r in con.execute("PRAGMA table_info(points)")]
     if not columns:
         raise PlotError(f"{db}: no points table (is this a sweep database?)")
@@ -120,6 +133,18 @@ def line(args):
     df, gcols = query(args.db, args, exprs)
     ycols = [f"c{i}" for i in range(1, len(exprs))]
     data = agg(df, gcols + ["c0"], ycols, args.agg).sort_values(gcols + ["c0"])
+    if args.relative_to is not None:
+        # each line divided by its own value at x = relative_to
+        parts = []
+        for _, part in (data.groupby(gcols, dropna=False) if gcols else [((), data)]):
+            ref = part[np.isclose(part["c0"].astype(float), args.relative_to)]
+            if ref.empty:
+                raise PlotError(f"--relative-to {args.relative_to}: a line has no point there")
+            part = part.copy()
+            for yc in ycols:
+                part[yc] = part[yc] / float(ref[yc].iloc[0])
+            parts.append(part)
+        data = pd.concat(parts)
     fig, ax = plt.subplots(figsize=(args.width, args.height))
     groups = data.groupby(gcols, dropna=False) if gcols else [((), data)]
     for gval, part in groups:
@@ -194,7 +219,8 @@ def save(fig, out):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description="Line charts and heat maps from a sweep database.")
-    ap.add_argument("db", help="the sweep's results.sqlite")
+    ap.add_argument("db", help="the sweep's results.sqlite, or a CSV that sweep.py --export-csv "
+                               "wrote")
     ap.add_argument("kind", choices=["line", "heatmap"])
     ap.add_argument("--x", required=True, help="column or expression on the x axis")
     ap.add_argument("--y", required=True, action="append",
@@ -211,6 +237,8 @@ def main(argv=None):
     ap.add_argument("--logy", action="store_true")
     ap.add_argument("--logz", action="store_true", help="heatmap: log10 colour scale")
     ap.add_argument("--ymin", type=float, help="line: lower y limit (e.g. 0)")
+    ap.add_argument("--relative-to", type=float, metavar="X",
+                    help="line: divide each line by its own value at x = X")
     ap.add_argument("--cmap", default="viridis")
     ap.add_argument("--no-annotate", action="store_true", help="heatmap: no values in cells")
     ap.add_argument("--title")

@@ -6,5 +6,5 @@ scenes: mpbr-default
 set:
   mpbr.object.view_share: 0.2
 grid:
-  mpbr.array.rows: [2, 4, 6, 8, 12]
-  mpbr.array.cols: [2, 4, 6, 8, 12]
+  mpbr.array.rows: [2, 4, 8, 12]
+  mpbr.array.cols: [3, 6, 12]

@@ -376,6 +376,23 @@ class Plot(unittest.TestCase):
             else:
                 self.assertEqual([r[0] for r in table[1:]], ["2", "4", "8"])
                 self.assertAlmostEqual(float(table[1][1]), 10000.0)
+        # the same chart from the database's CSV export: the same numbers
+        csv_db = os.path.join(d, "p.csv")
+        store.export_csv(csv_db)
+        outs = []
+        for src in (db, csv_db):
+            data = os.path.join(d, os.path.basename(src) + ".data.csv")
+            with contextlib.redirect_stderr(io.StringIO()):
+                rc = plot_sweep.main([src, "line", "--x", "example.generators", "--y", "fps",
+                                      "--group", "example.generator.transactions",
+                                      "--relative-to", "1", "--out", data + ".png",
+                                      "--data", data])
+            self.assertEqual(rc, 0)
+            with open(data) as fh:
+                outs.append(fh.read())
+        self.assertEqual(outs[0], outs[1])
+        rel = list(csv.DictReader(io.StringIO(outs[0])))
+        self.assertEqual([float(r["fps"]) for r in rel], [1.0, 0.5, 0.25, 1.0, 0.5, 0.25])
         for bad, needle in ((["line", "--x", "example.generatrs", "--y", "fps"],
                              "no column 'example.generatrs' (did you mean 'example.generators'"),
                             (["line", "--x", "example.generators", "--y", "fsp"],
