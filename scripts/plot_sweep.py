@@ -152,7 +152,8 @@ def line(args):
         glabel = ", ".join(f"{g}={fmt(v)}" for g, v in zip(args.group or [], gval))
         for yc, yname in zip(ycols, args.y):
             label = ", ".join(s for s in (yname if len(args.y) > 1 else "", glabel) if s)
-            ax.plot(part["c0"], part[yc], marker="o", label=label or None)
+            ax.plot(part["c0"], part[yc], marker="o", label=label or None,
+                    linestyle="none" if args.points else "-")
     ax.set_xlabel(args.xlabel or args.x)
     ax.set_ylabel(args.ylabel or (args.y[0] if len(args.y) == 1 else ""))
     if args.logx:
@@ -237,6 +238,8 @@ def main(argv=None):
     ap.add_argument("--logy", action="store_true")
     ap.add_argument("--logz", action="store_true", help="heatmap: log10 colour scale")
     ap.add_argument("--ymin", type=float, help="line: lower y limit (e.g. 0)")
+    ap.add_argument("--points", action="store_true",
+                    help="line: markers only, no lines (a scatter, e.g. for random samples)")
     ap.add_argument("--relative-to", type=float, metavar="X",
                     help="line: divide each line by its own value at x = X")
     ap.add_argument("--cmap", default="viridis")

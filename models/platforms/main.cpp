@@ -1,8 +1,12 @@
-// rtlm: the RenderTLM command line (run, list). Exit codes: 0 ok, 1 run error, 2 usage or
-// configuration error.
+// rtlm: the RenderTLM command line (run, verify, list, sweep). Exit codes: 0 ok, 1 run error,
+// 2 usage or configuration error.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
 
 #include "models/platforms/run.hpp"
@@ -20,6 +24,29 @@ std::vector<std::string> split_commas(const std::vector<std::string>& in) {
     }
   }
   return out;
+}
+
+// `rtlm sweep ARGS`: replaces this process with scripts/sweep.py ARGS, this binary as --rtlm
+// (docs/sweeps.md). The script and the .venv are those of the source tree rtlm was built from.
+int exec_sweep_script(const std::vector<std::string>& args) {
+  const std::string src = RTLM_SOURCE_DIR;
+  const char* env = std::getenv("RTLM_PYTHON");
+  const std::string python = env ? env : src + "/.venv/bin/python";
+  if (access(python.c_str(), X_OK) != 0) {
+    std::cerr << "rtlm: sweep: no Python at " << python << " (run scripts/setup, or set RTLM_PYTHON)\n";
+    return rtlm::kUsageError;
+  }
+  std::vector<std::string> words{python, src + "/scripts/sweep.py"};
+  std::error_code ec;
+  const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) words.insert(words.end(), {"--rtlm", self.string()});  // a later --rtlm wins
+  words.insert(words.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& w : words) argv.push_back(w.data());
+  argv.push_back(nullptr);
+  execv(python.c_str(), argv.data());
+  std::cerr << "rtlm: sweep: cannot run " << python << ": " << std::strerror(errno) << "\n";
+  return rtlm::kUsageError;
 }
 }  // namespace
 
@@ -71,6 +98,11 @@ int main(int argc, char** argv) {
   lst->add_flag("--params", params, "print every parameter: name, value, default, unit, range, description");
   lst->add_option("--scene", list_scene, "with --params: the values this scene sets");
 
+  auto* swp = app.add_subcommand("sweep", "parameter sweep: scripts/sweep.py ARGS with this rtlm "
+                                          "(docs/sweeps.md; `rtlm sweep --help` for its options)");
+  swp->prefix_command();
+  swp->set_help_flag();  // --help goes to the script
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -88,5 +120,6 @@ int main(int argc, char** argv) {
     return rtlm::run_scene(vopt);
   }
   if (*lst) return rtlm::list(params, list_scene);
+  if (*swp) return exec_sweep_script(swp->remaining());
   return rtlm::kUsageError;
 }

@@ -285,6 +285,32 @@ class Errors(unittest.TestCase):
         self.assertEqual(rc, 2)
         self.assertIn("cannot run", err.getvalue())
 
+    def test_rtlm_sweep_subcommand(self):
+        # `rtlm sweep ARGS` runs this scripts/sweep.py with that rtlm as --rtlm
+        ok = write(os.path.join(SCRATCH, "s1.yaml"), "scenes: example\ngrid: "
+                   "{example.generators: [1, 2, 3]}\n")
+        env = dict(os.environ, RTLM_PYTHON=sys.executable)
+        r = subprocess.run([RTLM, "sweep", ok, "--dry-run"], capture_output=True, text=True,
+                           env=env, timeout=120)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(len(r.stdout.splitlines()), 3)
+        self.assertIn("3 points (dry run)", r.stderr)
+        bad = write(os.path.join(SCRATCH, "s2.yaml"), "scenes: example\ngrid: "
+                    "{example.generators: [0]}\n")
+        r = subprocess.run([RTLM, "sweep", "--dry-run", bad], capture_output=True, text=True,
+                           env=env, timeout=120)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("grid.example.generators[0]: example.generators = 0 is outside [1, 64]",
+                      r.stderr)
+        r = subprocess.run([RTLM, "sweep", "--help"], capture_output=True, text=True, env=env,
+                           timeout=120)
+        self.assertEqual(r.returncode, 0)
+        self.assertIn("--scheduler", r.stdout)
+        r = subprocess.run([RTLM, "sweep", ok], capture_output=True, text=True, timeout=120,
+                           env=dict(os.environ, RTLM_PYTHON=os.path.join(SCRATCH, "no-python")))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("no Python at", r.stderr)
+
     def test_generators_and_random(self):
         pts = self.points("g1.yaml", """\
 scenes: [example]
