@@ -68,6 +68,8 @@ META_COLUMNS = ("key", "sweep", "idx", "status", "exit_code", "stderr_tail", "wa
 # sleep for an hour before running, so a test can kill the sweep at a known point.
 HANG_ENV = "RTLM_SWEEP_TEST_HANG_FROM"
 STDERR_TAIL = 2000
+# rtlm children started by this process's thread workers, killed on Ctrl-C / SIGTERM.
+_RUNNING = set()
 
 
 class SweepError(Exception):
@@ -384,6 +386,18 @@ def check_range(where, name, value, rng):
 
 def validate(points, extra, rtlm):
     """Every scene exists, every parameter belongs to its scene's platform and lies in range."""
+    # the `rtlm list` calls at once (each is a process start, ~0.5 s)
+    from concurrent.futures import ThreadPoolExecutor
+    wanted = sorted({p["scene"][0] for p in points})
+    with ThreadPoolExecutor(max_workers=min(8, len(wanted) + 1)) as pool:
+        jobs = [pool.submit(rtlm_output, rtlm, ["list"])] + \
+               [pool.submit(rtlm_output, rtlm, ["list", "--params", "--scene", s])
+                for s in wanted]
+        for j in jobs:
+            try:
+                j.result()
+            except SweepError:
+                pass  # an unknown scene: reported below with its place in the file
     scenes = list_scenes(rtlm)
     tables = {}
     checked_extra = set()
@@ -500,18 +514,26 @@ def run_point(task):
     t0 = time.monotonic()
     res = {"key": task["key"], "worker": socket.gethostname(), "started_at": started}
     try:
-        r = subprocess.run(task["cmd"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                           text=True, errors="replace", timeout=task.get("timeout"),
-                           preexec_fn=_die_with_parent)
-        res["exit_code"] = r.returncode
-        res["stderr_tail"] = r.stderr[-STDERR_TAIL:]
-    except subprocess.TimeoutExpired as e:
-        res["exit_code"] = None
-        err = e.stderr.decode(errors="replace") if isinstance(e.stderr, bytes) else (e.stderr or "")
-        res["stderr_tail"] = (err + f"\nsweep: timed out after {task['timeout']} s")[-STDERR_TAIL:]
+        proc = subprocess.Popen(task["cmd"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                text=True, errors="replace", preexec_fn=_die_with_parent)
     except OSError as e:
+        proc = None
         res["exit_code"] = None
         res["stderr_tail"] = f"sweep: cannot run {task['cmd'][0]}: {e.strerror}"
+    if proc is not None:
+        _RUNNING.add(proc)
+        try:
+            _, err = proc.communicate(timeout=task.get("timeout"))
+            res["exit_code"] = proc.returncode
+            res["stderr_tail"] = err[-STDERR_TAIL:]
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            _, err = proc.communicate()
+            res["exit_code"] = None
+            res["stderr_tail"] = ((err or "") +
+                                  f"\nsweep: timed out after {task['timeout']} s")[-STDERR_TAIL:]
+        finally:
+            _RUNNING.discard(proc)
     res["wall_s"] = time.monotonic() - t0
     res["finished_at"] = time.time()
     report = None
@@ -705,11 +727,11 @@ def run_sweep(args, name, points):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                processes=args.processes, dashboard_address=None)
         client = Client(cluster)
-    failed = ok = 0
     bar = Progress(len(todo), skipped)
     by_key = {t["key"]: t for t in todo}
     futures = [client.submit(run_point, t, key=f"rtlm-point-{t['key']}", pure=False,
                              retries=0) for t in todo]
+    counts = {"ok": 0, "failed": 0}
     try:
         for fut in as_completed(futures):
             try:
@@ -720,10 +742,8 @@ def run_sweep(args, name, points):
                 continue
             task = by_key[res["key"]]
             store.add(make_row(task, res, args.stats))
-            if res["status"] == "ok":
-                ok += 1
-            else:
-                failed += 1
+            counts[res["status"]] += 1
+            if res["status"] != "ok":
                 lines = [l for l in res["stderr_tail"].splitlines() if l.strip()]
                 first = next((l for l in lines if l.startswith(("rtlm:", "sweep:"))),
                              lines[0] if lines else "")
@@ -732,16 +752,31 @@ def run_sweep(args, name, points):
                     bar.bar.write(msg, file=sys.stderr)
                 else:
                     print(msg, file=sys.stderr)
-            bar.update(failed)
-    finally:
+            bar.update(counts["failed"])
+    except KeyboardInterrupt:
+        # Every finished point is committed already. Stop the running simulations and leave
+        # at once: closing the cluster would wait for them.
         bar.close()
-        client.cancel(futures)
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        for proc in list(_RUNNING):
+            proc.kill()
+        store.db.close()
+        print(f"sweep {name}: interrupted after {counts['ok']} ok, {counts['failed']} failed; "
+              f"they are in {db_path}, rerun to continue", file=sys.stderr)
+        sys.stderr.flush()
+        os._exit(130)
+    bar.close()
+    client.cancel(futures)
+    client.close()
+    if cluster is not None:
+        cluster.close()
+    ok, failed = counts["ok"], counts["failed"]
     print(f"sweep {name}: {ok} ok, {failed} failed, {skipped} skipped; results in {db_path}",
           file=sys.stderr)
     return ok, failed
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def main(argv=None):
@@ -800,9 +835,11 @@ def main(argv=None):
         if not os.access(args.rtlm, os.X_OK):
             raise SweepError(f"--rtlm {args.rtlm}: not an executable (build it: cmake --build "
                              f"build/release --target rtlm)")
+        # SIGTERM (a batch system's stop) ends the sweep like Ctrl-C
+        signal.signal(signal.SIGTERM, _interrupt)
         try:
             ok, failed = run_sweep(args, name, points)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # before the points were submitted
             print("sweep: interrupted; finished points are in the database, rerun to continue",
                   file=sys.stderr)
             return 130

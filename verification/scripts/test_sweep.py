@@ -171,13 +171,13 @@ grid:
 """)
         out = os.path.join(d, "out")
         db = os.path.join(out, "results.sqlite")
-        env = dict(os.environ)
-        env[sweep.HANG_ENV] = "3"  # points 3, 4, 5 hang: exactly 0, 1, 2 can finish
-        log = open(os.path.join(d, "first.log"), "w")
-        p = subprocess.Popen([sys.executable, SWEEP, "--rtlm", RTLM, f, "--workers", "2",
-                              "--out", out], stdout=log, stderr=log, env=env,
-                             start_new_session=True)
-        try:
+        def start_and_wait(hang_from, rows_expected, name):
+            env = dict(os.environ)
+            env[sweep.HANG_ENV] = str(hang_from)  # points from here on hang
+            log = open(os.path.join(d, name + ".log"), "w")
+            p = subprocess.Popen([sys.executable, SWEEP, "--rtlm", RTLM, f, "--workers", "2",
+                                  "--out", out], stdout=log, stderr=log, env=env,
+                                 start_new_session=True)
             deadline = time.monotonic() + 90
             n = 0
             while time.monotonic() < deadline:
@@ -186,24 +186,42 @@ grid:
                         n = len(rows(db))
                     except sqlite3.OperationalError:
                         n = 0  # the table is being created
-                if n >= 3:
+                if n >= rows_expected:
                     break
                 self.assertIsNone(p.poll(), "the sweep ended before it was killed")
                 time.sleep(0.2)
-            self.assertEqual(n, 3)
+            self.assertEqual(n, rows_expected)
             time.sleep(1.0)  # nothing else finishes: the other points hang
-            self.assertEqual(len(rows(db)), 3)
-        finally:
-            os.killpg(p.pid, signal.SIGKILL)  # the sweep, its Dask workers and rtlm children
-            p.wait()
-            log.close()
+            self.assertEqual(len(rows(db)), rows_expected)
+            return p, log
+
+        # SIGKILL: points 3, 4, 5 hang, so exactly 0, 1, 2 can finish
+        p, log = start_and_wait(3, 3, "first")
+        os.killpg(p.pid, signal.SIGKILL)  # the sweep, its Dask workers and rtlm children
+        p.wait()
+        log.close()
         kept = rows(db)
         self.assertEqual([x["idx"] for x in kept], [0, 1, 2])
         self.assertTrue(all(x["status"] == "ok" for x in kept))
+        # SIGTERM (what a batch system sends): the rerun runs point 3, then 4 and 5 hang; the
+        # sweep stops at once with exit 130 and keeps the 4 rows
+        p, log = start_and_wait(4, 4, "second")
+        os.kill(p.pid, signal.SIGTERM)
+        try:
+            self.assertEqual(p.wait(timeout=30), 130)
+        finally:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+            log.close()
+        with open(os.path.join(d, "second.log")) as fh:
+            text = fh.read()
+        self.assertIn("6 points, 3 already", text)
+        self.assertIn("interrupted after 1 ok, 0 failed", text)
+        self.assertEqual(rows(db)[:3], kept)
         r = run_sweep([f, "--workers", "2", "--out", out])
         self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertIn("6 points, 3 already", r.stderr)
-        self.assertIn("3 ok, 0 failed, 3 skipped", r.stderr)
+        self.assertIn("6 points, 4 already", r.stderr)
+        self.assertIn("2 ok, 0 failed, 4 skipped", r.stderr)
         final = rows(db)
         self.assertEqual([x["idx"] for x in final], list(range(6)))
         self.assertTrue(all(x["status"] == "ok" for x in final))
