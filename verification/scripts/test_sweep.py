@@ -25,7 +25,6 @@ import unittest
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SWEEP = os.path.join(ROOT, "scripts", "sweep.py")
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
-import plot_sweep  # noqa: E402
 import sweep  # noqa: E402
 
 RTLM = None
@@ -381,6 +380,7 @@ random:
 
 class Plot(unittest.TestCase):
     def test_line_and_heatmap(self):
+        import plot_sweep  # here: matplotlib and pandas load slowly, the other groups skip it
         d = os.path.join(SCRATCH, "plot")
         shutil.rmtree(d, ignore_errors=True)
         os.makedirs(d)
