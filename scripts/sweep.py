@@ -595,6 +595,7 @@ class Store:
             "report TEXT)")
         self.db.commit()
         self.columns = self._columns()
+        self.warned = False
 
     def _columns(self):
         return [r[1] for r in self.db.execute("PRAGMA table_info(points)")]
@@ -608,10 +609,18 @@ class Store:
         self.db.execute("UPDATE points SET sweep = ?, idx = ? WHERE key = ?", (sweep, idx, key))
 
     def add(self, row):
-        for c in row:
+        for c in list(row):
             if c not in self.columns:
-                self.db.execute(f'ALTER TABLE points ADD COLUMN "{c.replace(chr(34), "")}"')
-                self.columns.append(c)
+                try:
+                    self.db.execute(f'ALTER TABLE points ADD COLUMN "{c.replace(chr(34), "")}"')
+                    self.columns.append(c)
+                except sqlite3.OperationalError as e:  # SQLite's 2000-column limit
+                    if not self.warned:
+                        print(f"sweep: warning: {e}: column '{c}' and later new columns are "
+                              f"not stored (report.json in the point's folder has them)",
+                              file=sys.stderr)
+                        self.warned = True
+                    del row[c]
         cols = ", ".join(f'"{c}"' for c in row)
         marks = ", ".join("?" for _ in row)
         self.db.execute(f"INSERT OR REPLACE INTO points ({cols}) VALUES ({marks})",
