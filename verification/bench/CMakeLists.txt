@@ -46,3 +46,11 @@ add_executable(bench_terrain ${CMAKE_CURRENT_SOURCE_DIR}/bench_terrain.cpp)
 target_link_libraries(bench_terrain PRIVATE rtlm_scenes rtlm_warnings)
 add_test(NAME bench_terrain.quick COMMAND bench_terrain 256 256 2)
 set_tests_properties(bench_terrain.quick PROPERTIES LABELS unit TIMEOUT 60)
+
+# Mobile-PBR IR mode: the per-layer table of a synthetic U-Net on the systolic array model
+# (docs/mpbr-ir.md). The quick run steps the array cycle by cycle on 48x64 and fails unless the
+# output equals ir::run_int8 bit for bit.
+add_executable(bench_mpbr_ir ${CMAKE_CURRENT_SOURCE_DIR}/bench_mpbr_ir.cpp)
+target_link_libraries(bench_mpbr_ir PRIVATE rtlm_platforms rtlm_warnings)
+add_test(NAME bench_mpbr_ir.quick COMMAND bench_mpbr_ir --quick)
+set_tests_properties(bench_mpbr_ir.quick PROPERTIES LABELS timing TIMEOUT 300)
