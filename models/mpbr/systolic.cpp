@@ -103,8 +103,21 @@ struct ConvPlan {
   int weight_chunks = 1;     // WMEM fills per layer (weights-outer order)
 };
 
-std::int64_t footprint_bytes(const ir::ConvLayer& L, int th, int tw) {
-  return std::int64_t{L.cin} * ((th - 1) * L.stride + L.k) * ((tw - 1) * L.stride + L.k);
+// Bytes between two channel planes of a footprint in the input memory. With `input_skew` the
+// pitch is rounded up to whole rows of words across the banks plus one word, so that channel
+// ci + 1 starts one bank after channel ci: lanes reading the same pixel of consecutive channels
+// (a 1x1 conv, the channel step of a 3x3) fall into different banks instead of all into one
+// (a plane of 2 x 640 bytes is a multiple of 8 words: every channel would start in bank 0).
+std::int64_t channel_pitch(std::int64_t plane_bytes, const SystolicParams& p) {
+  if (!p.input_skew) return plane_bytes;
+  const std::int64_t wb = p.input_width_bits / 8;
+  const std::int64_t words = (plane_bytes + wb - 1) / wb;
+  return ((words + p.input_banks - 1) / p.input_banks * p.input_banks + 1) * wb;
+}
+
+std::int64_t footprint_bytes(const ir::ConvLayer& L, int th, int tw, const SystolicParams& p) {
+  const std::int64_t plane = std::int64_t{(th - 1) * L.stride + L.k} * ((tw - 1) * L.stride + L.k);
+  return std::int64_t{L.cin - 1} * channel_pitch(plane, p) + plane;
 }
 
 ConvPlan plan_conv(const ir::ConvLayer& L, int H, int W, const SystolicParams& p) {
@@ -117,7 +130,7 @@ ConvPlan plan_conv(const ir::ConvLayer& L, int H, int W, const SystolicParams& p
   const std::int64_t pmax = p.acc_per_bank();
   c.tw = static_cast<int>(std::min<std::int64_t>(c.OW, pmax));
   c.th = static_cast<int>(std::min<std::int64_t>(c.OH, pmax / c.tw));
-  while (footprint_bytes(L, c.th, c.tw) > p.input_bytes()) {
+  while (footprint_bytes(L, c.th, c.tw, p) > p.input_bytes()) {
     if (c.th > 1)
       --c.th;
     else if (c.tw > 1)
@@ -126,7 +139,7 @@ ConvPlan plan_conv(const ir::ConvLayer& L, int H, int W, const SystolicParams& p
       throw std::invalid_argument(fmt::format(
           "IR layer '{}': one output pixel needs {} input bytes (cin {} x k {} x k), the input memory "
           "holds {} (mpbr.ir.input_banks x input_bank_bytes)",
-          L.name, footprint_bytes(L, 1, 1), L.cin, L.k, p.input_bytes()));
+          L.name, footprint_bytes(L, 1, 1, p), L.cin, L.k, p.input_bytes()));
   }
   for (int oy = 0; oy < c.OH; oy += c.th)
     for (int ox = 0; ox < c.OW; ox += c.tw)
@@ -141,6 +154,7 @@ ConvPlan plan_conv(const ir::ConvLayer& L, int H, int W, const SystolicParams& p
 // image; padding is generated as zeros, never stored).
 struct Footprint {
   int fy0 = 0, fx0 = 0, fh = 0, fw = 0;
+  std::int64_t pitch = 0;  // bytes between channel planes
   std::vector<std::int8_t> bytes;
 };
 
@@ -156,7 +170,7 @@ class ConvExec {
     const int ci = j / kk, ky = (j % kk) / L_.k, kx = j % L_.k;
     const int iy = oy * L_.stride - L_.pad + ky, ix = ox * L_.stride - L_.pad + kx;
     if (iy < 0 || ix < 0 || iy >= in_h_ || ix >= in_w_) return false;
-    addr = (u64(ci) * u64(f.fh) + u64(iy - f.fy0)) * u64(f.fw) + u64(ix - f.fx0);
+    addr = u64(ci) * u64(f.pitch) + u64(iy - f.fy0) * u64(f.fw) + u64(ix - f.fx0);
     return true;
   }
   void set_input(int h, int w) { in_h_ = h, in_w_ = w; }
@@ -212,38 +226,66 @@ class ConvExec {
       std::array<std::int8_t, 4> x{};
     };
     std::vector<Reg> cur(sz(R * C)), nxt(sz(R * C));
-    std::vector<std::int64_t> lane_word(sz(R * M), -1);
-    std::vector<std::array<std::uint8_t, 8>> lane_data(sz(R * M));
+    // Each lane's word stream for the pass: the distinct words its pixels need, in order, and
+    // for every pixel the index of its word in that stream (-1: padding, a generated zero).
+    const int lanes = R * M;
+    std::vector<std::vector<std::uint64_t>> words(sz(lanes));
+    std::vector<std::vector<int>> word_of(sz(lanes), std::vector<int>(sz(P), -1));
+    for (int l = 0; l < std::min(lanes, nj); ++l)
+      for (int pi = 0; pi < P; ++pi) {
+        std::uint64_t a = 0;
+        if (!address(f, j0 + l, t.oy0 + pi / t.ow, t.ox0 + pi % t.ow, a)) continue;
+        auto& ws = words[sz(l)];
+        if (ws.empty() || ws.back() != a / wb) ws.push_back(a / wb);
+        word_of[sz(l)][sz(pi)] = static_cast<int>(ws.size()) - 1;
+      }
+    // The lane FIFOs: word indices [used, fetched) are held; a lane may run `depth` words ahead.
+    const int depth = p_.input_fifo_words;
+    std::vector<int> fetched(sz(lanes), 0), used(sz(lanes), 0);
+    std::vector<std::vector<std::array<std::uint8_t, 8>>> fifo(sz(lanes));
+    for (int l = 0; l < lanes; ++l) fifo[sz(l)].resize(words[sz(l)].size());
     std::vector<SramAccess> req;
     std::vector<int> req_lane;
     const std::int64_t steps = std::int64_t{P} + R + C - 1;
     for (std::int64_t tau = 0; tau < steps; ++tau) {
-      // Fetch: each row's lanes need the input of the pixel entering column 0 this step.
       for (;;) {
+        // The word each lane needs this step (its row injects pixel tau - r).
+        bool ready = true;
+        for (int l = 0; l < std::min(lanes, nj); ++l) {
+          const std::int64_t pi = tau - l / M;
+          const int need = (pi >= 0 && pi < P) ? word_of[sz(l)][sz(pi)] : -1;
+          if (need >= 0) used[sz(l)] = need;
+          if (need >= fetched[sz(l)]) ready = false;
+        }
+        // Every lane with room in its FIFO asks for its next word; the banks serve what they can.
         req.clear(), req_lane.clear();
-        for (int r = 0; r < R; ++r) {
-          const std::int64_t pi = tau - r;
-          if (pi < 0 || pi >= P) continue;
-          const int oy = t.oy0 + static_cast<int>(pi) / t.ow, ox = t.ox0 + static_cast<int>(pi) % t.ow;
-          for (int m = 0; m < M; ++m) {
-            const int l = r * M + m;
-            std::uint64_t a = 0;
-            if (l >= nj || !address(f, j0 + l, oy, ox, a)) continue;
-            if (lane_word[sz(l)] == static_cast<std::int64_t>(a / wb)) continue;
-            req.push_back({r, (a / wb) * wb, false});
-            req_lane.push_back(l);
+        for (int l = 0; l < std::min(lanes, nj); ++l) {
+          const int nxt_w = fetched[sz(l)];
+          if (nxt_w >= static_cast<int>(words[sz(l)].size()) || nxt_w - used[sz(l)] >= depth) continue;
+          req.push_back({l / M, words[sz(l)][sz(nxt_w)] * wb, false});
+          req_lane.push_back(l);
+        }
+        if (!req.empty()) {
+          const SramCycleResult res = pamem.cycle(req);
+          for (std::size_t i = 0; i < req.size(); ++i) {
+            if (!res.served[i]) continue;
+            const auto l = sz(req_lane[i]);
+            auto& slot = fifo[l][sz(fetched[l])];
+            for (std::uint64_t b = 0; b < wb && b < 8; ++b) slot[b] = pamem.data()[req[i].addr + b];
+            ++fetched[l];
+            ++st_.pamem_reads;
           }
         }
-        if (req.empty()) break;
-        const SramCycleResult res = pamem.cycle(req);
-        for (std::size_t i = 0; i < req.size(); ++i) {
-          if (!res.served[i]) continue;
-          const auto l = sz(req_lane[i]);
-          lane_word[l] = static_cast<std::int64_t>(req[i].addr / wb);
-          for (std::uint64_t b = 0; b < wb && b < 8; ++b) lane_data[l][b] = pamem.data()[req[i].addr + b];
-          ++st_.pamem_reads;
+        // A word served this cycle is usable this cycle (the fetch is one pixel ahead of the MAC).
+        if (!ready) {
+          ready = true;
+          for (int l = 0; l < std::min(lanes, nj); ++l) {
+            const std::int64_t pi = tau - l / M;
+            const int need = (pi >= 0 && pi < P) ? word_of[sz(l)][sz(pi)] : -1;
+            if (need >= fetched[sz(l)]) ready = false;
+          }
         }
-        if (res.conflicts == 0) break;
+        if (ready) break;
         ++st_.cycles, ++st_.stall_cycles;  // the whole array holds for a cycle
       }
       // Bottom of each column: last step's sums into the OMEM accumulators.
@@ -264,7 +306,7 @@ class ConvExec {
                 const int l = r * M + m;
                 std::uint64_t a = 0;
                 n.x[sz(m)] = (l < nj && address(f, j0 + l, oy, ox, a))
-                                 ? static_cast<std::int8_t>(lane_data[sz(l)][a % wb])
+                                 ? static_cast<std::int8_t>(fifo[sz(l)][sz(word_of[sz(l)][sz(n.pix)])][a % wb])
                                  : std::int8_t{0};
               }
             }
@@ -347,12 +389,13 @@ void run_conv(const ir::ConvLayer& L, int src, Tensors& T, ir::QTensor& out, con
     const int ix0 = t.ox0 * L.stride - L.pad, ix1 = (t.ox0 + t.ow - 1) * L.stride - L.pad + L.k;
     f.fy0 = std::max(0, iy0), f.fx0 = std::max(0, ix0);
     f.fh = std::min(H, iy1) - f.fy0, f.fw = std::min(W, ix1) - f.fx0;
-    f.bytes.resize(sz(L.cin) * sz(f.fh) * sz(f.fw));
+    f.pitch = channel_pitch(std::int64_t{f.fh} * f.fw, p);
+    f.bytes.assign(sz(L.cin - 1) * sz(f.pitch) + sz(f.fh) * sz(f.fw), 0);
     for (int ci = 0; ci < L.cin; ++ci)
       for (int y = 0; y < f.fh; ++y)
         for (int x = 0; x < f.fw; ++x)
-          f.bytes[(sz(ci) * sz(f.fh) + sz(y)) * sz(f.fw) + sz(x)] = T.fetch(src, ci, f.fy0 + y, f.fx0 + x);
-    st.pamem_writes += (f.bytes.size() + in_word - 1) / in_word;
+          f.bytes[sz(ci) * sz(f.pitch) + sz(y) * sz(f.fw) + sz(x)] = T.fetch(src, ci, f.fy0 + y, f.fx0 + x);
+    st.pamem_writes += u64(L.cin) * ((u64(f.fh) * u64(f.fw) + in_word - 1) / in_word);
     in_once += T.source_bytes(src, 0, L.cin, f.fy0, f.fy0 + f.fh, f.fx0, f.fx0 + f.fw);
     if (stepped) std::copy(f.bytes.begin(), f.bytes.end(), reinterpret_cast<std::int8_t*>(pamem.data()));
 
@@ -454,6 +497,13 @@ SystolicParams SystolicParams::declare(tlm::ParamRegistry& reg, const std::strin
   p.input_merge_reads = reg.get_bool(pre + "input_merge_reads", p.input_merge_reads,
                                      "lanes that need the same input word in one cycle share one bank access (a "
                                      "broadcast; assumed: the paper's 'double input' fetch is not detailed)");
+  p.input_fifo_words = static_cast<int>(geti("input_fifo_words", p.input_fifo_words, 1, 64, "words",
+                                             "input FIFO per MAC lane: words fetched ahead of use (assumed 4; "
+                                             "absorbs bank conflicts)"));
+  p.input_skew = reg.get_bool(pre + "input_skew", p.input_skew,
+                              "lay channel planes out one bank apart in the input memory so that lanes "
+                              "reading consecutive channels do not collide (assumed: the layout is not "
+                              "published)");
   p.wmem_bytes = geti("wmem_bytes", p.wmem_bytes, 16, std::int64_t{1} << 20, "bytes",
                       "WMEM per PE row ('each PE row shares the same WMEM', Sec. III-A; 2 kB assumed, "
                       "docs/mpbr-pe.md)");
@@ -486,6 +536,7 @@ void SystolicParams::validate() const {
   need(macs_per_pe >= 1 && macs_per_pe <= 4, fmt::format("mpbr.ir: macs_per_pe = {} (valid 1-4)", macs_per_pe));
   need(acc_bits == 32, fmt::format("mpbr.ir: acc_bits = {} (the model implements the published 32)", acc_bits));
   need(input_banks >= 1 && input_ports >= 1, "mpbr.ir: input_banks and input_ports must be >= 1");
+  need(input_fifo_words >= 1, fmt::format("mpbr.ir.input_fifo_words = {} (valid >= 1)", input_fifo_words));
   need(input_width_bits % 8 == 0 && input_width_bits >= 8 && input_width_bits <= 64,
        fmt::format("mpbr.ir.input_width_bits = {} (a multiple of 8, 8-64)", input_width_bits));
   need(wmem_width_bits >= 8 * cols * macs_per_pe,

@@ -52,6 +52,8 @@ struct SystolicParams {
   int input_width_bits = 32;
   int input_ports = 1;
   bool input_merge_reads = true;  // lanes reading the same word in a cycle share one access
+  int input_fifo_words = 4;       // words each input lane may fetch ahead of its MAC
+  bool input_skew = true;         // channel planes start one bank apart (see channel_pitch)
   // WMEM: one per row, 2 kB, 128-bit words (one word = the row's 6 PEs x 2 weights).
   std::int64_t wmem_bytes = 2 * 1024;
   int wmem_width_bits = 128;

@@ -244,25 +244,48 @@ TEST(MpbrSystolic, AccumulatorOverflowIsTheFault) {
   }
 }
 
-TEST(MpbrSystolic, ConflictsOnlyAddCyclesAndStayBounded) {
-  // Default single-port banks: the stepped model stalls on bank conflicts; the analytic count
-  // is its lower bound. The bound measured here (stepped <= 1.5 x analytic on 3x3 layers) is the
-  // one docs/mpbr-ir.md quotes.
+TEST(MpbrSystolic, ConflictsOnlyAddCyclesAndFifosAbsorbThem) {
+  // Single-port banks: the stepped model stalls on bank conflicts; the analytic count is its
+  // lower bound (cycle = lt + stalls). A 1x1 conv over 8 channels of 2 x 32 pixels with unskewed
+  // planes puts every channel in the same bank (64 bytes = 16 words = 2 x 8 banks): one-word
+  // lane buffers stall, the default 4-word FIFOs with bank-skewed planes do not.
   SplitMix64 rng(11);
   ir::Network net;
   net.nodes.push_back({ir::Node::Kind::Input, "image", -1, -1, -1});
-  net.layers.push_back(ir::random_conv("a", 3, 12, 3, 1, 1, true, 74, rng));
+  net.layers.push_back(ir::random_conv("a", 3, 8, 3, 1, 1, true, 74, rng));
   net.nodes.push_back({ir::Node::Kind::Conv, "a", 0, -1, 0});
-  net.layers.push_back(ir::random_conv("b", 12, 12, 3, 1, 1, true, 32, rng));
+  net.layers.push_back(ir::random_conv("b", 8, 12, 3, 1, 1, true, 32, rng));
   net.nodes.push_back({ir::Node::Kind::Conv, "b", 1, -1, 1});
-  net.output = 2;
-  const ir::QTensor x = ir::random_tensor(3, 20, 24, rng);
-  const IrRun lt = run_network(net, x, SystolicParams{}, Fidelity::Lt);
-  const IrRun cy = run_network(net, x, SystolicParams{}, Fidelity::Cycle);
-  expect_same(cy.output, lt.output);
-  EXPECT_GE(cy.cycles, lt.cycles);
-  EXPECT_LE(static_cast<double>(cy.cycles), 1.5 * static_cast<double>(lt.cycles));
-  EXPECT_EQ(run_network(net, x, conflict_free(), Fidelity::Cycle).cycles, lt.cycles);
+  net.layers.push_back(ir::random_conv("c", 12, 8, 1, 1, 0, true, 32, rng));
+  net.nodes.push_back({ir::Node::Kind::Conv, "c", 2, -1, 2});
+  net.output = 3;
+  const ir::QTensor x = ir::random_tensor(3, 16, 32, rng);
+  SystolicParams tight;
+  tight.omem_bank_bytes = 4 * 64;  // 64-pixel tiles: 2 rows of 32
+  const IrRun lt = run_network(net, x, tight, Fidelity::Lt);
+  std::uint64_t prev = std::numeric_limits<std::uint64_t>::max();
+  for (bool skew : {false, true})
+    for (int depth : {1, 2, 4}) {
+      SystolicParams p = tight;
+      p.input_skew = skew, p.input_fifo_words = depth;
+      const IrRun cy = run_network(net, x, p, Fidelity::Cycle);
+      SCOPED_TRACE(testing::Message() << "skew " << skew << " depth " << depth);
+      expect_same(cy.output, lt.output);
+      EXPECT_EQ(cy.cycles, run_network(net, x, p, Fidelity::Lt).cycles + cy.stall_cycles);
+      if (!skew) {
+        EXPECT_LE(cy.stall_cycles, prev);  // deeper FIFOs never stall more here
+        prev = cy.stall_cycles;
+      }
+      if (!skew && depth == 1) {
+        EXPECT_GT(cy.layers[2].stall_cycles, cy.layers[2].cycles / 4);  // the 1x1 layer: heavy conflicts
+      }
+      if (skew && depth == 4) {
+        EXPECT_EQ(cy.stall_cycles, 0u);
+      }
+    }
+  SystolicParams wide = tight;
+  wide.input_ports = 16;
+  EXPECT_EQ(run_network(net, x, wide, Fidelity::Cycle).cycles, lt.cycles);
 }
 
 TEST(MpbrSystolic, PowerGatingAndModeSwitch) {
