@@ -5,3 +5,8 @@ file(GLOB RTLM_FIRMWARE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tr
 add_library(rtlm_firmware STATIC ${RTLM_FIRMWARE_SOURCES})
 target_include_directories(rtlm_firmware PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rtlm_firmware PUBLIC rtlm_models rtlm_scenes PRIVATE rtlm_warnings)
+
+# mpbr_ir_dataset: synthetic indoor scenes as .npy for training the IR network (docs/mpbr-ir-net.md).
+add_executable(mpbr_ir_dataset ${CMAKE_CURRENT_SOURCE_DIR}/mpbr/tools/mpbr_ir_dataset.cpp)
+target_link_libraries(mpbr_ir_dataset PRIVATE rtlm_scenes CLI11::CLI11 rtlm_warnings)
+set_target_properties(mpbr_ir_dataset PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
