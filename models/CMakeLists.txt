@@ -11,6 +11,10 @@ file(GLOB RTLM_PLATFORM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pl
 list(FILTER RTLM_PLATFORM_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(rtlm_platforms STATIC ${RTLM_PLATFORM_SOURCES})
 target_include_directories(rtlm_platforms PUBLIC ${PROJECT_SOURCE_DIR})
+# The IR network trained in this repository (firmware/mpbr/ir_weights/, docs/mpbr-ir-net.md):
+# what `mpbr.mode = ir-rt` loads when mpbr.ir.weights is not set.
+target_compile_definitions(rtlm_platforms PRIVATE
+  RTLM_IR_NET_DEFAULT="${PROJECT_SOURCE_DIR}/firmware/mpbr/ir_weights/ir_net.json")
 target_link_libraries(rtlm_platforms PUBLIC rtlm_models rtlm_firmware rtlm_scenes rtlm_golden
                       PRIVATE rtlm_warnings)
 

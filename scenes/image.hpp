@@ -52,4 +52,11 @@ struct TilePsnr {
 };
 TilePsnr worst_tile(const Image& a, const Image& b, int tile = 16);
 
+// Mean structural similarity (Wang et al. 2004) of the 8-bit luminance (0.299 R + 0.587 G +
+// 0.114 B of the values clamped to [0, 1] and rounded to 1/255, as a PNG holds them), 7x7
+// Gaussian window with sigma 1.5, mirrored edges, C1 = (0.01 255)^2, C2 = (0.03 255)^2: the
+// same measure as verification/bench/mpbr_widths.py. 1 for identical images.
+// std::invalid_argument when the sizes differ, the images are empty or smaller than 4x4.
+double ssim(const Image& a, const Image& b);
+
 }  // namespace rtlm::scenes

@@ -10,14 +10,17 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "firmware/mpbr/bbox_partition.hpp"
+#include "firmware/mpbr/ir_net.hpp"
 #include "firmware/mpbr/rt_kernel.hpp"
 #include "models/mpbr/array_sim.hpp"
 #include "models/mpbr/facts.hpp"
 #include "models/mpbr/lt_schedule.hpp"
 #include "models/mpbr/objmem.hpp"
 #include "models/mpbr/power.hpp"
+#include "models/mpbr/systolic.hpp"
 #include "models/mpbr/workload.hpp"
 #include "scenes/image_io.hpp"
 #include "scenes/mpbr/background.hpp"
@@ -38,8 +41,9 @@ using namespace rtlm::mpbr;
 // What one frame measured.
 struct FrameRecord {
   ArrayResult r;
-  double energy_j = 0;
+  double energy_j = 0;  // ir-rt: IR + RT
   double power_mw = 0;
+  double rt_energy_j = 0;
 };
 
 class MpbrPlatform final : public Platform {
@@ -118,6 +122,7 @@ class MpbrPlatform final : public Platform {
                            "where the ray tasks come from: synthetic (the shapes above) or rt (the PE "
                            "ray-tracing kernel on the object and background below)");
     declare_rt(reg, ctx.assets);
+    declare_ir(reg);
     if (fid_ == Fidelity::At || fid_ == Fidelity::Cycle) array_ = std::make_unique<ArraySim>(ctx, cfg_);
   }
 
@@ -134,6 +139,74 @@ class MpbrPlatform final : public Platform {
     if (source_ == "rt") build_rt();
   }
 
+  // ---- the end-to-end IR-RT flow (mpbr.mode = ir-rt) ----
+  void declare_ir(tlm::ParamRegistry& reg) {
+    mode_ = reg.get_enum("mpbr.mode", "rt", {"rt", "ir-rt"},
+                         "rt: the four background maps are given (RT-only mode, Mobile-PBR JSSC 2025 Sec. V-C); "
+                         "ir-rt: the array first infers them from the camera image in IR mode, then ray-traces "
+                         "(the end-to-end IR-RT flow, Fig. 11; docs/mpbr-ir-rt.md)");
+    sys_ = SystolicParams::declare(reg, "mpbr.ir");
+    ir_weights_ = reg.get_string("mpbr.ir.weights", "",
+                                 "ir-rt: IR network weight file (docs/mpbr-ir-net.md), found under --assets DIR; "
+                                 "empty: the network trained in this repository (firmware/mpbr/ir_weights/)");
+    ir_maps_ = reg.get_enum("mpbr.ir.maps", "int8", {"int8", "fp32", "exact"},
+                            "ir-rt: the maps RT uses: the array's INT8 inference, the FP32 reference inference, "
+                            "or the exact synthetic maps (the IR time is charged in every case)");
+    ir_compare_ = reg.get_bool("mpbr.ir.compare_render", false,
+                               "ir-rt: also ray-trace with the FP32 reference's maps and report the SSIM of the "
+                               "INT8 render against it (the paper: no SSIM loss); doubles the setup time");
+    if (mode_ == "ir-rt" && source_ != "rt")
+      throw tlm::ConfigError("mpbr.mode = ir-rt needs mpbr.workload.source = rt (a ray-traced scene such as "
+                             "mpbr-default); synthetic tasks have no camera image");
+    sys_.power = power_params_;
+    sys_.io = scan_;
+    sys_.supply_v = supply_v_;
+    try {
+      sys_.validate();
+    } catch (const std::invalid_argument& e) {
+      throw tlm::ConfigError(std::string("mpbr.ir: ") + e.what());
+    }
+  }
+
+  std::filesystem::path ir_weights_path() const {
+    if (ir_weights_.empty()) return RTLM_IR_NET_DEFAULT;
+    return asset("mpbr.ir.weights", ir_weights_);
+  }
+
+  // Runs IR on the camera image: the INT8 network on the systolic array model (bit-exact to
+  // the reference ops), the FP32 reference beside it, and the maps' errors against each other
+  // and against the exact maps. Returns the maps RT is to use (mpbr.ir.maps).
+  scenes::mpbr::BackgroundMaps run_ir(const scenes::Image& camera_image, const scenes::mpbr::BackgroundMaps& exact) {
+    namespace sm = scenes::mpbr;
+    try {
+      irnet_ = ir::load_ir_net(ir_weights_path());
+    } catch (const std::runtime_error& e) {
+      throw tlm::ConfigError(std::string("mpbr.ir.weights: ") + e.what());
+    }
+    const ir::QTensor input = ir::quantise_input(camera_image, irnet_.net.input_scale);
+    ir_run_ = run_network(irnet_.net, input, sys_, fid_);
+    sm::BackgroundMaps int8 = ir::decode_maps(irnet_, ir::dequantise(ir_run_.output), camera_);
+    sm::BackgroundMaps fp32 = ir::infer_fp32(irnet_, camera_image, camera_);
+    auto errs = [](const ir::MapErrors& e) {
+      return nlohmann::json{{"lighting_pct", e.lighting},
+                            {"albedo_pct", e.albedo},
+                            {"normal_pct", e.normal},
+                            {"depth_pct", e.depth},
+                            {"albedo_rmse", e.albedo_rmse},
+                            {"normal_angle_deg", e.normal_angle_deg},
+                            {"depth_abs_rel", e.depth_abs_rel},
+                            {"lighting_log_rmse", e.lighting_log_rmse}};
+    };
+    ir_accuracy_ = {{"metric", "relative log-encoded L2 error, percent (docs/mpbr-ir-net.md)"},
+                    {"int8_vs_fp32", errs(ir::map_errors(int8, fp32))},
+                    {"int8_vs_exact", errs(ir::map_errors(int8, exact))},
+                    {"fp32_vs_exact", errs(ir::map_errors(fp32, exact))}};
+    if (ir_compare_) fp32_maps_ = fp32;
+    if (ir_maps_ == "fp32") return fp32;
+    if (ir_maps_ == "exact") return exact;
+    return int8;
+  }
+
   Fidelity fidelity() const override { return fid_; }
 
   tlm::Co<void> frame(int index) override {
@@ -145,6 +218,13 @@ class MpbrPlatform final : public Platform {
     // The ray-traced scene is static: every frame runs the same tasks (built in prepare()).
     const Workload& wl = source_ == "rt" ? rt_frame_.workload : workload_;
     FrameRecord f;
+    if (mode_ == "ir-rt") {
+      // IR mode first: the array infers the maps from this frame's camera image at the IR
+      // clock; the scene is static, so every frame charges the same inference (run once at
+      // setup). The IR -> RT reload of PAMEM is reported apart (Sec. V-C).
+      const tlm::Clock ir_clk(static_cast<std::uint64_t>(std::floor(power_->max_hz(Mode::Ir, supply_v_))));
+      co_await tlm::wait(ir_clk.cycles(ir_run_.cycles));
+    }
     if (array_) {
       co_await array_->run(wl);
       f.r = array_->result();
@@ -157,6 +237,12 @@ class MpbrPlatform final : public Platform {
     const double hz = static_cast<double>(cfg_.clock_hz);
     f.energy_j = power_->energy_j(a, Mode::Rt, supply_v_, hz);
     f.power_mw = a.cycles == 0 ? 0.0 : power_->power_mw(a, Mode::Rt, supply_v_, hz);
+    f.rt_energy_j = f.energy_j;
+    if (mode_ == "ir-rt") {
+      const double t = static_cast<double>(f.r.total_cycles) / hz + ir_run_.seconds;
+      f.energy_j += ir_run_.energy_j;
+      f.power_mw = t > 0 ? f.energy_j / t * 1e3 : 0.0;
+    }
     frames_.push_back(std::move(f));
   }
 
@@ -213,9 +299,17 @@ class MpbrPlatform final : public Platform {
     }
     const auto n = static_cast<double>(frames_.size());
     j["frames"] = per;
+    j["mode"] = mode_;
     if (frames_.empty()) return j;
     const double frame_cycles = static_cast<double>(cycles) / n;
-    const double frame_s = frame_cycles / hz;
+    const double rt_s = frame_cycles / hz;
+    // ir-rt: frame time, fps, energy and power are end to end (IR then RT); ir_rt splits them.
+    const double frame_s = mode_ == "ir-rt" ? rt_s + ir_run_.seconds : rt_s;
+    if (mode_ == "ir-rt") {
+      double rt_energy = 0;
+      for (const FrameRecord& f : frames_) rt_energy += f.rt_energy_j;
+      j["ir_rt"] = ir_rt_summary(rt_s, rt_energy / n);
+    }
     j["frame_cycles"] = frame_cycles;
     j["frame_time_s"] = frame_s;
     j["fps"] = frame_s > 0 ? nlohmann::json(1.0 / frame_s) : nlohmann::json(nullptr);
@@ -234,7 +328,7 @@ class MpbrPlatform final : public Platform {
     j["energy_per_frame_j"] = energy / n;
     j["frames_per_joule"] = energy > 0 ? nlohmann::json(n / energy) : nlohmann::json(nullptr);
     j["power_mw"] = frame_s > 0 ? energy / n / frame_s * 1e3 : 0.0;
-    j["power_note"] = "RT mode; activity: PCU and OBJMEM per compute cycle, one PAMEM access per request, "
+    j["power_note"] = mode_ == "ir-rt" ? "IR then RT per frame (ir_rt.ir, ir_rt.rt); RT activity: PCU and OBJMEM per compute cycle, one PAMEM access per request, RTTC/scheduler and per-PE clock tree every cycle; IR: models/mpbr/systolic.hpp" : "RT mode; activity: PCU and OBJMEM per compute cycle, one PAMEM access per request, "
                       "RTTC/scheduler and per-PE clock tree every cycle (models/mpbr/power.hpp)";
     const double scan_s = scan_.transfer_time(scan_bytes_).to_seconds();
     j["scan_io"] = {{"bytes_per_frame", scan_bytes_},
@@ -249,7 +343,13 @@ class MpbrPlatform final : public Platform {
     if (source_ != "rt" || !kernel_) return {};
     scenes::write_png(dir / "image.png", rt_frame_.image);
     scenes::write_png(dir / "background.png", rt_scene_.camera_image);
-    return {"image.png", "background.png"};
+    if (mode_ != "ir-rt") return {"image.png", "background.png"};
+    // The maps RT used (inferred by IR unless mpbr.ir.maps = exact).
+    std::filesystem::create_directories(dir / "ir");
+    scenes::mpbr::write_background({dir / "ir/albedo.png", dir / "ir/normal.png", dir / "ir/depth.exr",
+                                    dir / "ir/lighting.exr"},
+                                   rt_scene_.maps);
+    return {"image.png", "background.png", "ir/albedo.png", "ir/normal.png", "ir/depth.exr", "ir/lighting.exr"};
   }
 
   nlohmann::json verify(const std::filesystem::path& dir) override;
@@ -401,6 +501,18 @@ class MpbrPlatform final : public Platform {
       bg_desc_ = "files: " + files.albedo.string() + ", " + files.normal.string() + ", " + files.depth.string() +
                  ", " + files.lighting.string();
     }
+    if (mode_ == "ir-rt") {
+      const auto ti = clock::now();
+      exact_maps_ = maps;
+      maps = run_ir(camera_image, exact_maps_);
+      try {
+        floor = sm::floor_from_maps(maps);
+      } catch (const std::runtime_error& e) {
+        throw std::runtime_error(std::string("mpbr.mode = ir-rt: the inferred maps show no floor to stand the object "
+                                        "on: ") + e.what());
+      }
+      host_ir_s_ = std::chrono::duration<double>(clock::now() - ti).count();
+    }
     const auto t1 = clock::now();
     sm::Mesh mesh;
     if (sm::is_builtin_object(mesh_name_)) {
@@ -429,6 +541,13 @@ class MpbrPlatform final : public Platform {
     kernel_ = std::make_unique<RtKernel>(rt_scene_, kp_, pcu_, ppcd_);
     rt_frame_ = kernel_->render(record_);
     const auto t3 = clock::now();
+    if (mode_ == "ir-rt" && ir_compare_) {
+      // The same object in the same place over the FP32 reference's maps.
+      RtScene ref = make_rt_scene(std::move(fp32_maps_), rt_scene_.camera_image, floor, mesh, place_, proc_, pp);
+      const RtFrame ref_frame = RtKernel(ref, kp_, pcu_, ppcd_).render(false);
+      ir_render_ssim_ = scenes::ssim(rt_frame_.image, ref_frame.image);
+      ir_render_psnr_ = scenes::psnr(rt_frame_.image, ref_frame.image);
+    }
     host_background_s_ = std::chrono::duration<double>(t1 - t0).count();
     host_object_s_ = std::chrono::duration<double>(t2 - t1).count();
     host_kernel_s_ = std::chrono::duration<double>(t3 - t2).count();
@@ -455,6 +574,79 @@ class MpbrPlatform final : public Platform {
     }
     mesh.materials = {m};
     mesh.material_of.assign(mesh.triangles.size(), 0);
+  }
+
+  nlohmann::json ir_rt_summary(double rt_s, double rt_energy_j) const {
+    const IrRun& r = ir_run_;
+    nlohmann::json layers = nlohmann::json::array();
+    for (const IrLayerStats& L : r.layers)
+      layers.push_back({{"name", L.name},
+                        {"kind", L.kind},
+                        {"cin", L.cin},
+                        {"cout", L.cout},
+                        {"k", L.k},
+                        {"stride", L.stride},
+                        {"in", {L.in_h, L.in_w}},
+                        {"out", {L.out_h, L.out_w}},
+                        {"macs", L.macs},
+                        {"cycles", L.cycles},
+                        {"stall_cycles", L.stall_cycles},
+                        {"utilisation", L.utilisation},
+                        {"spatial_tiles", L.spatial_tiles},
+                        {"passes", L.passes},
+                        {"wmem_reads", L.wmem_reads},
+                        {"pamem_reads", L.pamem_reads},
+                        {"pamem_writes", L.pamem_writes},
+                        {"omem_reads", L.omem_reads},
+                        {"omem_writes", L.omem_writes},
+                        {"offchip_bytes", L.offchip_bytes()},
+                        {"loop_order", L.loop_order},
+                        {"time_s", L.seconds},
+                        {"energy_j", L.energy_j}});
+    nlohmann::json j;
+    j["network"] = {{"weights", irnet_.source}, {"layers", irnet_.net.layers.size()}, {"macs", r.macs}};
+    j["ir"] = {{"level", to_string(r.fidelity)},
+               {"cycles", r.cycles},
+               {"stall_cycles", r.stall_cycles},
+               {"time_s", r.seconds},
+               {"fps", r.seconds > 0 ? nlohmann::json(1.0 / r.seconds) : nlohmann::json(nullptr)},
+               {"utilisation", r.utilisation},
+               {"energy_j", r.energy_j},
+               {"power_mw", r.power_mw},
+               {"ungated_power_mw", r.ungated_power_mw},
+               {"gating_saving", r.gating_saving},
+               {"frames_per_joule", r.energy_j > 0 ? nlohmann::json(1.0 / r.energy_j) : nlohmann::json(nullptr)},
+               {"offchip_bytes", r.offchip_bytes},
+               {"offchip_time_s", r.offchip_seconds},
+               {"offchip_note", "feature maps between layers through the scan I/O; not in the IR time"},
+               {"layers", layers}};
+    j["mode_switch"] = {{"bytes_out", r.mode_switch.out_bytes},
+                        {"bytes_in", r.mode_switch.in_bytes},
+                        {"time_s", r.mode_switch.seconds},
+                        {"ir_cycles", r.mode_switch.ir_cycles},
+                        {"note", "IR results read out of OMEM and reloaded into PAMEM for RT through the scan "
+                                 "I/O; reported apart from the frame rate, as the paper does (Sec. V-C)"}};
+    j["rt"] = {{"time_s", rt_s},
+               {"fps", rt_s > 0 ? nlohmann::json(1.0 / rt_s) : nlohmann::json(nullptr)},
+               {"energy_j", rt_energy_j},
+               {"frames_per_joule", rt_energy_j > 0 ? nlohmann::json(1.0 / rt_energy_j) : nlohmann::json(nullptr)}};
+    const double t = r.seconds + rt_s, e = r.energy_j + rt_energy_j;
+    j["end_to_end"] = {{"time_s", t},
+                       {"fps", t > 0 ? nlohmann::json(1.0 / t) : nlohmann::json(nullptr)},
+                       {"energy_per_frame_j", e},
+                       {"frames_per_joule", e > 0 ? nlohmann::json(1.0 / e) : nlohmann::json(nullptr)},
+                       {"power_mw", t > 0 ? e / t * 1e3 : 0.0}};
+    j["maps_used"] = ir_maps_;
+    j["accuracy"] = ir_accuracy_;
+    if (ir_compare_)
+      j["render_vs_fp32_maps"] = {{"ssim", ir_render_ssim_}, {"psnr_db", ir_render_psnr_}};
+    j["published"] = {{"end_to_end_avg_fps", 25.8},
+                      {"ir_frames_per_s_per_w", 500},
+                      {"ir_plus_rt_frames_per_s_per_w", 790},
+                      {"ir_power_mw", 40},
+                      {"source", "Mobile-PBR JSSC 2025 abstract, Sec. V-A, V-C"}};
+    j["host_ir_s"] = host_ir_s_;
+    return j;
   }
 
   nlohmann::json rt_summary() const {
@@ -518,6 +710,16 @@ class MpbrPlatform final : public Platform {
   nlohmann::json placement_;
   std::vector<std::string> mesh_warnings_;
   double host_background_s_ = 0, host_object_s_ = 0, host_kernel_s_ = 0;
+  // ir-rt
+  std::string mode_ = "rt", ir_weights_, ir_maps_ = "int8";
+  bool ir_compare_ = false;
+  SystolicParams sys_;
+  ir::IrNet irnet_;
+  IrRun ir_run_;
+  nlohmann::json ir_accuracy_;
+  scenes::mpbr::BackgroundMaps exact_maps_, fp32_maps_;
+  double ir_render_ssim_ = std::numeric_limits<double>::quiet_NaN(), ir_render_psnr_ = ir_render_ssim_;
+  double host_ir_s_ = 0;
 
   ModelContext& ctx_;
   Fidelity fid_ = Fidelity::At;

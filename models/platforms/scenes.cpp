@@ -30,6 +30,10 @@ std::vector<SceneInfo> mpbr_rt_scenes() {
                     "background, GRTS + GMAC + partitioning"),
       mpbr_rt_scene("mpbr-spheres", "builtin:spheres",
                     "the paper's RT-only case: four spheres (diffuse, mirror, glass, plastic) on the floor"),
+      mpbr_rt_scene("mpbr-ir-rt", "builtin:torus-knot",
+                    "mpbr-default end to end: IR on the INT8 systolic array infers the four maps from the camera "
+                    "image, then RT inserts the torus knot (docs/mpbr-ir-rt.md)",
+                    {{"mpbr", {{"mode", "ir-rt"}}}}),
   };
   // One scene per Table II mesh of ../shared/data/models (run with --assets DIR).
   for (const char* m : {"beetle", "cheburashka", "cow", "fandisk", "homer", "horse", "rocker-arm", "spot",
