@@ -567,6 +567,25 @@ TEST(TreImage, PsnrAndWorstTile) {
   EXPECT_THROW(Image(-1, 3), std::invalid_argument);
 }
 
+// scenes::ssim against verification/bench/mpbr_widths.py's numpy SSIM on the same two images
+// (0.933711453658904 there: 8-bit luminance, 7x7 Gaussian sigma 1.5, mirrored edges).
+TEST(TreImage, SsimMatchesTheNumpyReference) {
+  const int w = 24, h = 16;
+  Image a(w, h), b(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < 3; ++c) {
+        const double v = ((x * 7 + y * 3 + c * 11) % 32) / 31.0;
+        a.at(x, y, c) = static_cast<float>(v);
+        b.at(x, y, c) = static_cast<float>(std::clamp(v + 0.1 * std::sin(x * 0.9 + y * 1.7 + c), 0.0, 1.0));
+      }
+  EXPECT_NEAR(rtlm::scenes::ssim(a, b), 0.933711453658904, 1e-5);
+  EXPECT_NEAR(rtlm::scenes::ssim(b, a), rtlm::scenes::ssim(a, b), 1e-12);
+  EXPECT_DOUBLE_EQ(rtlm::scenes::ssim(a, a), 1.0);
+  EXPECT_THROW(rtlm::scenes::ssim(a, Image(w, h + 1)), std::invalid_argument);
+  EXPECT_THROW(rtlm::scenes::ssim(Image(3, 3), Image(3, 3)), std::invalid_argument);
+}
+
 TEST(TreImage, PngRoundTripAndClearFileErrors) {
   const auto dir = std::filesystem::path(RTLM_BINARY_DIR) / "test_tre_codec_png";
   std::filesystem::create_directories(dir);
