@@ -661,4 +661,58 @@ IrRun run_network(const ir::Network& net, const ir::QTensor& input, const Systol
   return run;
 }
 
+nlohmann::json to_json(const IrRun& r) {
+  nlohmann::json layers = nlohmann::json::array();
+  for (const IrLayerStats& l : r.layers)
+    layers.push_back({{"name", l.name},
+                      {"kind", l.kind},
+                      {"cin", l.cin},
+                      {"cout", l.cout},
+                      {"k", l.k},
+                      {"stride", l.stride},
+                      {"in", {l.in_h, l.in_w}},
+                      {"out", {l.out_h, l.out_w}},
+                      {"macs", l.macs},
+                      {"cycles", l.cycles},
+                      {"stall_cycles", l.stall_cycles},
+                      {"utilisation", l.utilisation},
+                      {"spatial_tiles", l.spatial_tiles},
+                      {"tile", {l.tile_h, l.tile_w}},
+                      {"cout_tiles", l.cout_tiles},
+                      {"reduction_tiles", l.red_tiles},
+                      {"passes", l.passes},
+                      {"wmem_reads", l.wmem_reads},
+                      {"wmem_writes", l.wmem_writes},
+                      {"pamem_reads", l.pamem_reads},
+                      {"pamem_writes", l.pamem_writes},
+                      {"omem_reads", l.omem_reads},
+                      {"omem_writes", l.omem_writes},
+                      {"offchip_in_bytes", l.offchip_in_bytes},
+                      {"offchip_weight_bytes", l.offchip_weight_bytes},
+                      {"offchip_out_bytes", l.offchip_out_bytes},
+                      {"loop_order", l.loop_order},
+                      {"seconds", l.seconds},
+                      {"energy_j", l.energy_j}});
+  return {{"fidelity", to_string(r.fidelity)},
+          {"macs", r.macs},
+          {"cycles", r.cycles},
+          {"stall_cycles", r.stall_cycles},
+          {"seconds", r.seconds},
+          {"utilisation", r.utilisation},
+          {"energy_j", r.energy_j},
+          {"power_mw", r.power_mw},
+          {"ungated_power_mw", r.ungated_power_mw},
+          {"gating_saving", r.gating_saving},
+          {"ungated_activity_for_published", r.ungated_activity_for_published},
+          {"offchip_bytes", r.offchip_bytes},
+          {"offchip_seconds", r.offchip_seconds},
+          {"mode_switch",
+           {{"out_bytes", r.mode_switch.out_bytes},
+            {"in_bytes", r.mode_switch.in_bytes},
+            {"scan_words", r.mode_switch.scan_words},
+            {"seconds", r.mode_switch.seconds},
+            {"ir_cycles", r.mode_switch.ir_cycles}}},
+          {"layers", layers}};
+}
+
 }  // namespace rtlm::mpbr

@@ -24,12 +24,15 @@
 //     they cost PAMEM writes of the replicated bytes in the consuming conv, not off-chip
 //     bytes or array cycles.
 // Fidelity: functional/lt compute the outputs in the mapping's accumulation order with the
-// analytic cycle count; at/cycle step the wavefront register by register, with the input
-// lanes' word fetches arbitrated over the PAMEM banks (a conflict stalls the array a cycle).
-// Without conflicts the two counts are equal (tested); conflicts only add cycles.
+// analytic cycle count; at/cycle step the wavefront register by register, the input lanes
+// fetching words ahead through small FIFOs, arbitrated over the PAMEM banks (a lane without
+// its word stalls the array a cycle). cycle = lt + stalls exactly (tested); at the defaults the
+// 480x640 U-Net has no stalls (docs/mpbr-ir.md).
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "firmware/mpbr/ir_layer.hpp"
 #include "models/common/context.hpp"
@@ -130,5 +133,9 @@ struct IrRun {
 // OMEM accumulator wraps (the fault the reference reports), std::invalid_argument when a
 // layer cannot be tiled onto the memories.
 IrRun run_network(const ir::Network& net, const ir::QTensor& input, const SystolicParams& p, Fidelity fid);
+
+// The run's costs as JSON (no tensor data): totals, "mode_switch", and "layers" (one object per
+// node), for report.json and scripts.
+nlohmann::json to_json(const IrRun& run);
 
 }  // namespace rtlm::mpbr

@@ -4,12 +4,13 @@
 // published 40 mW / 200 MHz / 500 frames/s/W; the clock-gating saving beside the paper's ~32 %;
 // the IR->RT mode switch.
 //   bench_mpbr_ir [--size HxW] [--base N] [--levels N] [--fidelity lt|cycle] [--check] [--quick]
-//                 [--fifo N] [--no-skew] [--ports N]   (mpbr.ir.input_fifo_words / input_skew / input_ports)
+//                 [--fifo N] [--no-skew] [--ports N] [--json FILE]   (mpbr.ir.input_fifo_words / input_skew / input_ports)
 // --check also runs ir::run_int8 and fails (exit 1) unless the array's output equals it bit for
 // bit; --quick = --size 48x64 --check --fidelity cycle (the CTest bench_mpbr_ir.quick).
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <string>
 
 #include "models/mpbr/facts.hpp"
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   ir::UnetSpec spec;
   rtlm::Fidelity fid = rtlm::Fidelity::Lt;
   bool check = false;
+  std::string json_path;
   SystolicParams p;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -55,13 +57,15 @@ int main(int argc, char** argv) {
       p.input_skew = false;
     } else if (a == "--ports") {
       p.input_ports = std::atoi(next().c_str());
+    } else if (a == "--json") {
+      json_path = next();
     } else if (a == "--check") {
       check = true;
     } else if (a == "--quick") {
       spec.height = 48, spec.width = 64, check = true, fid = rtlm::Fidelity::Cycle;
     } else {
       std::fprintf(stderr, "bench_mpbr_ir: unknown option %s (valid: --size HxW --base N --levels N "
-                           "--fidelity lt|cycle --fifo N --no-skew --ports N --check --quick)\n", a.c_str());
+                           "--fidelity lt|cycle --fifo N --no-skew --ports N --json FILE --check --quick)\n", a.c_str());
       return 2;
     }
   }
@@ -122,6 +126,17 @@ int main(int argc, char** argv) {
               static_cast<unsigned long long>(r.mode_switch.scan_words), r.mode_switch.seconds * 1e3,
               static_cast<unsigned long long>(r.mode_switch.ir_cycles));
   std::printf("host time %.2f s\n", host);
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    nlohmann::json j = to_json(r);
+    j["network"] = {{"height", spec.height}, {"width", spec.width}, {"base", spec.base}, {"levels", spec.levels},
+                    {"seed", spec.seed}, {"weights", "random (ir::make_unet)"}};
+    out << j.dump(1) << "\n";
+    if (!out) {
+      std::fprintf(stderr, "bench_mpbr_ir: cannot write %s\n", json_path.c_str());
+      return 1;
+    }
+  }
   if (check) {
     const ir::QTensor ref = ir::run_int8(net, x);
     const bool same = ref.data == r.output.data && ref.c == r.output.c && ref.h == r.output.h && ref.w == r.output.w;

@@ -315,6 +315,11 @@ TEST(MpbrSystolic, PowerGatingAndModeSwitch) {
   EXPECT_NEAR(r.mode_switch.seconds, static_cast<double>(r.mode_switch.scan_words) / 50e6, 1e-9);
   EXPECT_EQ(r.mode_switch.ir_cycles, static_cast<std::uint64_t>(r.mode_switch.seconds * 200e6 + 0.5));
   EXPECT_NEAR(r.seconds, static_cast<double>(r.cycles) / 200e6, 1e-15);
+  const nlohmann::json j = rtlm::mpbr::to_json(r);
+  EXPECT_EQ(j["layers"].size(), r.layers.size());
+  EXPECT_EQ(j["cycles"].get<std::uint64_t>(), r.cycles);
+  EXPECT_EQ(j["mode_switch"]["scan_words"].get<std::uint64_t>(), r.mode_switch.scan_words);
+  EXPECT_EQ(j["fidelity"], "lt");
 }
 
 TEST(MpbrSystolic, BadInputAndParameters) {
