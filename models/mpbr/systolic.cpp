@@ -406,6 +406,7 @@ void run_conv(const ir::ConvLayer& L, int src, Tensors& T, ir::QTensor& out, con
         const int nj = std::min(p.lanes(), plan.R - rt * p.lanes());
         st.wmem_reads += u64((nj + p.macs_per_pe - 1) / p.macs_per_pe);  // one word per used row
         ++st.passes;
+        st.stream_cycles += u64(t.oh) * u64(t.ow);
         if (stepped)
           ex.pass_cycle(pamem, f, t, u, rt, acc);
         else
@@ -602,6 +603,10 @@ IrRun run_network(const ir::Network& net, const ir::QTensor& input, const Systol
     st.utilisation = st.cycles ? static_cast<double>(st.macs) /
                                      (static_cast<double>(p.rows * p.cols * p.macs_per_pe) * static_cast<double>(st.cycles))
                                : 0.0;
+    st.tile_fill = st.stream_cycles ? static_cast<double>(st.macs) /
+                                          (static_cast<double>(p.rows * p.cols * p.macs_per_pe) *
+                                           static_cast<double>(st.stream_cycles))
+                                    : 0.0;
     st.energy_j = st.cycles ? pm.energy_j(st.activity, Mode::Ir, p.supply_v, hz) : 0.0;
     for (std::size_t u = 0; u < kUnits; ++u) total.events[u] += st.activity.events[u];
     total.cycles += st.cycles;
@@ -681,6 +686,8 @@ nlohmann::json to_json(const IrRun& r) {
                       {"cout_tiles", l.cout_tiles},
                       {"reduction_tiles", l.red_tiles},
                       {"passes", l.passes},
+                      {"stream_cycles", l.stream_cycles},
+                      {"tile_fill", l.tile_fill},
                       {"wmem_reads", l.wmem_reads},
                       {"wmem_writes", l.wmem_writes},
                       {"pamem_reads", l.pamem_reads},

@@ -92,6 +92,10 @@ struct IrLayerStats {
   double utilisation = 0;  // macs / (rows * cols * macs_per_pe * cycles)
   int spatial_tiles = 0, tile_h = 0, tile_w = 0, cout_tiles = 0, red_tiles = 0;
   std::uint64_t passes = 0;
+  std::uint64_t stream_cycles = 0;  // sum over passes of the pixels streamed (cycles minus fill/drain, loads, stalls)
+  // utilisation = tile_fill x stream_cycles / cycles; tile_fill = macs / (MAC lanes x
+  // stream_cycles), the share of MAC lanes the tiles use (partial tiles leave lanes gated off).
+  double tile_fill = 0;
   std::uint64_t wmem_reads = 0, wmem_writes = 0;    // 128-bit words
   std::uint64_t pamem_reads = 0, pamem_writes = 0;  // 32-bit words
   std::uint64_t omem_reads = 0, omem_writes = 0;    // 32-bit words

@@ -86,14 +86,14 @@ int main(int argc, char** argv) {
               "fifo %d words, skew %s, %d port(s)\n",
               spec.height, spec.width, spec.base, spec.levels, fid == rtlm::Fidelity::Lt ? "lt" : "cycle",
               p.input_fifo_words, p.input_skew ? "on" : "off", p.input_ports);
-  std::printf("%-9s %-10s %5s %5s %2s %2s %9s %10s %11s %6s %5s %5s %10s %10s %10s %10s %10s %9s %8s\n", "node",
-              "kind", "cin", "cout", "k", "s", "out", "MACs", "cycles", "util", "tiles", "pass", "wmem_rd",
+  std::printf("%-9s %-10s %5s %5s %2s %2s %9s %10s %11s %6s %6s %5s %5s %10s %10s %10s %10s %10s %9s %8s\n", "node",
+              "kind", "cin", "cout", "k", "s", "out", "MACs", "cycles", "util", "fill", "tiles", "pass", "wmem_rd",
               "pamem_rd", "pamem_wr", "omem_rw", "offchip_B", "order", "uJ");
   for (const IrLayerStats& l : r.layers) {
     const std::string out = std::to_string(l.out_h) + "x" + std::to_string(l.out_w);
-    std::printf("%-9s %-10s %5d %5d %2d %2d %9s %10lld %11llu %6.3f %5d %5llu %10llu %10llu %10llu %10llu %10llu %9s %8.2f\n",
+    std::printf("%-9s %-10s %5d %5d %2d %2d %9s %10lld %11llu %6.3f %6.3f %5d %5llu %10llu %10llu %10llu %10llu %10llu %9s %8.2f\n",
                 l.name.c_str(), l.kind.c_str(), l.cin, l.cout, l.k, l.stride, out.c_str(),
-                static_cast<long long>(l.macs), static_cast<unsigned long long>(l.cycles), l.utilisation,
+                static_cast<long long>(l.macs), static_cast<unsigned long long>(l.cycles), l.utilisation, l.tile_fill,
                 l.spatial_tiles, static_cast<unsigned long long>(l.passes),
                 static_cast<unsigned long long>(l.wmem_reads), static_cast<unsigned long long>(l.pamem_reads),
                 static_cast<unsigned long long>(l.pamem_writes),

@@ -63,6 +63,8 @@ TEST(MpbrSystolic, HandWorkedLayerCounts) {
     EXPECT_EQ(s.spatial_tiles, 1);
     EXPECT_EQ(s.macs, 20 * 6 * 27);
     EXPECT_NEAR(s.utilisation, 3240.0 / (96.0 * 70.0), 1e-12);
+    EXPECT_EQ(s.stream_cycles, 40u);
+    EXPECT_NEAR(s.tile_fill, 27.0 / 32.0, 1e-12);  // 27 of 2 x 16 lanes, all 6 columns
     // WMEM: pass 0 uses 8 rows, pass 1 uses ceil(11/2) = 6 rows.
     EXPECT_EQ(s.wmem_reads, 14u);
     EXPECT_EQ(s.wmem_writes, 8u * 2u);  // one word per row per weight tile, loaded once
