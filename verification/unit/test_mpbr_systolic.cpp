@@ -157,6 +157,8 @@ TEST(MpbrSystolic, RandomUnetsBitExact) {
     const IrRun cy = run_network(net, x, SystolicParams{}, Fidelity::Cycle);
     expect_same(lt.output, ref);
     expect_same(cy.output, ref);
+    // Deterministic: a second run reports the same costs.
+    EXPECT_EQ(rtlm::mpbr::to_json(cy), rtlm::mpbr::to_json(run_network(net, x, SystolicParams{}, Fidelity::Cycle)));
     EXPECT_EQ(lt.layers.size(), net.nodes.size() - 1);
     EXPECT_EQ(cy.cycles, lt.cycles + cy.stall_cycles);
     // The reference's MAC count, summed over the convs.
@@ -356,6 +358,13 @@ TEST(MpbrSystolic, BadInputAndParameters) {
   const SystolicParams d = SystolicParams::declare(reg2, "mpbr.ir");
   EXPECT_EQ(d.input_bytes(), 64 * 1024);
   EXPECT_TRUE(reg2.contains("mpbr.ir.omem_bank_bytes"));
+  tlm::Config cfg3;
+  cfg3.set("mpbr.ir.input_fifo_words", 2);
+  cfg3.set("mpbr.ir.input_skew", false);
+  tlm::ParamRegistry reg3(cfg3);
+  const SystolicParams u = SystolicParams::declare(reg3, "mpbr.ir");
+  EXPECT_EQ(u.input_fifo_words, 2);
+  EXPECT_FALSE(u.input_skew);
 }
 
 }  // namespace
