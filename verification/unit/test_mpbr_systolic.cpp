@@ -1,5 +1,5 @@
 // Unit tests of the Mobile-PBR IR-mode systolic array model alone: its outputs bit for bit
-// against ir::conv_int8 / ir::run_int8 on random layers and small random U-Nets (k 1/3/5,
+// against ir::conv_int8 / ir::run_int8 on random layers and small random U-Nets (k 1/3/5/7,
 // stride 1/2, padding, partial tiles, many spatial tiles, upsample and concat views), at both
 // fidelities; the accumulator overflow fault; the analytic cycle count against the stepped
 // one; hand-worked counts; the power and the mode switch; bad input.
@@ -87,7 +87,7 @@ TEST(MpbrSystolic, RandomLayersBitExactAtBothFidelities) {
   SystolicParams small = conflict_free();
   small.omem_bank_bytes = 4 * 7;  // 7 accumulators per column: many spatial tiles
   for (int trial = 0; trial < 24; ++trial) {
-    const int k = std::array{1, 3, 5}[rng.uniform(0, 2)];
+    const int k = std::array{1, 3, 5, 7}[rng.uniform(0, 3)];
     const int stride = static_cast<int>(rng.uniform(1, 2));
     const int pad = static_cast<int>(rng.uniform(0, static_cast<std::uint64_t>(k - 1)));
     const int cout = static_cast<int>(rng.uniform(1, 14));
