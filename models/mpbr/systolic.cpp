@@ -204,41 +204,53 @@ class ConvExec {
         accumulate(acc, c, pi, rt, psum);
       }
     }
-    st_.cycles += pass_cycles(P);
   }
 
-  // Cycle-stepped pass: PE registers, the skewed wavefront, lane fetches over the banks.
-  void pass_cycle(SramBanks& pamem, const Footprint& f, const Tile& t, int u, int rt, std::vector<Acc32>& acc) {
-    const int R = p_.rows, C = p_.cols, M = p_.macs_per_pe, P = t.oh * t.ow;
+  // Cycle-stepped passes rt0..rt1-1 streamed back to back (one pass unless overlap_passes):
+  // PE registers, the skewed wavefront, lane fetches over the banks. Item q of the stream is
+  // pixel q % P of reduction tile rt0 + q / P; a PE uses the weights of the tile its item
+  // belongs to (with overlap, shadow registers switch as the first item of a tile arrives).
+  void pass_cycle(SramBanks& pamem, const Footprint& f, const Tile& t, int u, int rt0, int rt1,
+                  std::vector<Acc32>& acc) {
+    const int R = p_.rows, C = p_.cols, M = p_.macs_per_pe, P = t.oh * t.ow, NT = rt1 - rt0;
+    const int Q = NT * P, lanes = R * M;
     const int co0 = u * C, nc = std::min(C, L_.cout - co0);
-    const int j0 = rt * p_.lanes(), nj = std::min(p_.lanes(), plan_.R - j0);
+    auto j0_of = [&](int rt) { return rt * p_.lanes(); };
+    auto nj_of = [&](int rt) { return std::min(p_.lanes(), plan_.R - j0_of(rt)); };
     const std::uint64_t wb = u64(p_.input_width_bits / 8);
-    // Stationary weights (zero where the tile is partial: those MAC lanes are input-gated).
-    std::vector<std::int8_t> w(sz(R * C * M), 0);
-    for (int r = 0; r < R; ++r)
-      for (int c = 0; c < nc; ++c)
-        for (int m = 0; m < M; ++m)
-          if (r * M + m < nj) w[sz((r * C + c) * M + m)] = weight(co0 + c, j0 + r * M + m);
+    // Stationary weights per tile (zero where the tile is partial: those lanes are input-gated).
+    std::vector<std::int8_t> w(sz(NT * R * C * M), 0);
+    for (int i = 0; i < NT; ++i)
+      for (int r = 0; r < R; ++r)
+        for (int c = 0; c < nc; ++c)
+          for (int m = 0; m < M; ++m)
+            if (r * M + m < nj_of(rt0 + i))
+              w[sz(((i * R + r) * C + c) * M + m)] = weight(co0 + c, j0_of(rt0 + i) + r * M + m);
     st_.cycles += u64(p_.wmem_latency);
     struct Reg {
-      int pix = -1;
+      int item = -1;
       std::int32_t psum = 0;
       std::array<std::int8_t, 4> x{};
     };
     std::vector<Reg> cur(sz(R * C)), nxt(sz(R * C));
-    // Each lane's word stream for the pass: the distinct words its pixels need, in order, and
-    // for every pixel the index of its word in that stream (-1: padding, a generated zero).
-    const int lanes = R * M;
+    // Each lane's word stream: the distinct words its items need, in order, and for every item
+    // the index of its word in that stream (-1: padding or an unused lane, a generated zero).
     std::vector<std::vector<std::uint64_t>> words(sz(lanes));
-    std::vector<std::vector<int>> word_of(sz(lanes), std::vector<int>(sz(P), -1));
-    for (int l = 0; l < std::min(lanes, nj); ++l)
-      for (int pi = 0; pi < P; ++pi) {
+    std::vector<std::vector<int>> word_of(sz(lanes), std::vector<int>(sz(Q), -1));
+    std::vector<std::vector<std::uint32_t>> byte_of(sz(lanes), std::vector<std::uint32_t>(sz(Q), 0));
+    for (int l = 0; l < lanes; ++l) {
+      int last_rt = -1;  // a lane's buffer starts empty in every pass, as in pass_lt
+      for (int q = 0; q < Q; ++q) {
+        const int rt = rt0 + q / P, pi = q % P;
         std::uint64_t a = 0;
-        if (!address(f, j0 + l, t.oy0 + pi / t.ow, t.ox0 + pi % t.ow, a)) continue;
+        if (l >= nj_of(rt) || !address(f, j0_of(rt) + l, t.oy0 + pi / t.ow, t.ox0 + pi % t.ow, a)) continue;
         auto& ws = words[sz(l)];
-        if (ws.empty() || ws.back() != a / wb) ws.push_back(a / wb);
-        word_of[sz(l)][sz(pi)] = static_cast<int>(ws.size()) - 1;
+        if (ws.empty() || ws.back() != a / wb || rt != last_rt) ws.push_back(a / wb);
+        last_rt = rt;
+        word_of[sz(l)][sz(q)] = static_cast<int>(ws.size()) - 1;
+        byte_of[sz(l)][sz(q)] = static_cast<std::uint32_t>(a % wb);
       }
+    }
     // The lane FIFOs: word indices [used, fetched) are held; a lane may run `depth` words ahead.
     const int depth = p_.input_fifo_words;
     std::vector<int> fetched(sz(lanes), 0), used(sz(lanes), 0);
@@ -246,23 +258,25 @@ class ConvExec {
     for (int l = 0; l < lanes; ++l) fifo[sz(l)].resize(words[sz(l)].size());
     std::vector<SramAccess> req;
     std::vector<int> req_lane;
-    const std::int64_t steps = std::int64_t{P} + R + C - 1;
+    auto need_of = [&](int l, std::int64_t tau) {
+      const std::int64_t q = tau - l / M;  // the item lane l's row injects this step
+      return (q >= 0 && q < Q) ? word_of[sz(l)][sz(q)] : -1;
+    };
+    const std::int64_t steps = std::int64_t{Q} + R + C - 1;
     for (std::int64_t tau = 0; tau < steps; ++tau) {
       for (;;) {
-        // The word each lane needs this step (its row injects pixel tau - r).
         bool ready = true;
-        for (int l = 0; l < std::min(lanes, nj); ++l) {
-          const std::int64_t pi = tau - l / M;
-          const int need = (pi >= 0 && pi < P) ? word_of[sz(l)][sz(pi)] : -1;
+        for (int l = 0; l < lanes; ++l) {
+          const int need = need_of(l, tau);
           if (need >= 0) used[sz(l)] = need;
           if (need >= fetched[sz(l)]) ready = false;
         }
         // Every lane with room in its FIFO asks for its next word; the banks serve what they can.
         req.clear(), req_lane.clear();
-        for (int l = 0; l < std::min(lanes, nj); ++l) {
-          const int nxt_w = fetched[sz(l)];
-          if (nxt_w >= static_cast<int>(words[sz(l)].size()) || nxt_w - used[sz(l)] >= depth) continue;
-          req.push_back({l / M, words[sz(l)][sz(nxt_w)] * wb, false});
+        for (int l = 0; l < lanes; ++l) {
+          const int nw = fetched[sz(l)];
+          if (nw >= static_cast<int>(words[sz(l)].size()) || nw - used[sz(l)] >= depth) continue;
+          req.push_back({l / M, words[sz(l)][sz(nw)] * wb, false});
           req_lane.push_back(l);
         }
         if (!req.empty()) {
@@ -279,51 +293,45 @@ class ConvExec {
         // A word served this cycle is usable this cycle (the fetch is one pixel ahead of the MAC).
         if (!ready) {
           ready = true;
-          for (int l = 0; l < std::min(lanes, nj); ++l) {
-            const std::int64_t pi = tau - l / M;
-            const int need = (pi >= 0 && pi < P) ? word_of[sz(l)][sz(pi)] : -1;
-            if (need >= fetched[sz(l)]) ready = false;
-          }
+          for (int l = 0; l < lanes; ++l)
+            if (need_of(l, tau) >= fetched[sz(l)]) ready = false;
         }
         if (ready) break;
         ++st_.cycles, ++st_.stall_cycles;  // the whole array holds for a cycle
       }
       // Bottom of each column: last step's sums into the OMEM accumulators.
-      for (int c = 0; c < C; ++c) {
+      for (int c = 0; c < nc; ++c) {
         const Reg& b = cur[sz((R - 1) * C + c)];
-        if (b.pix >= 0 && c < nc) accumulate(acc, c, b.pix, rt, b.psum);
+        if (b.item >= 0) accumulate(acc, c, b.item % P, rt0 + b.item / P, b.psum);
       }
       // Every PE at once, from the previous step's registers.
       for (int r = 0; r < R; ++r)
         for (int c = 0; c < C; ++c) {
           Reg& n = nxt[sz(r * C + c)];
           if (c == 0) {
-            const std::int64_t pi = tau - r;
-            n.pix = (pi >= 0 && pi < P) ? static_cast<int>(pi) : -1;
-            if (n.pix >= 0) {
-              const int oy = t.oy0 + n.pix / t.ow, ox = t.ox0 + n.pix % t.ow;
+            const std::int64_t q = tau - r;
+            n.item = (q >= 0 && q < Q) ? static_cast<int>(q) : -1;
+            if (n.item >= 0)
               for (int m = 0; m < M; ++m) {
-                const int l = r * M + m;
-                std::uint64_t a = 0;
-                n.x[sz(m)] = (l < nj && address(f, j0 + l, oy, ox, a))
-                                 ? static_cast<std::int8_t>(fifo[sz(l)][sz(word_of[sz(l)][sz(n.pix)])][a % wb])
-                                 : std::int8_t{0};
+                const auto l = sz(r * M + m);
+                const int wi = word_of[l][sz(n.item)];
+                n.x[sz(m)] = wi >= 0 ? static_cast<std::int8_t>(fifo[l][sz(wi)][byte_of[l][sz(n.item)]]) : std::int8_t{0};
               }
-            }
           } else {
             const Reg& left = cur[sz(r * C + c - 1)];
-            n.pix = left.pix;
+            n.item = left.item;
             n.x = left.x;
           }
-          if (n.pix < 0) continue;
+          if (n.item < 0) continue;
           std::int32_t in = 0;
           if (r > 0) {
             const Reg& up = cur[sz((r - 1) * C + c)];
-            if (up.pix != n.pix)
+            if (up.item != n.item)
               throw std::logic_error(fmt::format("systolic wavefront out of step at PE ({}, {})", r, c));
             in = up.psum;
           }
-          for (int m = 0; m < M; ++m) in += std::int32_t{w[sz((r * C + c) * M + m)]} * n.x[sz(m)];
+          const std::int8_t* wt = w.data() + sz(((n.item / P * R + r) * C + c) * M);
+          for (int m = 0; m < M; ++m) in += std::int32_t{wt[m]} * n.x[sz(m)];
           n.psum = in;
         }
       std::swap(cur, nxt);
@@ -331,9 +339,14 @@ class ConvExec {
     }
   }
 
-  std::uint64_t pass_cycles(int P) const {
-    return u64(p_.wmem_latency) + u64(P) + u64(p_.rows) + u64(p_.cols) - 1;
+  // Cycles of `n` passes of P pixels: each pays its weight load and fill/drain, or, with
+  // overlap_passes, the group pays them once.
+  std::uint64_t group_cycles(int P, int n) const {
+    const std::uint64_t fill = u64(p_.wmem_latency) + u64(p_.rows) + u64(p_.cols) - 1;
+    return p_.overlap_passes ? fill + u64(n) * u64(P) : u64(n) * (fill + u64(P));
   }
+
+
 
  private:
   void accumulate(std::vector<Acc32>& acc, int c, int pi, int rt, std::int32_t psum) {
@@ -407,10 +420,14 @@ void run_conv(const ir::ConvLayer& L, int src, Tensors& T, ir::QTensor& out, con
         st.wmem_reads += u64((nj + p.macs_per_pe - 1) / p.macs_per_pe);  // one word per used row
         ++st.passes;
         st.stream_cycles += u64(t.oh) * u64(t.ow);
-        if (stepped)
-          ex.pass_cycle(pamem, f, t, u, rt, acc);
-        else
-          ex.pass_lt(f, t, u, rt, acc);
+        if (!stepped) ex.pass_lt(f, t, u, rt, acc);
+      }
+      if (!stepped) {
+        st.cycles += ex.group_cycles(t.oh * t.ow, plan.RT);
+      } else if (p.overlap_passes) {
+        ex.pass_cycle(pamem, f, t, u, 0, plan.RT, acc);
+      } else {
+        for (int rt = 0; rt < plan.RT; ++rt) ex.pass_cycle(pamem, f, t, u, rt, rt + 1, acc);
       }
       // Requantise (the column's multiplier and shifter) and write the INT8 outputs.
       st.cycles += u64(p.requant_cycles);
@@ -519,6 +536,9 @@ SystolicParams SystolicParams::declare(tlm::ParamRegistry& reg, const std::strin
   p.requant_cycles = static_cast<int>(geti("requant_cycles", p.requant_cycles, 0, 64, "cycles",
                                            "pipeline latency of the column requantiser (assumed 2: multiply, "
                                            "shift/clamp)"));
+  p.overlap_passes = reg.get_bool(pre + "overlap_passes", p.overlap_passes,
+                                  "double-buffered (shadow) weight registers: consecutive reduction-tile passes "
+                                  "stream back to back (assumed off: the paper does not say)");
   p.ungated_activity = reg.get_double(pre + "ungated_activity", p.ungated_activity, 0.0, 1.0, "",
                                       "without clock/input gating, the RT-only PCU/OBJMEM/scheduler burn this "
                                       "fraction of their RT energy per cycle in IR mode (assumed; the paper "

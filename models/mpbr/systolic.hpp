@@ -64,6 +64,9 @@ struct SystolicParams {
   // OMEM: one accumulator bank per column (24 kB / 6 = 4 kB = 1024 x 32-bit).
   std::int64_t omem_bank_bytes = 4 * 1024;
   int requant_cycles = 2;
+  // Shadow weight registers: the next reduction tile's weights load while a pass streams and
+  // its pixels follow without a gap, so fill/drain is paid once per (spatial, cout) group.
+  bool overlap_passes = false;
   // Power: the fraction of its RT-mode switching energy per cycle that the RT-only logic
   // (PCU datapath, OBJMEM, scheduler) burns in IR mode without clock and input gating.
   double ungated_activity = 0.3;

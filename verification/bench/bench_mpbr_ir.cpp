@@ -4,7 +4,7 @@
 // published 40 mW / 200 MHz / 500 frames/s/W; the clock-gating saving beside the paper's ~32 %;
 // the IR->RT mode switch.
 //   bench_mpbr_ir [--size HxW] [--base N] [--levels N] [--fidelity lt|cycle] [--check] [--quick]
-//                 [--fifo N] [--no-skew] [--ports N] [--json FILE]   (mpbr.ir.input_fifo_words / input_skew / input_ports)
+//                 [--fifo N] [--no-skew] [--ports N] [--overlap] [--json FILE]   (mpbr.ir.input_fifo_words / input_skew / input_ports / overlap_passes)
 // --check also runs ir::run_int8 and fails (exit 1) unless the array's output equals it bit for
 // bit; --quick = --size 48x64 --check --fidelity cycle (the CTest bench_mpbr_ir.quick).
 #include <chrono>
@@ -53,6 +53,8 @@ int main(int argc, char** argv) {
       fid = v == "lt" ? rtlm::Fidelity::Lt : rtlm::Fidelity::Cycle;
     } else if (a == "--fifo") {
       p.input_fifo_words = std::atoi(next().c_str());
+    } else if (a == "--overlap") {
+      p.overlap_passes = true;
     } else if (a == "--no-skew") {
       p.input_skew = false;
     } else if (a == "--ports") {
@@ -65,7 +67,7 @@ int main(int argc, char** argv) {
       spec.height = 48, spec.width = 64, check = true, fid = rtlm::Fidelity::Cycle;
     } else {
       std::fprintf(stderr, "bench_mpbr_ir: unknown option %s (valid: --size HxW --base N --levels N "
-                           "--fidelity lt|cycle --fifo N --no-skew --ports N --json FILE --check --quick)\n", a.c_str());
+                           "--fidelity lt|cycle --fifo N --no-skew --ports N --overlap --json FILE --check --quick)\n", a.c_str());
       return 2;
     }
   }
@@ -83,9 +85,9 @@ int main(int argc, char** argv) {
   const double host = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   std::printf("IR mode: synthetic U-Net %dx%d, base %d, levels %d, fidelity %s (random INT8 weights); input "
-              "fifo %d words, skew %s, %d port(s)\n",
+              "fifo %d words, skew %s, %d port(s), overlapped passes %s\n",
               spec.height, spec.width, spec.base, spec.levels, fid == rtlm::Fidelity::Lt ? "lt" : "cycle",
-              p.input_fifo_words, p.input_skew ? "on" : "off", p.input_ports);
+              p.input_fifo_words, p.input_skew ? "on" : "off", p.input_ports, p.overlap_passes ? "on" : "off");
   std::printf("%-9s %-10s %5s %5s %2s %2s %9s %10s %11s %6s %6s %5s %5s %10s %10s %10s %10s %10s %9s %8s\n", "node",
               "kind", "cin", "cout", "k", "s", "out", "MACs", "cycles", "util", "fill", "tiles", "pass", "wmem_rd",
               "pamem_rd", "pamem_wr", "omem_rw", "offchip_B", "order", "uJ");

@@ -79,6 +79,13 @@ TEST(MpbrSystolic, HandWorkedLayerCounts) {
     EXPECT_EQ(s.offchip_out_bytes, 6u * 20u);
     EXPECT_EQ(s.stall_cycles, 0u);
     expect_same(r.output, ir::conv_int8(L, x));
+    // Shadow weight registers: 1 + 13 fill/drain once, 2 x 20 pixels, 2 requant = 56.
+    SystolicParams ov = conflict_free();
+    ov.overlap_passes = true;
+    const IrRun o = run_network(single(L), x, ov, f);
+    EXPECT_EQ(o.cycles, 56u);
+    expect_same(o.output, r.output);
+    EXPECT_EQ(o.layers[0].pamem_reads, s.pamem_reads);
   }
 }
 
@@ -99,7 +106,9 @@ TEST(MpbrSystolic, RandomLayersBitExactAtBothFidelities) {
     const ir::QTensor ref = ir::conv_int8(L, x);
     SCOPED_TRACE(testing::Message() << "trial " << trial << " k " << k << " s " << stride << " pad " << pad
                                     << " cout " << cout << " " << h << "x" << w);
-    for (const SystolicParams& p : {conflict_free(), small, SystolicParams{}}) {
+    SystolicParams overlap = small;
+    overlap.overlap_passes = true;
+    for (const SystolicParams& p : {conflict_free(), small, SystolicParams{}, overlap}) {
       const IrRun lt = run_network(single(L), x, p, Fidelity::Lt);
       const IrRun cy = run_network(single(L), x, p, Fidelity::Cycle);
       expect_same(lt.output, ref);
