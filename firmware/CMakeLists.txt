@@ -10,3 +10,7 @@ target_link_libraries(rtlm_firmware PUBLIC rtlm_models rtlm_scenes PRIVATE rtlm_
 add_executable(mpbr_ir_dataset ${CMAKE_CURRENT_SOURCE_DIR}/mpbr/tools/mpbr_ir_dataset.cpp)
 target_link_libraries(mpbr_ir_dataset PRIVATE rtlm_scenes CLI11::CLI11 rtlm_warnings)
 set_target_properties(mpbr_ir_dataset PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# mpbr_ir_accuracy: INT8 vs FP32 vs exact maps of the IR network on held-out scenes.
+add_executable(mpbr_ir_accuracy ${CMAKE_CURRENT_SOURCE_DIR}/mpbr/tools/mpbr_ir_accuracy.cpp)
+target_link_libraries(mpbr_ir_accuracy PRIVATE rtlm_firmware CLI11::CLI11 rtlm_warnings)
+set_target_properties(mpbr_ir_accuracy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

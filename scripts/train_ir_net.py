@@ -246,11 +246,25 @@ def quantise(net, calib_x, percentile):
     return layers, scale
 
 
-def run_int8(layers, x):
+def quantise_input(x, scale):
+    """ir::quantise_input: q = clamp(floor(v / scale + 0.5), 0, 127) in float32 arithmetic."""
+    q = np.floor(np.asarray(x, np.float32) / np.float32(scale) + np.float32(0.5))
+    return np.clip(q, 0, 127).astype(np.int64)
+
+
+def check_pattern(h, w):
+    """The INT8 input of the weight file's self-check: q(c, y, x) = (7c + 13y + 29x) mod 128."""
+    c, y, x = np.meshgrid(np.arange(3), np.arange(h), np.arange(w), indexing="ij")
+    return ((7 * c + 13 * y + 29 * x) % 128).astype(np.int64)[None]
+
+
+def run_int8(layers, x, scale_in=None, q_input=None):
     """Bit-exact emulation of ir::run_int8 (float64 convolution of integers is exact: every
-    partial sum is below 2^53). x: (1, 3, H, W) float in [0, 1]."""
+    partial sum is below 2^53). x: (1, 3, H, W) float in [0, 1] (or q_input: the INT8 input)."""
     L = {l["name"]: l for l in layers}
-    t = {"input": np.clip(np.round(x * 127.0), 0, 127).astype(np.int64)}
+    if q_input is not None:
+        x = None
+    t = {"input": q_input if x is None else quantise_input(x, scale_in)}
     for name, kind, ins, p in GRAPH[1:]:
         if kind == "conv":
             l = L[name]
@@ -274,6 +288,17 @@ def run_int8(layers, x):
 
 def b64(a, dtype):
     return base64.b64encode(np.ascontiguousarray(a, dtype=np.dtype(dtype).newbyteorder("<")).tobytes()).decode()
+
+
+def self_check(layers, h=64, w=96):
+    """run_int8 of the fixed pattern: ir_net's tests check the C++ run_int8 gives the same."""
+    y, _ = run_int8(layers, None, q_input=check_pattern(h, w))
+    flat = y.reshape(-1).astype(np.int64)
+    weights = (np.arange(flat.size, dtype=np.int64) % 251) + 1
+    return {"height": h, "width": w, "input": "q(c, y, x) = (7c + 13y + 29x) mod 128",
+            "output_sum": int(flat.sum()), "output_weighted_sum": int((flat * weights).sum()),
+            "weighted_sum": "sum of q[i] * (i mod 251 + 1) over the output in CHW order",
+            "output_first": [int(v) for v in flat[:16]]}
 
 
 def write_weights(path, layers, scale, offset, gain, meta):
@@ -305,6 +330,7 @@ def write_weights(path, layers, scale, offset, gain, meta):
             "shift": [int(v) for v in l["shift"]], "bias_f32": [f32(v) for v in l["bias_f32"]],
             "weights_int8": b64(l["weights_int8"], np.int8), "weights_f32": b64(l["weights_f32"], np.float32),
         } for l in layers],
+        "check": self_check(layers),
         "training": meta,
     }
     with open(path, "w") as f:
@@ -319,9 +345,9 @@ def main():
     ap.add_argument("--test", required=True, help="held-out .npy from mpbr_ir_dataset (480x640)")
     ap.add_argument("--out", required=True, help="weight file (JSON) to write")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--iters", type=int, default=1500)
+    ap.add_argument("--iters", type=int, default=700)
     ap.add_argument("--batch", type=int, default=4)
-    ap.add_argument("--crop", type=int, nargs=2, default=[160, 224], metavar=("H", "W"),
+    ap.add_argument("--crop", type=int, nargs=2, default=[128, 192], metavar=("H", "W"),
                     help="training crop (multiples of 32: the net downsamples 32x)")
     ap.add_argument("--lr", type=float, default=3e-3)
     ap.add_argument("--threads", type=int, default=2)
@@ -380,6 +406,8 @@ def main():
         opt.step()
         sched.step()
         losses.append(float(loss.detach()))
+        if args.save_model and (it + 1) % 100 == 0:
+            torch.save(net.state_dict(), args.save_model)  # checkpoint
         if (it + 1) % 100 == 0 or it + 1 == 10:
             print(f"iter {it + 1}/{args.iters} loss {np.mean(losses[-100:]):.4f} "
                   f"({time.time() - t1:.0f} s)", flush=True)
@@ -389,7 +417,9 @@ def main():
 
     # Calibration, quantisation, evaluation on held-out seeds.
     net.eval()
-    calib = x[rng.choice(n, size=min(args.calib, n), replace=False)].astype(np.float32)
+    # Own generator: the calibration set does not depend on how many training draws were made.
+    calib_rng = np.random.default_rng(args.seed + 1_000_003)
+    calib = x[np.sort(calib_rng.choice(n, size=min(args.calib, n), replace=False))].astype(np.float32)
     layers, scale = quantise(net, calib, args.percentile)
     del x, t
     a = np.load(args.test, mmap_mode="r")
@@ -398,7 +428,7 @@ def main():
         for i in range(a.shape[0]):
             img = np.array(a[i:i + 1], np.float32)
             fp.append(net(torch.from_numpy(img[:, 0:3])).numpy())
-            yq, _ = run_int8(layers, img[:, 0:3])
+            yq, _ = run_int8(layers, img[:, 0:3], scale["input"])
             q.append(yq.astype(np.float32) * layers[-1]["out_scale"])
             ref.append(img)
     fp, q, ref = np.concatenate(fp), np.concatenate(q), np.concatenate(ref)

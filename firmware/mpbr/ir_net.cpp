@@ -307,7 +307,9 @@ QTensor quantise_input(const Image& im, float scale) {
   for (std::size_t i = 0; i < f.data.size(); ++i) {
     const float v = f.data[i];
     if (!std::isfinite(v)) throw std::invalid_argument(fmt::format("IR input image: value {} is not finite", i));
-    q.data[i] = static_cast<std::int8_t>(std::clamp(std::lround(v / scale), 0L, 127L));
+    // floor(v / scale + 0.5) in float (scripts/train_ir_net.py quantises the same way).
+    const float r = std::floor(v / scale + 0.5f);
+    q.data[i] = static_cast<std::int8_t>(std::clamp(r, 0.0f, 127.0f));
   }
   return q;
 }

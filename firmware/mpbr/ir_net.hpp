@@ -5,13 +5,15 @@
 // the output tensor into the four PA maps the clustering and RT stages use.
 //
 // Weight file (JSON, written by scripts/train_ir_net.py; format "rtlm-mpbr-ir-net" version 1):
-//   input   {channels: 3, scale}           the image's INT8 scale (q = clamp(round(v/scale), 0, 127))
+//   input   {channels: 3, scale}           the image's INT8 scale (q = clamp(floor(v/scale + 0.5), 0, 127))
 //   output  {channels: 10, maps, offset[10], gain[10]}  map value = offset + gain * y
 //   nodes   [{name, kind: input|conv|upsample2x|concat, a, b, layer}]   topological order
 //   output_node                             index of the node holding the output
 //   layers  [{name, cin, cout, k, stride, pad, relu, in_scale, out_scale, bias_int32[cout],
 //             mult[cout], shift[cout], bias_f32[cout], weights_int8 (base64 of int8
 //             [cout][cin][k][k]), weights_f32 (base64 of little-endian float32, same order)}]
+//   check   {height, width, output_sum, output_weighted_sum, output_first}  run_int8 of the
+//           fixed input q(c, y, x) = (7c + 13y + 29x) mod 128 as the script computed it (tests)
 //   training {...}                          provenance (script, seed, times, losses); not read
 // Output channels: albedo r g b (linear), normal x y z, log depth, log lighting r g b.
 #include <array>
@@ -45,7 +47,8 @@ IrNet load_ir_net(const std::filesystem::path& file);
 IrNet parse_ir_net(const std::string& json_text, const std::string& source);
 
 // The camera image (sRGB display values in [0, 1], Image's interleaved RGB) as the network's
-// FP32 input tensor (CHW) and as its INT8 input (q = clamp(round(v / scale), 0, 127)).
+// FP32 input tensor (CHW) and as its INT8 input (q = clamp(floor(v / scale + 0.5), 0, 127), in
+// float arithmetic).
 FTensor image_tensor(const scenes::Image& camera);
 QTensor quantise_input(const scenes::Image& camera, float scale);
 // Real values of an INT8 tensor (scale * q).
