@@ -12,7 +12,9 @@
 #include <nlohmann/json.hpp>
 
 #include "firmware/mpbr/ir_net.hpp"
+#include "firmware/mpbr/rt_kernel.hpp"
 #include "scenes/mpbr/background.hpp"
+#include "scenes/mpbr/procedural.hpp"
 
 namespace {
 
@@ -42,6 +44,67 @@ struct Mean {
   }
 };
 
+// SSIM of the luma (0-255) with an 7x7 Gaussian window (sigma 1.5, reflected edges) and the
+// usual constants: the same as verification/bench/mpbr_widths.py.
+std::vector<double> luma(const rtlm::scenes::Image& im) {
+  std::vector<double> y(im.pixels());
+  for (std::size_t i = 0; i < y.size(); ++i)
+    y[i] = 255.0 * (0.299 * im.rgb[3 * i] + 0.587 * im.rgb[3 * i + 1] + 0.114 * im.rgb[3 * i + 2]);
+  return y;
+}
+
+std::vector<double> blur(const std::vector<double>& x, int w, int h) {
+  constexpr int r = 3;
+  double k[2 * r + 1], ks = 0;
+  for (int i = -r; i <= r; ++i) ks += k[i + r] = std::exp(-0.5 * (i / 1.5) * (i / 1.5));
+  for (double& v : k) v /= ks;
+  auto refl = [](int i, int n) { return i < 0 ? -i : (i >= n ? 2 * n - 2 - i : i); };  // numpy "reflect"
+  std::vector<double> tmp(x.size()), out(x.size());
+  for (int y = 0; y < h; ++y)
+    for (int xx = 0; xx < w; ++xx) {
+      double s = 0;
+      for (int i = -r; i <= r; ++i) s += k[i + r] * x[static_cast<std::size_t>(y * w + refl(xx + i, w))];
+      tmp[static_cast<std::size_t>(y * w + xx)] = s;
+    }
+  for (int y = 0; y < h; ++y)
+    for (int xx = 0; xx < w; ++xx) {
+      double s = 0;
+      for (int i = -r; i <= r; ++i) s += k[i + r] * tmp[static_cast<std::size_t>(refl(y + i, h) * w + xx)];
+      out[static_cast<std::size_t>(y * w + xx)] = s;
+    }
+  return out;
+}
+
+double ssim(const rtlm::scenes::Image& ia, const rtlm::scenes::Image& ib) {
+  const int w = ia.width, h = ia.height;
+  const auto a = luma(ia), b = luma(ib);
+  std::vector<double> aa(a.size()), bb(a.size()), ab(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    aa[i] = a[i] * a[i];
+    bb[i] = b[i] * b[i];
+    ab[i] = a[i] * b[i];
+  }
+  const auto ma = blur(a, w, h), mb = blur(b, w, h), saa = blur(aa, w, h), sbb = blur(bb, w, h), sab = blur(ab, w, h);
+  const double c1 = (0.01 * 255) * (0.01 * 255), c2 = (0.03 * 255) * (0.03 * 255);
+  double sum = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double va = saa[i] - ma[i] * ma[i], vb = sbb[i] - mb[i] * mb[i], cov = sab[i] - ma[i] * mb[i];
+    sum += ((2 * ma[i] * mb[i] + c1) * (2 * cov + c2)) / ((ma[i] * ma[i] + mb[i] * mb[i] + c1) * (va + vb + c2));
+  }
+  return sum / static_cast<double>(a.size());
+}
+
+// The RT render (firmware/mpbr/rt_kernel, 64-bit datapath) of `object` inserted into the
+// scene's camera image with the given maps, placed on the scene's true floor.
+rtlm::scenes::Image render(const rtlm::scenes::mpbr::SyntheticScene& sc, rtlm::scenes::mpbr::BackgroundMaps maps,
+                           const rtlm::scenes::mpbr::Mesh& object) {
+  rtlm::scenes::mpbr::PlacementParams pp;
+  const auto scene = rtlm::mpbr::make_rt_scene(std::move(maps), sc.camera_image, sc.floor, object, pp, {},
+                                               rtlm::mpbr::PartitionParams{});
+  const rtlm::mpbr::RtKernel k(scene, {}, rtlm::mpbr::PcuParams{}, rtlm::mpbr::PpcdParams{});
+  return k.render(false).image;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -57,6 +120,12 @@ int main(int argc, char** argv) {
   app.add_option("--width", width, "image width (a multiple of the network's downsampling)")->check(CLI::Range(16, 8192));
   app.add_option("--height", height, "image height")->check(CLI::Range(16, 8192));
   app.add_option("--json", json_out, "also write the table as JSON");
+  std::uint64_t rt_count = 0;
+  std::string object = "builtin:torus-knot";
+  app.add_option("--rt-count", rt_count, "also render the object into the first N scenes with FP32, INT8 and exact "
+                                         "maps (RT kernel) and report SSIM")
+      ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1000}));
+  app.add_option("--object", object, "object for --rt-count (a built-in name)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -70,6 +139,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   Mean fp_truth, q_truth, q_fp;
+  nlohmann::json rt = nlohmann::json::array();
   try {
     for (std::uint64_t s = 0; s < count; ++s) {
       rtlm::scenes::mpbr::SyntheticParams p;
@@ -82,6 +152,15 @@ int main(int argc, char** argv) {
       fp_truth.add(rtlm::mpbr::ir::map_errors(fp, sc.maps));
       q_truth.add(rtlm::mpbr::ir::map_errors(q, sc.maps));
       q_fp.add(rtlm::mpbr::ir::map_errors(q, fp));
+      if (s < rt_count) {
+        const auto mesh = rtlm::scenes::mpbr::builtin_object(object);
+        const auto r_truth = render(sc, sc.maps, mesh), r_fp = render(sc, fp, mesh), r_q = render(sc, q, mesh);
+        rt.push_back({{"seed", p.seed},
+                      {"ssim_int8_vs_fp32", ssim(r_q, r_fp)},
+                      {"ssim_fp32_vs_truth", ssim(r_fp, r_truth)},
+                      {"ssim_int8_vs_truth", ssim(r_q, r_truth)},
+                      {"psnr_int8_vs_fp32", rtlm::scenes::psnr(r_q, r_fp)}});
+      }
     }
   } catch (const std::exception& e) {
     std::cerr << "mpbr_ir_accuracy: " << e.what() << "\n";
@@ -93,7 +172,8 @@ int main(int argc, char** argv) {
                             {"macs", net.macs(height, width)},
                             {"fp32_vs_truth", fp_truth.json()},
                             {"int8_vs_truth", q_truth.json()},
-                            {"int8_vs_fp32", q_fp.json()}};
+                            {"int8_vs_fp32", q_fp.json()},
+                            {"rt_render", rt}};
   fmt::print("IR network {} on seeds {}-{} at {}x{} ({} MAC per frame); mean over {} images\n", weights, first,
              first + count - 1, height, width, net.macs(height, width), count);
   fmt::print("| comparison | lighting % | albedo % | normal % | depth % | albedo RMSE | normal deg | depth abs rel | ln lighting RMSE |\n");
@@ -106,6 +186,12 @@ int main(int argc, char** argv) {
                r["normal_angle_deg"].get<double>(), r["depth_abs_rel"].get<double>(),
                r["lighting_log_rmse"].get<double>());
   }
+  for (const auto& r : rt)
+    fmt::print("RT render ({}) seed {}: SSIM INT8 vs FP32 maps {:.4f} (PSNR {:.1f} dB), FP32 vs exact maps {:.4f}, "
+               "INT8 vs exact maps {:.4f}\n",
+               object, r["seed"].get<std::uint64_t>(), r["ssim_int8_vs_fp32"].get<double>(),
+               r["psnr_int8_vs_fp32"].get<double>(), r["ssim_fp32_vs_truth"].get<double>(),
+               r["ssim_int8_vs_truth"].get<double>());
   if (!json_out.empty()) {
     std::ofstream f(json_out);
     f << j.dump(1) << "\n";
