@@ -7,6 +7,20 @@ namespace tlm {
 
 // The kernel's hot paths, inlined into the scheduler loop.
 #define RTLM_HOT [[gnu::always_inline]] inline
+// Kernel invariants, checked in debug and sanitizer builds only.
+#if !defined(NDEBUG) || defined(__SANITIZE_ADDRESS__)
+#include <cstdio>
+#include <cstdlib>
+#define RTLM_KERNEL_ASSERT(c)                                                              \
+  do {                                                                                     \
+    if (!(c)) {                                                                            \
+      std::fprintf(stderr, "%s:%d: kernel invariant broken: %s\n", __FILE__, __LINE__, #c); \
+      std::abort();                                                                        \
+    }                                                                                      \
+  } while (0)
+#else
+#define RTLM_KERNEL_ASSERT(c) ((void)0)
+#endif
 
 // ---------------------------------------------------------------- Event
 Event::Event(Simulation& sim, std::string name) : sim_(&sim), name_(std::move(name)) {}
@@ -44,7 +58,10 @@ void Event::notify_pending(Time delay) {
 void Event::cancel_pending() { sim_->unschedule(*this); }
 
 
-void Event::trigger() { sim_->trigger(*this); }
+void Event::trigger() {
+  Process* first = nullptr;
+  sim_->trigger(*this, first);
+}
 
 // ---------------------------------------------------------------- Process
 Process::Process(Simulation& sim, std::string name, Kind kind)
@@ -100,8 +117,10 @@ Process& Simulation::add_method(std::string name, std::initializer_list<Event*> 
   procs_.push_back(std::unique_ptr<Process>(new Process(*this, std::move(name), Process::Kind::Method)));
   Process* p = procs_.back().get();
   for (Event* e : sensitivity) e->add_static(p);
-  p->wait_ = Process::Wait::Static;
-  if (!dont_initialize) make_runnable(p);
+  if (dont_initialize)
+    p->wait_ = Process::Wait::Static;
+  else
+    make_runnable(p);  // Wait::None: runnable
   return *p;
 }
 
@@ -153,9 +172,10 @@ void Simulation::request_update(Updatable& u) {
 }
 
 void Simulation::push_timed_slow(Time t, std::uintptr_t target, std::uint64_t gen) {
-  if (fifo_.empty() || fifo_.back().t <= t)
+  if (fifo_last_ <= t) {
+    fifo_last_ = t;
     *fifo_.push() = {t, seq_++, target, gen};
-  else
+  } else
     heap_push({t, seq_++, target, gen});
 }
 
@@ -191,20 +211,27 @@ RTLM_HOT void Simulation::pop_timed(const Timed* top) {
   fifo_.pop_to(fifo_.begin() + 1);
 }
 
+// The generation alone says whether an entry is live: an event's generation changes on every
+// schedule and unschedule (so at most one queued entry carries the current one, and it is
+// consumed when it fires), a process's on every wake-up.
 RTLM_HOT bool Simulation::live(const Timed& e) const {
   if (!e.is_process()) {
     const Event* ev = e.event();
-    return e.gen == ev->gen_ && ev->pending_ == Event::Pending::Timed;
+    bool l = e.gen == ev->gen_;
+    RTLM_KERNEL_ASSERT(!l || ev->pending_ == Event::Pending::Timed);
+    return l;
   }
   const Process* p = e.process();
-  return e.gen == p->wait_gen_ && p->wait_ == Process::Wait::Time;
+  bool l = e.gen == p->wait_gen_;
+  RTLM_KERNEL_ASSERT(!l || p->wait_ == Process::Wait::Time);
+  return l;
 }
 
 RTLM_HOT void Simulation::release(const Timed& e) {
   if (!e.is_process()) --e.event()->heap_refs_;
 }
 
-RTLM_HOT void Simulation::trigger(Event& e) {
+RTLM_HOT void Simulation::trigger(Event& e, Process*& first) {
   ++events_triggered_;
   if (!e.waiters_.empty()) {
     for (const Event::Waiter& w : e.waiters_) {
@@ -214,7 +241,7 @@ RTLM_HOT void Simulation::trigger(Event& e) {
       p->woken_by_ = &e;
       ++p->wait_gen_;
       p->wait_ = Process::Wait::None;
-      make_runnable(p);
+      make_runnable(p, first);
     }
     e.waiters_.clear();
   }
@@ -222,31 +249,34 @@ RTLM_HOT void Simulation::trigger(Event& e) {
   if (Process* p = e.static_first_) {
     if (p->wait_ == Process::Wait::Static) {
       p->woken_by_ = &e;
-      make_runnable(p);
+      p->wait_ = Process::Wait::None;
+      make_runnable(p, first);
     }
     if (!e.static_.empty()) [[unlikely]] {
       for (Process* q : e.static_) {
         if (q->wait_ != Process::Wait::Static) continue;
         q->woken_by_ = &e;
-        make_runnable(q);
+        q->wait_ = Process::Wait::None;
+        make_runnable(q, first);
       }
     }
   }
 }
 
-RTLM_HOT void Simulation::dispatch(const Timed& e) {
+RTLM_HOT void Simulation::dispatch(const Timed& e, Process*& first) {
   if (live(e))
-    fire_live(e);
+    fire_live(e.target, first);
   else
     release(e);
 }
 
-RTLM_HOT void Simulation::fire_live(const Timed& e) {
+RTLM_HOT void Simulation::fire_live(std::uintptr_t target, Process*& first) {
+  const Timed e{Time::zero(), 0, target, 0};
   if (!e.is_process()) {
     Event* ev = e.event();
     --ev->heap_refs_;
     ev->pending_ = Event::Pending::None;
-    trigger(*ev);
+    trigger(*ev, first);
     return;
   }
   Process* p = e.process();
@@ -254,7 +284,7 @@ RTLM_HOT void Simulation::fire_live(const Timed& e) {
   ++p->wait_gen_;
   p->wait_ = Process::Wait::None;
   p->woken_by_ = nullptr;
-  make_runnable(p);
+  make_runnable(p, first);
 }
 
 void Simulation::drop_timed_entries(const Event* e) {
@@ -262,6 +292,7 @@ void Simulation::drop_timed_entries(const Event* e) {
   timed_.truncate(std::remove_if(timed_.begin(), timed_.end(), refers));
   std::make_heap(timed_.begin(), timed_.end(), Later{});
   fifo_.erase_from(std::remove_if(fifo_.begin(), fifo_.end(), refers));
+  fifo_last_ = fifo_.empty() ? Time::zero() : fifo_.back().t;
 }
 
 void Simulation::unschedule(Event& e) {
@@ -287,7 +318,7 @@ RTLM_HOT void Simulation::run_process(Process* p) {
       }
     }
   } else {
-    p->wait_ = Process::Wait::None;
+    // Woken methods are in Wait::None already.
     p->call_(p);
     if (p->wait_ == Process::Wait::None) p->wait_ = Process::Wait::Static;
   }
@@ -295,17 +326,19 @@ RTLM_HOT void Simulation::run_process(Process* p) {
 
 // Runs every runnable process, including those made runnable meanwhile (immediate
 // notifications): the list may grow, so it is walked by index.
-RTLM_HOT void Simulation::evaluate() {
+RTLM_HOT void Simulation::evaluate(Process* p) {
   std::size_t i = 0;
   try {
-    do {
-      Process* p = runnable_[i];
-      p->queued_ = false;
+    for (;;) {
       run_process(p);
-    } while (++i < runnable_.size());
+      if (++i >= runnable_.size()) break;
+      p = runnable_[i];
+    }
   } catch (...) {
     // Leave the queue consistent so the simulation can be inspected or destroyed.
-    for (std::size_t j = i + 1; j < runnable_.size(); ++j) runnable_[j]->queued_ = false;
+    // The processes not run yet wait again: methods on their static sensitivity.
+    for (std::size_t j = i + 1; j < runnable_.size(); ++j)
+      if (runnable_[j]->kind_ == Process::Kind::Method) runnable_[j]->wait_ = Process::Wait::Static;
     runnable_.clear();
     current_ = nullptr;
     throw;
@@ -340,8 +373,18 @@ void Simulation::run_updates() {
 void Simulation::run(Time until) {
   stop_requested_ = false;
   interrupted_ = false;
+  // The first process of the runnable list when a phase has just queued it: the evaluation
+  // starts from this register copy instead of loading back what was just stored (a
+  // store-to-load round trip on the path from one event to the next).
+  Process* first = nullptr;
   for (;;) {
-    if (!runnable_.empty()) evaluate();
+    if (!first) {
+      if (runnable_.empty()) goto evaluated;
+      first = runnable_[0];
+    }
+    evaluate(first);
+    first = nullptr;
+  evaluated:
     if (stop_requested_) return;
     if (!updates_.empty()) [[unlikely]] {
       run_updates();
@@ -351,11 +394,13 @@ void Simulation::run(Time until) {
     }
     if (!delta_.empty()) {
       ++delta_count_;
+      // The update phase may have queued processes already.
+      if (!runnable_.empty()) [[unlikely]] first = runnable_[0];
       // Triggering runs no process, so the list does not change under the loop.
       for (Event* e : delta_) {
         if (!e) continue;
         e->pending_ = Event::Pending::None;
-        trigger(*e);
+        trigger(*e, first);
       }
       delta_.clear();
       continue;
@@ -367,7 +412,8 @@ void Simulation::run(Time until) {
     if (timed_.empty()) [[likely]] {
       // Only the FIFO holds entries (the usual case). Drop stale entries (cancelled or
       // overridden notifications), then fire every entry of the earliest time. Triggering
-      // runs no process, so nothing is queued while this loop walks the FIFO.
+      // runs no process, so nothing is queued while this loop walks the FIFO (and the
+      // runnable list is empty here: `first` will be its first entry).
       Timed* it = fifo_.begin();
       Timed* end = fifo_.end();
       for (;; ++it) {
@@ -379,7 +425,9 @@ void Simulation::run(Time until) {
         if (live(*it)) break;
         release(*it);
       }
+      // Copies: the stores below may alias the entry as far as the compiler knows.
       const Time t = it->t;
+      const std::uintptr_t target = it->target;
       if (t > until) {
         fifo_.pop_to(it);
         now_ = until;
@@ -387,8 +435,8 @@ void Simulation::run(Time until) {
       }
       now_ = t;
       ++delta_count_;
-      fire_live(*it);
-      for (++it; it != end && it->t == t; ++it) dispatch(*it);
+      fire_live(target, first);
+      for (++it; it != end && it->t == t; ++it) dispatch(*it, first);
       fifo_.pop_to(it, end);
       continue;
     }
@@ -413,7 +461,7 @@ void Simulation::run(Time until) {
     do {
       const Timed entry = *top;
       pop_timed(top);
-      dispatch(entry);
+      dispatch(entry, first);
       top = top_timed();
     } while (top && top->t == t);
   }

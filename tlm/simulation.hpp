@@ -179,7 +179,8 @@ class Process {
   Kind kind_;
   bool terminated_ = false;
   bool daemon_ = false;
-  bool queued_ = false;
+  // Wait::None while runnable (queued or running): every wake-up moves the process out of
+  // its wait state before queueing it, so a process is never queued twice without a flag.
   Wait wait_ = Wait::None;
   std::uint64_t wait_gen_ = 0;
   int all_remaining_ = 0;
@@ -350,9 +351,12 @@ class Simulation {
     }
   };
 
-  void make_runnable(Process* p) {
-    if (p->queued_) return;
-    p->queued_ = true;
+  // The caller has just moved p out of its wait state (to Wait::None), which is what keeps
+  // it from being queued a second time.
+  void make_runnable(Process* p) { runnable_.push(p); }
+  // The same, also noting the first process queued (in a register, for evaluate).
+  void make_runnable(Process* p, Process*& first) {
+    if (!first) first = p;
     runnable_.push(p);
   }
   inline void wait_time(Process* p, Time t, std::coroutine_handle<> h);
@@ -371,7 +375,8 @@ class Simulation {
   // The usual case inline (a free FIFO slot, not earlier than the last entry); a tail call
   // for the rest, so the inline part keeps no registers live across a call.
   void push_timed(Time t, std::uintptr_t target, std::uint64_t gen) {
-    if (!fifo_.full() && (fifo_.empty() || fifo_.back().t <= t)) [[likely]] {
+    if (!fifo_.full() && fifo_last_ <= t) [[likely]] {
+      fifo_last_ = t;
       Timed* s = fifo_.push_unchecked();
       s->t = t;
       s->seq = seq_++;
@@ -400,13 +405,14 @@ class Simulation {
   void pop_timed(const Timed* top);
   bool live(const Timed& e) const;  // not cancelled, overridden or otherwise woken
   void release(const Timed& e);
-  void dispatch(const Timed& e);   // release, and fire when live
-  void fire_live(const Timed& e);  // release and fire
-  void trigger(Event& e);
+  void dispatch(const Timed& e, Process*& first);  // release, and fire when live
+  // `first` is set to the first process these queue when it is still null.
+  void fire_live(std::uintptr_t target, Process*& first);  // release and fire (the entry's target)
+  void trigger(Event& e, Process*& first);
   void drop_timed_entries(const Event* e);
   Process& add_method(std::string name, std::initializer_list<Event*> sensitivity, bool dont_initialize);
   void run_process(Process* p);
-  void evaluate();
+  void evaluate(Process* first);  // first == runnable_[0]
   void run_updates();
   void check_deadlock();
 
@@ -416,6 +422,9 @@ class Simulation {
   // Timed notifications, ordered by (time, seq) across two containers: a sorted FIFO that
   // takes every notification not earlier than its last entry, and a binary heap for the rest.
   TimedFifo fifo_;            // sorted on (time, seq)
+  // The time of the last entry appended to the FIFO (not below any entry in it; it may be
+  // above them all after entries were erased, which only sends more entries to the heap).
+  Time fifo_last_;
   detail::FlatList<Process*> runnable_;
   detail::FlatList<Event*> delta_;
   Process* current_ = nullptr;

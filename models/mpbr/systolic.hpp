@@ -24,12 +24,15 @@
 //     they cost PAMEM writes of the replicated bytes in the consuming conv, not off-chip
 //     bytes or array cycles.
 // Fidelity: functional/lt compute the outputs in the mapping's accumulation order with the
-// analytic cycle count; at/cycle step the wavefront register by register, with the input
-// lanes' word fetches arbitrated over the PAMEM banks (a conflict stalls the array a cycle).
-// Without conflicts the two counts are equal (tested); conflicts only add cycles.
+// analytic cycle count; at/cycle step the wavefront register by register, the input lanes
+// fetching words ahead through small FIFOs, arbitrated over the PAMEM banks (a lane without
+// its word stalls the array a cycle). cycle = lt + stalls exactly (tested); at the defaults the
+// 480x640 U-Net has no stalls (docs/mpbr-ir.md).
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "firmware/mpbr/ir_layer.hpp"
 #include "models/common/context.hpp"
@@ -61,6 +64,9 @@ struct SystolicParams {
   // OMEM: one accumulator bank per column (24 kB / 6 = 4 kB = 1024 x 32-bit).
   std::int64_t omem_bank_bytes = 4 * 1024;
   int requant_cycles = 2;
+  // Shadow weight registers: the next reduction tile's weights load while a pass streams and
+  // its pixels follow without a gap, so fill/drain is paid once per (spatial, cout) group.
+  bool overlap_passes = false;
   // Power: the fraction of its RT-mode switching energy per cycle that the RT-only logic
   // (PCU datapath, OBJMEM, scheduler) burns in IR mode without clock and input gating.
   double ungated_activity = 0.3;
@@ -89,6 +95,10 @@ struct IrLayerStats {
   double utilisation = 0;  // macs / (rows * cols * macs_per_pe * cycles)
   int spatial_tiles = 0, tile_h = 0, tile_w = 0, cout_tiles = 0, red_tiles = 0;
   std::uint64_t passes = 0;
+  std::uint64_t stream_cycles = 0;  // sum over passes of the pixels streamed (cycles minus fill/drain, loads, stalls)
+  // utilisation = tile_fill x stream_cycles / cycles; tile_fill = macs / (MAC lanes x
+  // stream_cycles), the share of MAC lanes the tiles use (partial tiles leave lanes gated off).
+  double tile_fill = 0;
   std::uint64_t wmem_reads = 0, wmem_writes = 0;    // 128-bit words
   std::uint64_t pamem_reads = 0, pamem_writes = 0;  // 32-bit words
   std::uint64_t omem_reads = 0, omem_writes = 0;    // 32-bit words
@@ -130,5 +140,9 @@ struct IrRun {
 // OMEM accumulator wraps (the fault the reference reports), std::invalid_argument when a
 // layer cannot be tiled onto the memories.
 IrRun run_network(const ir::Network& net, const ir::QTensor& input, const SystolicParams& p, Fidelity fid);
+
+// The run's costs as JSON (no tensor data): totals, "mode_switch", and "layers" (one object per
+// node), for report.json and scripts.
+nlohmann::json to_json(const IrRun& run);
 
 }  // namespace rtlm::mpbr

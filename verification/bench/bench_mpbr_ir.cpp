@@ -4,12 +4,13 @@
 // published 40 mW / 200 MHz / 500 frames/s/W; the clock-gating saving beside the paper's ~32 %;
 // the IR->RT mode switch.
 //   bench_mpbr_ir [--size HxW] [--base N] [--levels N] [--fidelity lt|cycle] [--check] [--quick]
-//                 [--fifo N] [--no-skew] [--ports N]   (mpbr.ir.input_fifo_words / input_skew / input_ports)
+//                 [--fifo N] [--no-skew] [--ports N] [--overlap] [--json FILE]   (mpbr.ir.input_fifo_words / input_skew / input_ports / overlap_passes)
 // --check also runs ir::run_int8 and fails (exit 1) unless the array's output equals it bit for
 // bit; --quick = --size 48x64 --check --fidelity cycle (the CTest bench_mpbr_ir.quick).
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <string>
 
 #include "models/mpbr/facts.hpp"
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   ir::UnetSpec spec;
   rtlm::Fidelity fid = rtlm::Fidelity::Lt;
   bool check = false;
+  std::string json_path;
   SystolicParams p;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -51,17 +53,21 @@ int main(int argc, char** argv) {
       fid = v == "lt" ? rtlm::Fidelity::Lt : rtlm::Fidelity::Cycle;
     } else if (a == "--fifo") {
       p.input_fifo_words = std::atoi(next().c_str());
+    } else if (a == "--overlap") {
+      p.overlap_passes = true;
     } else if (a == "--no-skew") {
       p.input_skew = false;
     } else if (a == "--ports") {
       p.input_ports = std::atoi(next().c_str());
+    } else if (a == "--json") {
+      json_path = next();
     } else if (a == "--check") {
       check = true;
     } else if (a == "--quick") {
       spec.height = 48, spec.width = 64, check = true, fid = rtlm::Fidelity::Cycle;
     } else {
       std::fprintf(stderr, "bench_mpbr_ir: unknown option %s (valid: --size HxW --base N --levels N "
-                           "--fidelity lt|cycle --fifo N --no-skew --ports N --check --quick)\n", a.c_str());
+                           "--fidelity lt|cycle --fifo N --no-skew --ports N --overlap --json FILE --check --quick)\n", a.c_str());
       return 2;
     }
   }
@@ -79,17 +85,17 @@ int main(int argc, char** argv) {
   const double host = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   std::printf("IR mode: synthetic U-Net %dx%d, base %d, levels %d, fidelity %s (random INT8 weights); input "
-              "fifo %d words, skew %s, %d port(s)\n",
+              "fifo %d words, skew %s, %d port(s), overlapped passes %s\n",
               spec.height, spec.width, spec.base, spec.levels, fid == rtlm::Fidelity::Lt ? "lt" : "cycle",
-              p.input_fifo_words, p.input_skew ? "on" : "off", p.input_ports);
-  std::printf("%-9s %-10s %5s %5s %2s %2s %9s %10s %11s %6s %5s %5s %10s %10s %10s %10s %10s %9s %8s\n", "node",
-              "kind", "cin", "cout", "k", "s", "out", "MACs", "cycles", "util", "tiles", "pass", "wmem_rd",
+              p.input_fifo_words, p.input_skew ? "on" : "off", p.input_ports, p.overlap_passes ? "on" : "off");
+  std::printf("%-9s %-10s %5s %5s %2s %2s %9s %10s %11s %6s %6s %5s %5s %10s %10s %10s %10s %10s %9s %8s\n", "node",
+              "kind", "cin", "cout", "k", "s", "out", "MACs", "cycles", "util", "fill", "tiles", "pass", "wmem_rd",
               "pamem_rd", "pamem_wr", "omem_rw", "offchip_B", "order", "uJ");
   for (const IrLayerStats& l : r.layers) {
     const std::string out = std::to_string(l.out_h) + "x" + std::to_string(l.out_w);
-    std::printf("%-9s %-10s %5d %5d %2d %2d %9s %10lld %11llu %6.3f %5d %5llu %10llu %10llu %10llu %10llu %10llu %9s %8.2f\n",
+    std::printf("%-9s %-10s %5d %5d %2d %2d %9s %10lld %11llu %6.3f %6.3f %5d %5llu %10llu %10llu %10llu %10llu %10llu %9s %8.2f\n",
                 l.name.c_str(), l.kind.c_str(), l.cin, l.cout, l.k, l.stride, out.c_str(),
-                static_cast<long long>(l.macs), static_cast<unsigned long long>(l.cycles), l.utilisation,
+                static_cast<long long>(l.macs), static_cast<unsigned long long>(l.cycles), l.utilisation, l.tile_fill,
                 l.spatial_tiles, static_cast<unsigned long long>(l.passes),
                 static_cast<unsigned long long>(l.wmem_reads), static_cast<unsigned long long>(l.pamem_reads),
                 static_cast<unsigned long long>(l.pamem_writes),
@@ -122,6 +128,17 @@ int main(int argc, char** argv) {
               static_cast<unsigned long long>(r.mode_switch.scan_words), r.mode_switch.seconds * 1e3,
               static_cast<unsigned long long>(r.mode_switch.ir_cycles));
   std::printf("host time %.2f s\n", host);
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    nlohmann::json j = to_json(r);
+    j["network"] = {{"height", spec.height}, {"width", spec.width}, {"base", spec.base}, {"levels", spec.levels},
+                    {"seed", spec.seed}, {"weights", "random (ir::make_unet)"}};
+    out << j.dump(1) << "\n";
+    if (!out) {
+      std::fprintf(stderr, "bench_mpbr_ir: cannot write %s\n", json_path.c_str());
+      return 1;
+    }
+  }
   if (check) {
     const ir::QTensor ref = ir::run_int8(net, x);
     const bool same = ref.data == r.output.data && ref.c == r.output.c && ref.h == r.output.h && ref.w == r.output.w;

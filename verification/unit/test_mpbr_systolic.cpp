@@ -1,5 +1,5 @@
 // Unit tests of the Mobile-PBR IR-mode systolic array model alone: its outputs bit for bit
-// against ir::conv_int8 / ir::run_int8 on random layers and small random U-Nets (k 1/3/5,
+// against ir::conv_int8 / ir::run_int8 on random layers and small random U-Nets (k 1/3/5/7,
 // stride 1/2, padding, partial tiles, many spatial tiles, upsample and concat views), at both
 // fidelities; the accumulator overflow fault; the analytic cycle count against the stepped
 // one; hand-worked counts; the power and the mode switch; bad input.
@@ -63,6 +63,8 @@ TEST(MpbrSystolic, HandWorkedLayerCounts) {
     EXPECT_EQ(s.spatial_tiles, 1);
     EXPECT_EQ(s.macs, 20 * 6 * 27);
     EXPECT_NEAR(s.utilisation, 3240.0 / (96.0 * 70.0), 1e-12);
+    EXPECT_EQ(s.stream_cycles, 40u);
+    EXPECT_NEAR(s.tile_fill, 27.0 / 32.0, 1e-12);  // 27 of 2 x 16 lanes, all 6 columns
     // WMEM: pass 0 uses 8 rows, pass 1 uses ceil(11/2) = 6 rows.
     EXPECT_EQ(s.wmem_reads, 14u);
     EXPECT_EQ(s.wmem_writes, 8u * 2u);  // one word per row per weight tile, loaded once
@@ -77,6 +79,13 @@ TEST(MpbrSystolic, HandWorkedLayerCounts) {
     EXPECT_EQ(s.offchip_out_bytes, 6u * 20u);
     EXPECT_EQ(s.stall_cycles, 0u);
     expect_same(r.output, ir::conv_int8(L, x));
+    // Shadow weight registers: 1 + 13 fill/drain once, 2 x 20 pixels, 2 requant = 56.
+    SystolicParams ov = conflict_free();
+    ov.overlap_passes = true;
+    const IrRun o = run_network(single(L), x, ov, f);
+    EXPECT_EQ(o.cycles, 56u);
+    expect_same(o.output, r.output);
+    EXPECT_EQ(o.layers[0].pamem_reads, s.pamem_reads);
   }
 }
 
@@ -85,7 +94,7 @@ TEST(MpbrSystolic, RandomLayersBitExactAtBothFidelities) {
   SystolicParams small = conflict_free();
   small.omem_bank_bytes = 4 * 7;  // 7 accumulators per column: many spatial tiles
   for (int trial = 0; trial < 24; ++trial) {
-    const int k = std::array{1, 3, 5}[rng.uniform(0, 2)];
+    const int k = std::array{1, 3, 5, 7}[rng.uniform(0, 3)];
     const int stride = static_cast<int>(rng.uniform(1, 2));
     const int pad = static_cast<int>(rng.uniform(0, static_cast<std::uint64_t>(k - 1)));
     const int cout = static_cast<int>(rng.uniform(1, 14));
@@ -97,7 +106,9 @@ TEST(MpbrSystolic, RandomLayersBitExactAtBothFidelities) {
     const ir::QTensor ref = ir::conv_int8(L, x);
     SCOPED_TRACE(testing::Message() << "trial " << trial << " k " << k << " s " << stride << " pad " << pad
                                     << " cout " << cout << " " << h << "x" << w);
-    for (const SystolicParams& p : {conflict_free(), small, SystolicParams{}}) {
+    SystolicParams overlap = small;
+    overlap.overlap_passes = true;
+    for (const SystolicParams& p : {conflict_free(), small, SystolicParams{}, overlap}) {
       const IrRun lt = run_network(single(L), x, p, Fidelity::Lt);
       const IrRun cy = run_network(single(L), x, p, Fidelity::Cycle);
       expect_same(lt.output, ref);
@@ -155,6 +166,8 @@ TEST(MpbrSystolic, RandomUnetsBitExact) {
     const IrRun cy = run_network(net, x, SystolicParams{}, Fidelity::Cycle);
     expect_same(lt.output, ref);
     expect_same(cy.output, ref);
+    // Deterministic: a second run reports the same costs.
+    EXPECT_EQ(rtlm::mpbr::to_json(cy), rtlm::mpbr::to_json(run_network(net, x, SystolicParams{}, Fidelity::Cycle)));
     EXPECT_EQ(lt.layers.size(), net.nodes.size() - 1);
     EXPECT_EQ(cy.cycles, lt.cycles + cy.stall_cycles);
     // The reference's MAC count, summed over the convs.
@@ -315,6 +328,11 @@ TEST(MpbrSystolic, PowerGatingAndModeSwitch) {
   EXPECT_NEAR(r.mode_switch.seconds, static_cast<double>(r.mode_switch.scan_words) / 50e6, 1e-9);
   EXPECT_EQ(r.mode_switch.ir_cycles, static_cast<std::uint64_t>(r.mode_switch.seconds * 200e6 + 0.5));
   EXPECT_NEAR(r.seconds, static_cast<double>(r.cycles) / 200e6, 1e-15);
+  const nlohmann::json j = rtlm::mpbr::to_json(r);
+  EXPECT_EQ(j["layers"].size(), r.layers.size());
+  EXPECT_EQ(j["cycles"].get<std::uint64_t>(), r.cycles);
+  EXPECT_EQ(j["mode_switch"]["scan_words"].get<std::uint64_t>(), r.mode_switch.scan_words);
+  EXPECT_EQ(j["fidelity"], "lt");
 }
 
 TEST(MpbrSystolic, BadInputAndParameters) {
@@ -349,6 +367,13 @@ TEST(MpbrSystolic, BadInputAndParameters) {
   const SystolicParams d = SystolicParams::declare(reg2, "mpbr.ir");
   EXPECT_EQ(d.input_bytes(), 64 * 1024);
   EXPECT_TRUE(reg2.contains("mpbr.ir.omem_bank_bytes"));
+  tlm::Config cfg3;
+  cfg3.set("mpbr.ir.input_fifo_words", 2);
+  cfg3.set("mpbr.ir.input_skew", false);
+  tlm::ParamRegistry reg3(cfg3);
+  const SystolicParams u = SystolicParams::declare(reg3, "mpbr.ir");
+  EXPECT_EQ(u.input_fifo_words, 2);
+  EXPECT_FALSE(u.input_skew);
 }
 
 }  // namespace
