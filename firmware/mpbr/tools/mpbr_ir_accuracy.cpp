@@ -44,56 +44,6 @@ struct Mean {
   }
 };
 
-// SSIM of the luma (0-255) with an 7x7 Gaussian window (sigma 1.5, reflected edges) and the
-// usual constants: the same as verification/bench/mpbr_widths.py.
-std::vector<double> luma(const rtlm::scenes::Image& im) {
-  std::vector<double> y(im.pixels());
-  for (std::size_t i = 0; i < y.size(); ++i)
-    y[i] = 255.0 * (0.299 * im.rgb[3 * i] + 0.587 * im.rgb[3 * i + 1] + 0.114 * im.rgb[3 * i + 2]);
-  return y;
-}
-
-std::vector<double> blur(const std::vector<double>& x, int w, int h) {
-  constexpr int r = 3;
-  double k[2 * r + 1], ks = 0;
-  for (int i = -r; i <= r; ++i) ks += k[i + r] = std::exp(-0.5 * (i / 1.5) * (i / 1.5));
-  for (double& v : k) v /= ks;
-  auto refl = [](int i, int n) { return i < 0 ? -i : (i >= n ? 2 * n - 2 - i : i); };  // numpy "reflect"
-  std::vector<double> tmp(x.size()), out(x.size());
-  for (int y = 0; y < h; ++y)
-    for (int xx = 0; xx < w; ++xx) {
-      double s = 0;
-      for (int i = -r; i <= r; ++i) s += k[i + r] * x[static_cast<std::size_t>(y * w + refl(xx + i, w))];
-      tmp[static_cast<std::size_t>(y * w + xx)] = s;
-    }
-  for (int y = 0; y < h; ++y)
-    for (int xx = 0; xx < w; ++xx) {
-      double s = 0;
-      for (int i = -r; i <= r; ++i) s += k[i + r] * tmp[static_cast<std::size_t>(refl(y + i, h) * w + xx)];
-      out[static_cast<std::size_t>(y * w + xx)] = s;
-    }
-  return out;
-}
-
-double ssim(const rtlm::scenes::Image& ia, const rtlm::scenes::Image& ib) {
-  const int w = ia.width, h = ia.height;
-  const auto a = luma(ia), b = luma(ib);
-  std::vector<double> aa(a.size()), bb(a.size()), ab(a.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    aa[i] = a[i] * a[i];
-    bb[i] = b[i] * b[i];
-    ab[i] = a[i] * b[i];
-  }
-  const auto ma = blur(a, w, h), mb = blur(b, w, h), saa = blur(aa, w, h), sbb = blur(bb, w, h), sab = blur(ab, w, h);
-  const double c1 = (0.01 * 255) * (0.01 * 255), c2 = (0.03 * 255) * (0.03 * 255);
-  double sum = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const double va = saa[i] - ma[i] * ma[i], vb = sbb[i] - mb[i] * mb[i], cov = sab[i] - ma[i] * mb[i];
-    sum += ((2 * ma[i] * mb[i] + c1) * (2 * cov + c2)) / ((ma[i] * ma[i] + mb[i] * mb[i] + c1) * (va + vb + c2));
-  }
-  return sum / static_cast<double>(a.size());
-}
-
 // The RT render (firmware/mpbr/rt_kernel, 64-bit datapath) of `object` inserted into the
 // scene's camera image with the given maps, placed on the scene's true floor.
 rtlm::scenes::Image render(const rtlm::scenes::mpbr::SyntheticScene& sc, rtlm::scenes::mpbr::BackgroundMaps maps,
@@ -156,9 +106,9 @@ int main(int argc, char** argv) {
         const auto mesh = rtlm::scenes::mpbr::builtin_object(object);
         const auto r_truth = render(sc, sc.maps, mesh), r_fp = render(sc, fp, mesh), r_q = render(sc, q, mesh);
         rt.push_back({{"seed", p.seed},
-                      {"ssim_int8_vs_fp32", ssim(r_q, r_fp)},
-                      {"ssim_fp32_vs_truth", ssim(r_fp, r_truth)},
-                      {"ssim_int8_vs_truth", ssim(r_q, r_truth)},
+                      {"ssim_int8_vs_fp32", rtlm::scenes::ssim(r_q, r_fp)},
+                      {"ssim_fp32_vs_truth", rtlm::scenes::ssim(r_fp, r_truth)},
+                      {"ssim_int8_vs_truth", rtlm::scenes::ssim(r_q, r_truth)},
                       {"psnr_int8_vs_fp32", rtlm::scenes::psnr(r_q, r_fp)}});
       }
     }
