@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "models/platforms/run.hpp"
+#include "verification/calibration/calibrate.hpp"
 
 namespace {
 std::vector<std::string> split_commas(const std::vector<std::string>& in) {
@@ -48,6 +49,9 @@ int main(int argc, char** argv) {
   run->add_flag("--stats-text", opt.stats_text, "also write stats.txt, a readable table");
   bool quiet = false;
   run->add_flag("--quiet,-q", quiet, "no progress line");
+  run->add_option("--calibration", opt.calibration, "parameter layer under the scene: a fitted file, or 'none' "
+                                                   "(default: the built-in verification/calibration/fitted.json)");
+  run->add_flag_callback("--uncalibrated", [&opt] { opt.calibration = "none"; }, "same as --calibration none");
 
   rtlm::RunOptions vopt;
   vopt.fidelity = "functional";
@@ -64,6 +68,8 @@ int main(int argc, char** argv) {
   ver->add_option("--set", vopt.sets, "override a parameter (repeatable)");
   ver->add_option("--assets", vopt.assets, "folder where scenes find meshes and maps (repeatable)")
       ->check(CLI::ExistingDirectory);
+  ver->add_option("--calibration", vopt.calibration, "fitted parameter file, or 'none' (as for run)");
+  auto* cal = rtlm::calibration::add_subcommand(app);
 
   bool params = false;
   std::string list_scene;
@@ -88,5 +94,6 @@ int main(int argc, char** argv) {
     return rtlm::run_scene(vopt);
   }
   if (*lst) return rtlm::list(params, list_scene);
+  if (*cal) return rtlm::calibration::run_subcommand();
   return rtlm::kUsageError;
 }

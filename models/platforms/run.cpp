@@ -13,6 +13,7 @@
 #include "models/platforms/platform.hpp"
 #include "models/platforms/progress.hpp"
 #include "tlm/trace/filter.hpp"
+#include "verification/calibration/fitted_defaults.hpp"
 
 namespace rtlm {
 
@@ -48,9 +49,12 @@ int run_scene(const RunOptions& opt) {
   tlm::Config config;
   tlm::trace::TraceFilter filter;
   bool want_vcd = false, want_perfetto = false;
+  nlohmann::json calib_info;
   try {
     scene = &find_scene(opt.scene);
     plat = &find_platform(scene->platform);
+    // Fitted defaults (docs/calibration.md) below the scene, --config and --set.
+    calib_info = calibration::load_calibration_layer(opt.calibration, plat->name, config);
     config.load_json_text(scene->settings.dump(), "scene '" + scene->name + "'");
     if (!opt.config_file.empty()) config.load_json_file(opt.config_file);
     for (const auto& s : opt.sets) config.set_override(s);
@@ -169,6 +173,7 @@ int run_scene(const RunOptions& opt) {
   report["host_run_s_per_frame"] = done ? host_run_s / done : 0.0;
   report["interrupted"] = sim.interrupted();
   if (!error.empty()) report["error"] = error;
+  report["calibration"] = calib_info;
   report["summary"] = platform->summary();
   report["params"] = params.to_json();
   report["stats"] = stats.to_json();
@@ -242,6 +247,7 @@ int list(bool with_params, const std::string& scene_name) {
     for (const auto& p : platforms()) {
       if (only && only->platform != p.name) continue;
       tlm::Config config;
+      calibration::load_calibration_layer("", p.name, config);
       if (only) config.load_json_text(only->settings.dump(), "scene '" + only->name + "'");
       tlm::Simulation sim(p.name);
       tlm::ParamRegistry params(config);

@@ -19,6 +19,7 @@ struct RunOptions {
   bool stats_text = false;
   bool progress = false;
   std::vector<std::string> assets;  // --assets DIR (repeatable): where scenes find meshes and maps
+  std::string calibration;  // "" = built-in fitted defaults, "none" = uncalibrated, else a file
   bool verify = false;  // `rtlm verify`: record, run, then the platform's golden check
 };
 
