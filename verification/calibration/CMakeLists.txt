@@ -20,3 +20,6 @@ target_link_libraries(rtlm PRIVATE rtlm_calibration)
 add_test(NAME calibrate_self_check
          COMMAND $<TARGET_FILE:rtlm> calibrate --self-check --starts 4 --out ${CMAKE_CURRENT_BINARY_DIR}/self_check)
 set_tests_properties(calibrate_self_check PROPERTIES LABELS golden TIMEOUT 300)
+
+rtlm_test(test_calibration_layer LABEL unit SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_calibration_layer.cpp
+          LIBS rtlm_platforms)

@@ -1077,7 +1077,10 @@ int calibrate_main() {
     json sc = json::array();
     for (const auto& prm : pb.params) {
       const double got = p2.at(prm.name), want = truth.at(prm.name);
-      const bool ok = std::abs(got - want) <= 0.02 * std::abs(want);
+      // 2 %, or one 400 MHz XDR clock for a memory latency: run times are quantised to it, so
+      // any value within a clock gives the same targets.
+      const double tol = prm.ns ? 2.5 : 0.02 * std::abs(want);
+      const bool ok = std::abs(got - want) <= tol;
       if (!ok) rc = kFail;
       sc.push_back({{"param", prm.name}, {"truth", want}, {"recovered", got}, {"ok", ok}});
     }
