@@ -39,6 +39,7 @@ struct Options {
   std::vector<std::string> assets;
   bool quick = false;
   bool self_check = false;
+  bool reuse = false;
   int jobs = 2;
   int starts = 16;
   unsigned seed = 1;
@@ -118,6 +119,8 @@ std::string platform_of_scene(const std::string& scene) { return scene.substr(0,
 // ---------------------------------------------------------------------------------------------
 // Full runs: `rtlm run` as a child process, a few at a time.
 
+double param_number(const json& report, const std::string& name);
+
 struct RunSpec {
   std::string id, scene, fidelity = "at";
   int frames = 1;
@@ -136,6 +139,7 @@ class Runner {
     exe_ = fs::read_symlink("/proc/self/exe");
   }
   int runs() const { return runs_; }
+  int reused() const { return reused_; }
   double host_s() const { return host_s_; }
 
   std::vector<RunOut> run(const std::vector<std::pair<RunSpec, Point>>& jobs) {
@@ -164,9 +168,14 @@ class Runner {
       out[i].report = read_json((rdir / "report.json").string());
     };
     while (next < jobs.size() || !live.empty()) {
+      if (live.empty() && next >= jobs.size()) break;
       while (next < jobs.size() && static_cast<int>(live.size()) < std::max(1, options().jobs)) {
         const std::size_t i = next++;
         auto argv = command(jobs[i].first, jobs[i].second, run_dir(jobs[i].first, i));
+        if (options().reuse && reusable(jobs[i].first, argv, run_dir(jobs[i].first, i), out[i])) {
+          ++reused_;
+          continue;
+        }
         fs::create_directories(run_dir(jobs[i].first, i));
         started[i] = std::chrono::steady_clock::now();
         pid_t pid = ::fork();
@@ -184,12 +193,57 @@ class Runner {
         live[pid] = i;
         ++runs_;
       }
-      reap();
+      if (!live.empty()) reap();
     }
     return out;
   }
 
  private:
+  // --reuse: a finished run in the same place whose scene, level, frames and every --set
+  // value match (the models must not have changed since).
+  bool reusable(const RunSpec& s, const std::vector<std::string>& argv, const fs::path& dir, RunOut& out) const {
+    std::error_code ec;
+    if (!fs::exists(dir / "report.json", ec)) return false;
+    json r;
+    try {
+      r = read_json((dir / "report.json").string());
+    } catch (const std::exception&) {
+      return false;
+    }
+    if (r.value("scene", "") != s.scene || r.value("fidelity_requested", "") != s.fidelity ||
+        r.value("frames_requested", 0) != s.frames || r.value("interrupted", true) || r.contains("error"))
+      return false;
+    if (!r.contains("calibration") || !r["calibration"]["file"].is_null()) return false;
+    for (std::size_t k = 0; k + 1 < argv.size(); ++k) {
+      if (argv[k] != "--set") continue;
+      const std::string& a = argv[k + 1];
+      const auto eq = a.find('=');
+      const std::string key = a.substr(0, eq), val = a.substr(eq + 1);
+      if (!r["params"].contains(key)) return false;
+      const json& v = r["params"][key];
+      if (v.is_number()) {
+        double x = 0;
+        try {
+          x = std::stod(val);
+        } catch (const std::exception&) {
+          return false;
+        }
+        if (std::abs(v.get<double>() - x) > 1e-9 * std::max(1.0, std::abs(x))) return false;
+      } else if (v.is_boolean()) {
+        if ((val == "true") != v.get<bool>()) return false;
+      } else if (v.is_string()) {
+        // Times: compare in ns.
+        try {
+          if (std::abs(param_number(r, key) - std::stod(val)) > 1e-9 * std::max(1.0, std::stod(val))) return false;
+        } catch (const std::exception&) {
+          if (v.get<std::string>() != val) return false;
+        }
+      }
+    }
+    out.report = std::move(r);
+    out.host_s = out.report.value("host_time_s", 0.0);
+    return true;
+  }
   fs::path run_dir(const RunSpec& s, std::size_t i) const {
     return dir_ / fmt::format("{:03d}-{}", batch_base_ + i, s.id);
   }
@@ -224,7 +278,7 @@ class Runner {
   fs::path exe_;
   const std::vector<Param>& params_;
   std::size_t batch_base_ = 0;
-  int runs_ = 0;
+  int runs_ = 0, reused_ = 0;
   double host_s_ = 0;
 };
 
@@ -337,7 +391,9 @@ class TreExperiment : public Experiment {
       // Check that the cost formula reproduces the recorded cycles.
       const double rec = s.at("cycles").get<double>();
       const double mine = cycles(n, base_params_);
-      if (std::abs(mine - rec) > 1e-6 * rec + 64)
+      // The table charges in fixed point (SpuCostTable::kFracBits): a non-integer dual issue
+      // rounds each op's cycles, a few 1e-6 of the total.
+      if (std::abs(mine - rec) > 1e-4 * rec + 64)
         throw std::runtime_error(fmt::format("{}: SPU surrogate gives {} cycles for {}, the run recorded {}", id,
                                              mine, name, rec));
     }
@@ -1068,7 +1124,8 @@ int calibrate_main() {
     rep["tre_clock_scaling"] = {{"published", 50.0 / 36.0},
                                 {"clock_ratio", 3.2 / 2.4},
                                 {"model_full", m2.at("tre.rate_3.2GHz") / m2.at("tre.rate_2.4GHz")}};
-  rep["runs"] = runner.runs();
+  rep["runs"] = runner.runs() + runner.reused();
+  rep["runs_reused"] = runner.reused();
   rep["run_host_s_sum"] = runner.host_s();
   rep["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
 
@@ -1131,6 +1188,8 @@ CLI::App* add_subcommand(CLI::App& app) {
   c->add_flag("--quick", o.quick, "TRE on tre-default and the Cell DMA targets only (seconds; for tests)");
   c->add_flag("--self-check", o.self_check,
               "targets made by full runs at known parameters must be recovered (exit 1 otherwise); implies --quick");
+  c->add_flag("--reuse", o.reuse, "reuse finished runs in DIR/runs whose scene, level, frames and parameters match "
+                                  "(only while the models are unchanged)");
   c->add_option("--jobs,-j", o.jobs, "full runs at a time")->check(CLI::Range(1, 64));
   c->add_option("--starts", o.starts, "random starts of the final fit")->check(CLI::Range(0, 10000));
   c->add_option("--seed", o.seed, "seed of the random starts");

@@ -35,7 +35,7 @@ struct Result {
   std::string err;
   nlohmann::json report;
 };
-Result rtlm(const std::string& args, const fs::path& d) {
+Result run_rtlm(const std::string& args, const fs::path& d) {
   const std::string cmd = std::string(RTLM_BINARY_DIR) + "/rtlm " + args + " -q --out " + d.string() + " 2>" +
                           (d / "stderr.txt").string() + " >/dev/null";
   const int st = std::system(cmd.c_str());
@@ -58,10 +58,10 @@ TEST(CalibrationLayer, BuiltInFileParsesAndNamesOnlyDeclaredPlatforms) {
 
 TEST(CalibrationLayer, ReportNamesTheFileAndUncalibratedUsesDefaults) {
   fs::path d = scratch("report");
-  Result r = rtlm(kRun, d);
+  Result r = run_rtlm(kRun, d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.report["calibration"]["file"].get<std::string>(), HasSubstr("verification/calibration/fitted.json"));
-  Result u = rtlm(std::string(kRun) + " --uncalibrated", scratch("uncal"));
+  Result u = run_rtlm(std::string(kRun) + " --uncalibrated", scratch("uncal"));
   ASSERT_EQ(u.code, 0) << u.err;
   EXPECT_TRUE(u.report["calibration"]["file"].is_null());
   EXPECT_EQ(u.report["params"]["cell.mfc.setup_cycles"], 16);  // the declared default
@@ -70,7 +70,7 @@ TEST(CalibrationLayer, ReportNamesTheFileAndUncalibratedUsesDefaults) {
 TEST(CalibrationLayer, FileLayerSitsBelowSetAndAboveDefaults) {
   fs::path d = scratch("layer");
   write(d / "fit.json", R"({"platforms": {"cell": {"cell.mfc.setup_cycles": 40, "cell.mfc.issue_cycles": 12}}})");
-  Result r = rtlm(std::string(kRun) + " --calibration " + (d / "fit.json").string() + " --set cell.mfc.issue_cycles=7",
+  Result r = run_rtlm(std::string(kRun) + " --calibration " + (d / "fit.json").string() + " --set cell.mfc.issue_cycles=7",
                   scratch("layer-run"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.report["params"]["cell.mfc.setup_cycles"], 40);  // from the file
@@ -84,19 +84,19 @@ TEST(CalibrationLayer, BadFilesAreConfigurationErrors) {
   write(d / "noplat.json", R"({"x": 1})");
   write(d / "unknown.json", R"({"platforms": {"cell": {"cell.mfc.no_such": 1}}})");
   write(d / "range.json", R"({"platforms": {"cell": {"cell.mfc.setup_cycles": -5}}})");
-  Result a = rtlm(std::string(kRun) + " --calibration " + (d / "notjson.json").string(), scratch("bad-a"));
+  Result a = run_rtlm(std::string(kRun) + " --calibration " + (d / "notjson.json").string(), scratch("bad-a"));
   EXPECT_EQ(a.code, 2);
   EXPECT_THAT(a.err, HasSubstr("not JSON"));
-  Result b = rtlm(std::string(kRun) + " --calibration " + (d / "noplat.json").string(), scratch("bad-b"));
+  Result b = run_rtlm(std::string(kRun) + " --calibration " + (d / "noplat.json").string(), scratch("bad-b"));
   EXPECT_EQ(b.code, 2);
   EXPECT_THAT(b.err, HasSubstr("'platforms'"));
-  Result c = rtlm(std::string(kRun) + " --calibration " + (d / "unknown.json").string(), scratch("bad-c"));
+  Result c = run_rtlm(std::string(kRun) + " --calibration " + (d / "unknown.json").string(), scratch("bad-c"));
   EXPECT_EQ(c.code, 2);
   EXPECT_THAT(c.err, HasSubstr("cell.mfc.no_such"));
-  Result e = rtlm(std::string(kRun) + " --calibration " + (d / "range.json").string(), scratch("bad-e"));
+  Result e = run_rtlm(std::string(kRun) + " --calibration " + (d / "range.json").string(), scratch("bad-e"));
   EXPECT_EQ(e.code, 2);
   EXPECT_THAT(e.err, HasSubstr("setup_cycles"));
-  Result f = rtlm(std::string(kRun) + " --calibration " + (d / "missing.json").string(), scratch("bad-f"));
+  Result f = run_rtlm(std::string(kRun) + " --calibration " + (d / "missing.json").string(), scratch("bad-f"));
   EXPECT_EQ(f.code, 2);
   EXPECT_THAT(f.err, HasSubstr("cannot read"));
 }
