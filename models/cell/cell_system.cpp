@@ -4,8 +4,23 @@
 
 namespace rtlm::cell {
 
-CellSystem::CellSystem(ModelContext& ctx, Fidelity fidelity, std::uint64_t memory_default)
-    : ctx_(ctx), fidelity_(fidelity) {
+CellSystem::CellSystem(ModelContext& ctx, CellLevels levels, std::uint64_t memory_default)
+    : ctx_(ctx), fidelity_(levels.cores), ic_fidelity_(levels.interconnect) {
+  const Fidelity fidelity = levels.cores;
+  if (ctx.params.get_enum("cell.interconnect.fidelity", "same", {"same", "lt"},
+                          "EIB, XDR and BIF level: same = as the run (or as --fidelity auto chose); lt = the bus "
+                          "booking formulas under at cores (docs/speed-accuracy.md measures the error)") == "lt") {
+    if (levels.cores == Fidelity::Functional)
+      throw tlm::ConfigError("cell.interconnect.fidelity = lt needs timed cores (the run is functional)");
+    levels.interconnect = Fidelity::Lt;
+    ic_fidelity_ = Fidelity::Lt;
+  }
+  // Either one level for all, or at cores over an lt interconnect (cell_system.hpp).
+  const bool at_cores = levels.cores == Fidelity::At || levels.cores == Fidelity::Cycle;
+  if (levels.interconnect != levels.cores && !(at_cores && levels.interconnect == Fidelity::Lt))
+    throw tlm::ConfigError(fmt::format("cell: interconnect at {} under cores at {}: the levels must be equal, or at "
+                                       "cores over an lt interconnect",
+                                       to_string(levels.interconnect), to_string(levels.cores)));
   auto& reg = ctx.params;
   const auto hz = static_cast<std::uint64_t>(
       reg.get_int("cell.clock", 3'200'000'000, 1'000'000'000, 6'000'000'000, "Hz",
@@ -27,7 +42,7 @@ CellSystem::CellSystem(ModelContext& ctx, Fidelity fidelity, std::uint64_t memor
   CellInterconnectConfig ic;
   ic.core_hz = hz;
   ic.chips = chips_;
-  ic.fidelity = fidelity;
+  ic.fidelity = levels.interconnect;
   ic_ = std::make_unique<CellInterconnect>(ctx, "cell", ic);
 
   // One host block for all chips, so data laid across the chips' memories (EA-contiguous) is

@@ -21,21 +21,36 @@
 
 namespace rtlm::cell {
 
+// The levels of the two halves of a Cell system: the cores (SPEs with their MFCs, PPEs) and the
+// interconnect behind them (EIB, XDR/MIC, BIF). An at MFC drives an lt interconnect (each
+// 128-byte piece is one lt_delay: the at queues, ordering and outstanding window, with the
+// bus's booking formulas instead of its arbiter); an lt MFC never uses an at interconnect's
+// arbiter, so interconnect above cores is rejected.
+struct CellLevels {
+  Fidelity cores = Fidelity::At;
+  Fidelity interconnect = Fidelity::At;
+  CellLevels() = default;
+  CellLevels(Fidelity both) : cores(both), interconnect(both) {}  // NOLINT: one level for all
+  CellLevels(Fidelity c, Fidelity i) : cores(c), interconnect(i) {}
+};
+
 class CellSystem {
  public:
   static constexpr std::uint64_t kLsBase = 0x4000'0000'0000ULL;
   static constexpr std::uint64_t kLsStride = 1ULL << 20;
 
-  // Declares every `cell.*` parameter and builds the system at `fidelity`. `memory_default`
-  // is cell.memory's default (a platform that knows what it stores sizes it).
-  CellSystem(ModelContext& ctx, Fidelity fidelity, std::uint64_t memory_default = 64ULL << 20);
+  // Declares every `cell.*` parameter and builds the system at `levels` (one Fidelity: the same
+  // for all). `memory_default` is cell.memory's default (a platform that knows what it stores
+  // sizes it).
+  CellSystem(ModelContext& ctx, CellLevels levels, std::uint64_t memory_default = 64ULL << 20);
   ~CellSystem();
 
   int chips() const { return chips_; }
   int spes_per_chip() const { return spes_per_chip_; }
   std::uint64_t core_hz() const { return clock_->hz(); }
   const tlm::Clock& clock() const { return *clock_; }
-  Fidelity fidelity() const { return fidelity_; }
+  Fidelity fidelity() const { return fidelity_; }  // the cores' level
+  Fidelity interconnect_fidelity() const { return ic_fidelity_; }
   Spe& spe(int chip, int index);
   Ppe& ppe(int chip);
   CellInterconnect& interconnect() { return *ic_; }
@@ -53,6 +68,7 @@ class CellSystem {
  private:
   ModelContext& ctx_;
   Fidelity fidelity_;
+  Fidelity ic_fidelity_;
   int chips_ = 1;
   int spes_per_chip_ = 8;
   std::uint64_t memory_bytes_ = 0;

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <optional>
+
 #include "models/cell/cell_system.hpp"
 
 namespace rtlm {
@@ -14,7 +16,7 @@ using cell::Spe;
 
 class CellPlatform final : public Platform {
  public:
-  CellPlatform(ModelContext& ctx, const PlatformInfo& info, const std::string& fidelity) : ctx_(ctx) {
+  CellPlatform(ModelContext& ctx, const PlatformInfo& info, const FidelityRequest& fidelity) : ctx_(ctx) {
     auto& reg = ctx.params;
     pattern_ = reg.get_enum("cell.traffic.pattern", "memory", {"memory", "ring", "far-memory"},
                             "DMA traffic per frame: every SPE streams gets from its chip's memory, puts to a "
@@ -27,11 +29,25 @@ class CellPlatform final : public Platform {
                                           "commands in flight per SPE (one tag group each)"));
     const int spes = static_cast<int>(reg.get_int("cell.spes", 8, 1, 8, "SPEs per chip",
                                                   "SPEs in use on each chip (CBE: 8 per chip)"));
-    // auto: one SPE has nothing to contend with, so lt is within its tested bound of at.
-    fid_ = require_level(info, fidelity, spes == 1 ? Fidelity::Lt : Fidelity::At);
+    const int chips = static_cast<int>(reg.get_int("cell.chips", 1, 1, 2, "chips",
+                                                   "Cell chips; 2 = the 2-way SMP over the BIF (TRE paper's dual-Cell blade)"));
+    cell::CellLevels levels;
+    if (fidelity.tolerance) {
+      // The class: the DMA pattern, and whether more than one SPE moves data (one SPE: no
+      // ring or memory contention).
+      const int active = spes * (pattern_ == "far-memory" ? 1 : chips);
+      const std::string cls = fmt::format("cell/{}/{}", pattern_, active == 1 ? "single" : "multi");
+      auto_ = choose(FidelityBounds::builtin(), cls, *fidelity.tolerance, {{"cores", "at"}, {"interconnect", "at"}});
+      levels = {auto_->level("cores"), auto_->level("interconnect")};
+      fid_ = levels.cores;
+    } else {
+      // auto: one SPE has nothing to contend with, so lt is within its tested bound of at.
+      fid_ = require_level(info, fidelity.level, spes == 1 ? Fidelity::Lt : Fidelity::At);
+      levels = fid_;
+    }
     if (size_ % 16 != 0)
       throw tlm::ConfigError(fmt::format("cell.traffic.size = {} is not a multiple of 16 (MFC size rule)", size_));
-    cell_ = std::make_unique<CellSystem>(ctx, fid_);
+    cell_ = std::make_unique<CellSystem>(ctx, levels);
     if (pattern_ == "far-memory" && cell_->chips() < 2)
       throw tlm::ConfigError("cell.traffic.pattern = far-memory needs cell.chips = 2");
     if (pattern_ == "ring" && cell_->spes_per_chip() % 2 != 0)
@@ -43,6 +59,9 @@ class CellPlatform final : public Platform {
   }
 
   Fidelity fidelity() const override { return fid_; }
+  nlohmann::json fidelity_auto() const override {
+    return auto_ ? auto_->to_json(FidelityBounds::builtin()) : nlohmann::json(nullptr);
+  }
 
   tlm::Co<void> frame(int) override {
     std::vector<std::unique_ptr<tlm::Event>> done;
@@ -68,6 +87,7 @@ class CellPlatform final : public Platform {
             {"chips", cell_->chips()},
             {"spes_per_chip", cell_->spes_per_chip()},
             {"clock_hz", cell_->core_hz()},
+            {"levels", {{"cores", to_string(cell_->fidelity())}, {"interconnect", to_string(cell_->interconnect_fidelity())}}},
             {"bytes_per_frame", bytes}};
   }
 
@@ -100,6 +120,7 @@ class CellPlatform final : public Platform {
 
   ModelContext& ctx_;
   Fidelity fid_ = Fidelity::At;
+  std::optional<AutoChoice> auto_;
   std::string pattern_;
   std::uint64_t bytes_ = 0;
   std::uint32_t size_ = 0;
@@ -115,7 +136,7 @@ PlatformInfo cell_platform_info() {
   info.name = "cell";
   info.description = "Cell BE: PPE, 1-8 SPEs per chip, EIB, XDR, 2-way SMP over the BIF (DMA traffic for now)";
   info.levels = {Fidelity::Functional, Fidelity::Lt, Fidelity::At};
-  info.build = [levels = info.levels](ModelContext& ctx, const std::string& fidelity) {
+  info.build = [levels = info.levels](ModelContext& ctx, const FidelityRequest& fidelity) {
     const PlatformInfo self{"cell", "", levels, {}};
     return std::unique_ptr<Platform>(new CellPlatform(ctx, self, fidelity));
   };

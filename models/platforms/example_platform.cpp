@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <optional>
+
 #include "models/common/memory.hpp"
 #include "models/common/traffic_generator.hpp"
 #include "tlm/router.hpp"
@@ -12,13 +14,20 @@ namespace {
 
 class ExamplePlatform final : public Platform {
  public:
-  ExamplePlatform(ModelContext& ctx, const PlatformInfo& info, const std::string& fidelity) : ctx_(ctx) {
+  ExamplePlatform(ModelContext& ctx, const PlatformInfo& info, const FidelityRequest& fidelity) : ctx_(ctx) {
     auto& reg = ctx.params;
     const int n = static_cast<int>(reg.get_int("example.generators", 2, 1, 64, "",
                                                "traffic generators, each with its own address window"));
     // auto: with one generator nothing contends for the memory port, so lt is exact;
     // with several, at models the port's serialisation.
-    fid_ = require_level(info, fidelity, n == 1 ? Fidelity::Lt : Fidelity::At);
+    if (fidelity.tolerance) {
+      // Measured classes: one generator (nothing contends) or several sharing the port.
+      auto_ = choose(FidelityBounds::builtin(), n == 1 ? "example/single" : "example/shared", *fidelity.tolerance,
+                     {{"traffic", "at"}});
+      fid_ = auto_->level("traffic");
+    } else {
+      fid_ = require_level(info, fidelity.level, n == 1 ? Fidelity::Lt : Fidelity::At);
+    }
     const tlm::Time router_lat = reg.get_time("example.router.latency", tlm::Time::ns(2), tlm::Time::zero(),
                                               tlm::Time::us(1), "address decode and forwarding latency");
     Memory::Params mp = Memory::declare(reg, "example.memory", Memory::Params{});
@@ -44,6 +53,9 @@ class ExamplePlatform final : public Platform {
   }
 
   Fidelity fidelity() const override { return fid_; }
+  nlohmann::json fidelity_auto() const override {
+    return auto_ ? auto_->to_json(FidelityBounds::builtin()) : nlohmann::json(nullptr);
+  }
 
   tlm::Co<void> frame(int index) override {
     if (index == 0 && fault_ == "deadlock") co_await never_;
@@ -84,6 +96,7 @@ class ExamplePlatform final : public Platform {
  private:
   ModelContext& ctx_;
   Fidelity fid_ = Fidelity::Lt;
+  std::optional<AutoChoice> auto_;
   std::string fault_;
   tlm::Event never_{ctx_.sim, "example.fault.never_notified"};
   tlm::InitiatorSocket fault_port_{"example.fault.init"};
@@ -99,7 +112,7 @@ PlatformInfo example_platform_info() {
   info.name = "example";
   info.description = "kernel example: traffic generators -> router -> memory";
   info.levels = {Fidelity::Functional, Fidelity::Lt, Fidelity::At};
-  info.build = [levels = info.levels](ModelContext& ctx, const std::string& fidelity) {
+  info.build = [levels = info.levels](ModelContext& ctx, const FidelityRequest& fidelity) {
     const PlatformInfo self{"example", "", levels, {}};
     return std::unique_ptr<Platform>(new ExamplePlatform(ctx, self, fidelity));
   };

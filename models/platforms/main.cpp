@@ -36,6 +36,10 @@ int main(int argc, char** argv) {
   run->add_option("--fidelity", opt.fidelity, "model detail: functional, lt, at, cycle or auto")
       ->check(CLI::IsMember({"functional", "lt", "at", "cycle", "auto"}))
       ->default_str("auto");
+  double tolerance = -1;
+  auto* tol = run->add_option("--tolerance", tolerance,
+                              "with --fidelity auto: the frame-time error allowed (relative, 0-1, e.g. 0.02); auto "
+                              "picks per component the cheapest level whose measured bound meets it");
   run->add_option("--frames", opt.frames, "frames to simulate (default: the scene's)")->check(CLI::PositiveNumber);
   run->add_option("--config,-c", opt.config_file, "JSON parameter file (nested objects or dotted keys)")
       ->check(CLI::ExistingFile);
@@ -79,6 +83,7 @@ int main(int argc, char** argv) {
   }
   if (*run) {
     opt.traces = split_commas(traces);
+    if (tol->count() > 0) opt.tolerance = tolerance;
     opt.progress = !quiet && isatty(2);
     return rtlm::run_scene(opt);
   }

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,13 +45,14 @@ struct FrameRecord {
 
 class MpbrPlatform final : public Platform {
  public:
-  MpbrPlatform(ModelContext& ctx, const PlatformInfo& info, const std::string& fidelity)
+  MpbrPlatform(ModelContext& ctx, const PlatformInfo& info, const FidelityRequest& request)
       : ctx_(ctx) {
     auto& reg = ctx.params;
     cfg_ = declare_array_params(reg);
     // The platform's fidelity: at and cycle are the RTTC's levels (`auto` takes
     // mpbr.rttc.fidelity, default at, exact against cycle); lt and functional schedule the same
     // tasks without the RTTC (models/mpbr/lt_schedule.hpp).
+    const std::string& fidelity = request.level;
     const Fidelity from_param = cfg_.rttc == "cycle" ? Fidelity::Cycle : Fidelity::At;
     fid_ = require_level(info, fidelity, from_param);
     const tlm::ParamInfo* rp = reg.find("mpbr.rttc.fidelity");
@@ -118,6 +120,28 @@ class MpbrPlatform final : public Platform {
                            "where the ray tasks come from: synthetic (the shapes above) or rt (the PE "
                            "ray-tracing kernel on the object and background below)");
     declare_rt(reg, ctx.assets);
+    if (request.tolerance) {
+      // The class: where the tasks come from (and their shape) and the scheduler; the error of
+      // the cheaper schedules depends on both (docs/speed-accuracy.md).
+      const std::string sched = cfg_.sched.grts && cfg_.sched.gmac     ? "grts+gmac"
+                                : !cfg_.sched.grts && !cfg_.sched.gmac ? "baseline"
+                                : cfg_.sched.grts                      ? "grts"
+                                                                       : "gmac";
+      const std::string cls = source_ == "rt" ? "mpbr/rt/" + sched
+                                              : fmt::format("mpbr/synthetic-{}/{}", to_string(spec_.shape), sched);
+      auto_ = choose(FidelityBounds::builtin(), cls, *request.tolerance, {{"schedule", "cycle"}});
+      if (rp != nullptr && !rp->is_default() && (auto_->level("schedule") == Fidelity::At ||
+                                                 auto_->level("schedule") == Fidelity::Cycle)) {
+        // mpbr.rttc.fidelity set by hand: at and cycle are exact against each other, keep it.
+        auto_->components["schedule"] = {cfg_.rttc, 0.0, "mpbr.rttc.fidelity set: at and cycle are equal (tested)"};
+      }
+      fid_ = auto_->level("schedule");
+      if (fid_ == Fidelity::At || fid_ == Fidelity::Cycle) cfg_.rttc = to_string(fid_);
+      // Mobile-PBR's IR mode runs the same array as a systolic array; this platform runs only
+      // ray tracing, so nothing of it is built.
+      note_component(*auto_, "ir_array", "none",
+                     "RT-only scene: no inverse-rendering stage, so no systolic array (WMEM/OMEM) is built");
+    }
     if (fid_ == Fidelity::At || fid_ == Fidelity::Cycle) array_ = std::make_unique<ArraySim>(ctx, cfg_);
   }
 
@@ -135,6 +159,9 @@ class MpbrPlatform final : public Platform {
   }
 
   Fidelity fidelity() const override { return fid_; }
+  nlohmann::json fidelity_auto() const override {
+    return auto_ ? auto_->to_json(FidelityBounds::builtin()) : nlohmann::json(nullptr);
+  }
 
   tlm::Co<void> frame(int index) override {
     if (source_ == "synthetic") {
@@ -521,6 +548,7 @@ class MpbrPlatform final : public Platform {
 
   ModelContext& ctx_;
   Fidelity fid_ = Fidelity::At;
+  std::optional<AutoChoice> auto_;
   ArrayConfig cfg_;
   PowerParams power_params_;
   std::unique_ptr<PowerModel> power_;
@@ -562,7 +590,7 @@ PlatformInfo mpbr_platform_info() {
   info.name = "mpbr";
   info.description = "Mobile-PBR: 8x6 PE array, RTTC, GRTS/GMAC or baseline, power; the PE ray-tracing kernel or synthetic tasks";
   info.levels = {Fidelity::Functional, Fidelity::Lt, Fidelity::At, Fidelity::Cycle};
-  info.build = [levels = info.levels](ModelContext& ctx, const std::string& fidelity) {
+  info.build = [levels = info.levels](ModelContext& ctx, const FidelityRequest& fidelity) {
     const PlatformInfo self{"mpbr", "", levels, {}};
     return std::unique_ptr<Platform>(new MpbrPlatform(ctx, self, fidelity));
   };

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "models/common/context.hpp"
+#include "models/platforms/auto_fidelity.hpp"
 #include "tlm/config.hpp"
 
 namespace rtlm {
@@ -20,6 +21,9 @@ class Platform {
   virtual ~Platform() = default;
   // The fidelity level actually used (after resolving `auto`).
   virtual Fidelity fidelity() const = 0;
+  // With `--fidelity auto --tolerance E`: what auto chose per component and why
+  // (AutoChoice::to_json; report.json's `fidelity_auto`); null otherwise.
+  virtual nlohmann::json fidelity_auto() const { return nullptr; }
   // Called once before the run with the number of frames and the output directory (a
   // platform that streams frames out, or pipelines them, needs both up front).
   virtual void prepare(int frames, const std::filesystem::path& out_dir) {
@@ -51,8 +55,8 @@ struct PlatformInfo {
   std::string name;
   std::string description;
   std::vector<Fidelity> levels;  // the fidelity levels it offers
-  // Builds the platform; `fidelity` is one of its levels or "auto".
-  std::function<std::unique_ptr<Platform>(ModelContext&, const std::string& fidelity)> build;
+  // Builds the platform; `fidelity` is one of its levels or "auto" (with a tolerance or not).
+  std::function<std::unique_ptr<Platform>(ModelContext&, const FidelityRequest& fidelity)> build;
 };
 
 // A built-in scene: a platform plus parameter values that differ from its defaults.

@@ -61,6 +61,12 @@ int run_scene(const RunOptions& opt) {
     }
     filter = tlm::trace::TraceFilter::parse(opt.trace_window, opt.trace_filter);
     if (opt.frames < 0) throw tlm::ConfigError("--frames must be >= 1");
+    if (opt.tolerance) {
+      if (opt.fidelity != "auto")
+        throw tlm::ConfigError("--tolerance " + fmt::format("{}", *opt.tolerance) + " needs --fidelity auto (got --fidelity " +
+                               opt.fidelity + ")");
+      check_tolerance(*opt.tolerance);
+    }
   } catch (const std::exception& e) {
     std::cerr << "rtlm: " << e.what() << "\n";
     return kUsageError;
@@ -87,7 +93,7 @@ int run_scene(const RunOptions& opt) {
     if (want_perfetto) perfetto = std::make_unique<tlm::trace::PerfettoWriter>((out / "trace.json").string(), filter);
     ctx.vcd = vcd.get();
     ctx.perfetto = perfetto.get();
-    platform = plat->build(ctx, opt.fidelity);
+    platform = plat->build(ctx, FidelityRequest(opt.fidelity, opt.tolerance));
     params.check_unused();
   } catch (const tlm::ConfigError& e) {
     std::cerr << "rtlm: configuration error: " << e.what() << "\n";
@@ -152,6 +158,7 @@ int run_scene(const RunOptions& opt) {
   report["platform"] = plat->name;
   report["fidelity"] = to_string(platform->fidelity());
   report["fidelity_requested"] = opt.fidelity;
+  if (opt.tolerance) report["fidelity_auto"] = platform->fidelity_auto();
   report["frames"] = done;
   report["frames_requested"] = frames;
   const double per_frame = done ? total.to_seconds() / done : 0.0;

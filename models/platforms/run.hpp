@@ -1,6 +1,7 @@
 #pragma once
 // The rtlm runner: builds a scene's platform from its configuration, runs its frames, and
 // writes report.json, stats.json and the traces asked for.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@ struct RunOptions {
   std::string scene;
   std::string out_dir;
   std::string fidelity = "auto";
+  std::optional<double> tolerance;  // --tolerance E: with --fidelity auto only
   int frames = 0;  // 0: the scene's default
   std::string config_file;
   std::vector<std::string> sets;  // "a.b.c=v"

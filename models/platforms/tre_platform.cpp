@@ -63,7 +63,7 @@ double stat(const nlohmann::json& j, const std::string& path) {
 
 class TrePlatform final : public Platform {
  public:
-  TrePlatform(ModelContext& ctx, const PlatformInfo& info, const std::string& fidelity) : ctx_(ctx) {
+  TrePlatform(ModelContext& ctx, const PlatformInfo& info, const FidelityRequest& fidelity) : ctx_(ctx) {
     auto& reg = ctx.params;
     // ---- The map ------------------------------------------------------------------------
     source_ = reg.get_enum("tre.map.source", "procedural", {"procedural", "heightmap"},
@@ -163,8 +163,31 @@ class TrePlatform final : public Platform {
     const int spes = static_cast<int>(reg.get_int("cell.spes", 8, 1, 8, "SPEs per chip", "SPEs in use on each chip (CBE: 8 per chip)"));
     const int chips = static_cast<int>(reg.get_int("cell.chips", 1, 1, 2, "chips",
                                                    "Cell chips; 2 = the 2-way SMP over the BIF (TRE paper's dual-Cell blade)"));
-    fid_ = require_level(info, fidelity, Fidelity::Lt);
     const int ray = std::max(1, spes * chips - 1);
+    cell::CellLevels levels;
+    if (fidelity.tolerance) {
+      // The class: one chip or two (the BIF), and one ray SPE (alone on the bus but for the
+      // compression SPE) or several contending for the EIB and XDR.
+      const std::string cls = fmt::format("tre/{}chip/{}", chips, ray == 1 ? "one-ray-spe" : "multi");
+      auto_ = choose(FidelityBounds::builtin(), cls, *fidelity.tolerance, {{"cores", "at"}, {"interconnect", "at"}});
+      levels = {auto_->level("cores"), auto_->level("interconnect")};
+      fid_ = levels.cores;
+      // The map is already loaded only as far as the scene needs: a crop window reads (or
+      // generates) just the crop, whatever the level.
+      note_component(*auto_, "map",
+                     info_.crop.w > 0 ? fmt::format("crop {}x{} at ({}, {})", info_.crop.w, info_.crop.h, info_.crop.x,
+                                                    info_.crop.y)
+                                      : "whole",
+                     info_.crop.w > 0 ? "only the crop window is read or generated into simulated memory"
+                                      : "no tre.map.crop.*: the whole map is loaded");
+      note_component(*auto_, "g5", g5_enable_ ? "functional" : "none",
+                     g5_enable_ ? "the G5 baseline runs frame 0 for relative_rate_vs_g5 (an analytic cost model, no "
+                                  "simulated time)"
+                                : "tre.g5.enable = false: not run");
+    } else {
+      fid_ = require_level(info, fidelity.level, Fidelity::Lt);
+      levels = fid_;
+    }
     layout_ = tre::make_layout(info_, rs, ray);
     // 2-way SMP: chip 0's memory ends on a boundary no DMA element straddles (a map row, or the
     // start of an accumulation buffer, plan, stream or job area), the first such boundary past
@@ -185,7 +208,7 @@ class TrePlatform final : public Platform {
     if (mem_default > (std::uint64_t{1} << 32))
       throw tlm::ConfigError(fmt::format("the map and frame buffers need {} MB, more than the 4 GiB per chip the model "
                                          "addresses; crop the map (tre.map.crop.*)", layout_.total >> 20));
-    cell_ = std::make_unique<cell::CellSystem>(ctx, fid_, mem_default);
+    cell_ = std::make_unique<cell::CellSystem>(ctx, levels, mem_default);
     if (cell_->memory_bytes() * static_cast<std::uint64_t>(cell_->chips()) < layout_.total)
       throw tlm::ConfigError(fmt::format("cell.memory = {} bytes per chip is too small: the TRE needs {} bytes (map {} "
                                          "bytes plus frame buffers)",
@@ -197,6 +220,9 @@ class TrePlatform final : public Platform {
   }
 
   Fidelity fidelity() const override { return fid_; }
+  nlohmann::json fidelity_auto() const override {
+    return auto_ ? auto_->to_json(FidelityBounds::builtin()) : nlohmann::json(nullptr);
+  }
 
   void prepare(int frames, const std::filesystem::path& out) override {
     frames_ = frames;
@@ -237,6 +263,7 @@ class TrePlatform final : public Platform {
     const double hz = static_cast<double>(cell_->core_hz());
     j["clock_hz"] = cell_->core_hz();
     j["chips"] = cell_->chips();
+    j["levels"] = {{"cores", to_string(cell_->fidelity())}, {"interconnect", to_string(cell_->interconnect_fidelity())}};
     j["ray_spes"] = server_->ray_spes();
     j["compression_spe"] = server_->compression_spe() ? server_->compression_spe()->name() : "";
     j["map"] = {{"width", info_.width},
@@ -468,6 +495,7 @@ class TrePlatform final : public Platform {
 
   ModelContext& ctx_;
   Fidelity fid_ = Fidelity::Lt;
+  std::optional<AutoChoice> auto_;
   std::string source_;
   scenes::FractalParams fp_;
   scenes::HeightmapParams hp_;
@@ -500,7 +528,7 @@ PlatformInfo tre_platform_info() {
   info.name = "tre";
   info.description = "IBM's Terrain Rendering Engine on the Cell model (PPE prep, SPE ray kernels, compression SPE, client)";
   info.levels = {Fidelity::Functional, Fidelity::Lt, Fidelity::At};
-  info.build = [levels = info.levels](ModelContext& ctx, const std::string& fidelity) {
+  info.build = [levels = info.levels](ModelContext& ctx, const FidelityRequest& fidelity) {
     const PlatformInfo self{"tre", "", levels, {}};
     return std::unique_ptr<Platform>(new TrePlatform(ctx, self, fidelity));
   };
