@@ -24,6 +24,12 @@ add_test(NAME data_jacksboro_dem
          COMMAND ${RTLM_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/jacksboro_dem.py ${PROJECT_BINARY_DIR}/data)
 set_tests_properties(data_jacksboro_dem PROPERTIES FIXTURES_SETUP jacksboro_dem LABELS unit)
 
+# scripts/speed_accuracy.py on a tiny case (two example scenes, one repeat; ~15 s).
+add_test(NAME speed_accuracy_tiny
+         COMMAND ${RTLM_PYTHON} ${PROJECT_SOURCE_DIR}/verification/unit/test_speed_accuracy.py
+                 ${PROJECT_BINARY_DIR}/rtlm ${PROJECT_BINARY_DIR}/test-out/speed_accuracy)
+set_tests_properties(speed_accuracy_tiny PROPERTIES LABELS unit TIMEOUT 120)
+
 add_subdirectory(unit)
 add_subdirectory(golden)
 add_subdirectory(timing)
