@@ -203,7 +203,7 @@ def measure(runner: Runner, case: dict, cfg: dict, frames: int, repeat: int, qua
     row = dict(scene=case["label"], platform=case["platform"], scene_class=scene_class(case["platform"], rep["params"]),
                config=cfg["name"] + (f" q={quantum}" if quantum and quantum != DEFAULT_QUANTUM else ""),
                levels=cfg["levels"], quantum=quantum, frames=frames, frame_time_s=ft,
-               host_s_per_frame=statistics.median(hosts), host_build_s=statistics.median(builds),
+               host_s_per_frame=min(hosts), host_build_s=min(builds),
                command=display_cmd(cmd), bound_entry=quantum in (None, DEFAULT_QUANTUM))
     pub = published(rep, case["scene"])
     if pub:
@@ -219,7 +219,8 @@ def main() -> int:
                     help="folder with the Table II meshes (default /work/shared/data/models if present)")
     ap.add_argument("--quick", action="store_true", help="a subset of scenes, one repeat, two tolerances")
     ap.add_argument("--scenes", help="comma-separated scenes or probe labels instead of the default set")
-    ap.add_argument("--repeat", type=int, help="runs per point; the host time is their median (default 3, quick 1)")
+    ap.add_argument("--repeat", type=int, help="runs per point; the host time is their minimum (load only adds time; "
+                                               "default 3, quick 1)")
     ap.add_argument("--frames", type=int, help="frames per run (default: the scene's, at most 3; tre at least 2)")
     ap.add_argument("--quanta", help="comma-separated lt quanta (default 100 ns,1 us,10 us,100 us)")
     ap.add_argument("--tolerances", help="comma-separated auto tolerances (default 0.001,0.01,0.05,0.2)")
@@ -366,7 +367,7 @@ def main() -> int:
                 # The cheapest configuration of this scene that meets the tolerance (an oracle).
                 ok = [r for r in crows if r["bound_entry"] and r["error"] <= tol]
                 best = min(ok, key=lambda r: r["host_s_per_frame"])
-                host = statistics.median(hosts)
+                host = min(hosts)
                 a_row = dict(scene=case["label"], platform=case["platform"], scene_class=ref["scene_class"],
                              tolerance=tol, levels=levels, bound=fa["bound"], error=err, frame_time_s=t,
                              host_s_per_frame=host, host_ratio=host / ref["host_s_per_frame"],
