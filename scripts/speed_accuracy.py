@@ -541,6 +541,7 @@ def chart(rows, autos, path: Path) -> None:
                     c="tab:red", label="host time / cheapest within E")
         ax2.set_ylabel("auto host time / cheapest configuration within E", color="tab:red")
         ax2.axhline(1.0, color="tab:red", lw=0.5, ls=":")
+        ax2.set_yscale("log")
         ax.legend(fontsize=7, loc="upper left")
         ax2.legend(fontsize=7, loc="lower right")
         ax.set_title("auto meets its tolerance, near the cheapest level that does")
