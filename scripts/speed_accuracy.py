@@ -224,13 +224,20 @@ def main() -> int:
     ap.add_argument("--frames", type=int, help="frames per run (default: the scene's, at most 3; tre at least 2)")
     ap.add_argument("--quanta", help="comma-separated lt quanta (default 100 ns,1 us,10 us,100 us)")
     ap.add_argument("--tolerances", help="comma-separated auto tolerances (default 0.001,0.01,0.05,0.2)")
-    ap.add_argument("--out-dir", default=str(ROOT / "docs"), help="writes data/, img/ and the .md table here")
-    ap.add_argument("--bounds-out", default=str(ROOT / "models/platforms/fidelity_bounds.json"),
-                    help="the bounds file to write (auto's input; rebuild rtlm after)")
+    ap.add_argument("--out-dir", help="writes data/, img/ and the .md table here (default docs/; with --quick "
+                                      "build/speed-accuracy-quick/)")
+    ap.add_argument("--bounds-out", help="the bounds file to write (default models/platforms/fidelity_bounds.json, "
+                                         "auto's input: rebuild rtlm after; with --quick OUT_DIR/fidelity_bounds.json, "
+                                         "so a subset never replaces the full measurement)")
     ap.add_argument("--no-chart", action="store_true", help="skip the PNG (tests)")
     ap.add_argument("-v", "--verbose", action="store_true")
     a = ap.parse_args()
 
+    if a.out_dir is None:
+        a.out_dir = str(ROOT / ("build/speed-accuracy-quick" if a.quick else "docs"))
+    if a.bounds_out is None:
+        a.bounds_out = str(Path(a.out_dir) / "fidelity_bounds.json") if a.quick else str(
+            ROOT / "models/platforms/fidelity_bounds.json")
     rtlm = Path(a.rtlm).resolve()
     if not rtlm.exists():
         print(f"speed_accuracy: {rtlm} not found (build it: cmake --build build/release --target rtlm)", file=sys.stderr)
