@@ -146,7 +146,7 @@ class MpbrPlatform final : public Platform {
       if (mode_ == "ir-rt")
         note_component(*auto_, "ir_array", to_string(fid_),
                        "ir-rt: the systolic array steps at the schedule's level; lt's formula equals the stepped "
-                       "count when no PAMEM bank conflicts stall it (tested; 0 stalls on the trained network)");
+                       "count when no PAMEM bank conflicts stall it (tested; at adds 1 480 stall cycles, 0.04 %, on the trained network)");
       else
         note_component(*auto_, "ir_array", "none",
                        "RT-only scene: no inverse-rendering stage, so no systolic array (WMEM/OMEM) is built");
