@@ -43,6 +43,9 @@ void register_kernel_stats(tlm::Simulation& sim, tlm::StatGroup& stats) {
 
 int run_scene(const RunOptions& opt) {
   const auto host_start = std::chrono::steady_clock::now();
+  // Ctrl-C from the start: one during configuration, building or setup stops the run at its
+  // first time step with a partial report; a second one kills (SA_RESETHAND).
+  tlm::trace::install_sigint_handler();
   // Phase 1: configuration. Any error here is a usage/config error (exit 2).
   const SceneInfo* scene = nullptr;
   const PlatformInfo* plat = nullptr;
@@ -112,7 +115,6 @@ int run_scene(const RunOptions& opt) {
   const int frames = opt.frames > 0 ? opt.frames : scene->default_frames;
   Progress progress(opt.progress);
   std::vector<tlm::Time> frame_times;
-  tlm::trace::install_sigint_handler();
   int current_frame = 0;
   std::uint64_t polls = 0;
   // Polled between time steps, outside simulated time: the progress line costs the model

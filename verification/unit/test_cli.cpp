@@ -195,13 +195,18 @@ TEST(Cli, RunErrorsExitOneAndStillWriteValidTraces) {
 }
 
 TEST(Cli, InterruptLeavesValidTracesAndPartialReport) {
-  if (std::system("command -v timeout >/dev/null 2>&1") != 0) GTEST_SKIP() << "no timeout(1)";
   fs::path d = scratch("sigint");
-  // Far more frames than fit in the time: SIGINT arrives mid-run. --foreground: timeout then
-  // signals only rtlm; otherwise it also signals its process group, and the second SIGINT
-  // (by design) kills a run that is already stopping.
-  Result r = rtlm_wrapped("timeout --foreground --preserve-status -s INT 1",
-                          "run example --frames 1000000 --trace vcd,perfetto --trace-window :50us --out " + d.string(), d);
+  // Far more frames than fit in the time: SIGINT arrives mid-run. rtlm installs its handler
+  // before it opens the trace files, so the signal goes once trace.vcd exists (not after a
+  // fixed delay, which a loaded machine can outlast before the handler is in place).
+  const std::string run = std::string(RTLM_BINARY_DIR) + "/rtlm run example --frames 1000000 --trace vcd,perfetto " +
+                          "--trace-window :50us --out " + d.string() + " 2>" + (d / "stderr.txt").string() + " >" +
+                          (d / "stdout.txt").string();
+  const std::string vcd_path = (d / "trace.vcd").string();
+  const std::string cmd = "sh -c '" + run + " & p=$!; i=0; while [ ! -e " + vcd_path +
+                          " ] && [ $i -lt 1200 ]; do sleep 0.05; i=$((i+1)); done; sleep 0.2; kill -INT $p; wait $p'";
+  const int st = std::system(cmd.c_str());
+  const Result r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(d / "stderr.txt")};
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_THAT(r.err, HasSubstr("interrupted"));
   auto rep = nlohmann::json::parse(slurp(d / "report.json"));
