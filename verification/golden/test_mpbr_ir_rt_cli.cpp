@@ -17,10 +17,18 @@ using rtlm::testing::read_json;
 using rtlm::testing::rtlm;
 using rtlm::testing::scratch;
 
-// One run shared by the report checks (about 20 s in release).
+// One run per test process, shared by the report checks (a few seconds in release). CTest runs
+// each test in its own process, in parallel: the directory is named after the first test
+// that asks, so no two processes share one.
+const std::filesystem::path& run_dir() {
+  static const std::filesystem::path dir =
+      scratch(std::string("mpbr_ir_rt_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  return dir;
+}
+
 const nlohmann::json& ir_rt_report() {
   static const nlohmann::json report = [] {
-    const auto dir = scratch("mpbr_ir_rt");
+    const auto& dir = run_dir();
     const auto r = rtlm("run mpbr-ir-rt --fidelity lt --set mpbr.ir.compare_render=true --out " + (dir / "out").string(), dir);
     EXPECT_EQ(r.code, 0) << r.err;
     return read_json(dir / "out" / "report.json");
@@ -85,7 +93,7 @@ TEST(MpbrIrRt, Int8MapsStayCloseToTheFp32Reference) {
 
 TEST(MpbrIrRt, WritesTheInferredMaps) {
   ASSERT_TRUE(ir_rt_report().contains("outputs"));
-  const auto dir = std::filesystem::path(RTLM_BINARY_DIR) / "test-scratch" / "mpbr_ir_rt" / "out";
+  const auto dir = run_dir() / "out";
   for (const char* f : {"image.png", "ir/albedo.png", "ir/normal.png", "ir/depth.exr", "ir/lighting.exr"})
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
 }
