@@ -609,31 +609,6 @@ class MpbrPlatform final : public Platform {
 
   nlohmann::json ir_rt_summary(double rt_s, double rt_energy_j) const {
     const IrRun& r = ir_run_;
-    nlohmann::json layers = nlohmann::json::array();
-    for (const IrLayerStats& L : r.layers)
-      layers.push_back({{"name", L.name},
-                        {"kind", L.kind},
-                        {"cin", L.cin},
-                        {"cout", L.cout},
-                        {"k", L.k},
-                        {"stride", L.stride},
-                        {"in", {L.in_h, L.in_w}},
-                        {"out", {L.out_h, L.out_w}},
-                        {"macs", L.macs},
-                        {"cycles", L.cycles},
-                        {"stall_cycles", L.stall_cycles},
-                        {"utilisation", L.utilisation},
-                        {"spatial_tiles", L.spatial_tiles},
-                        {"passes", L.passes},
-                        {"wmem_reads", L.wmem_reads},
-                        {"pamem_reads", L.pamem_reads},
-                        {"pamem_writes", L.pamem_writes},
-                        {"omem_reads", L.omem_reads},
-                        {"omem_writes", L.omem_writes},
-                        {"offchip_bytes", L.offchip_bytes()},
-                        {"loop_order", L.loop_order},
-                        {"time_s", L.seconds},
-                        {"energy_j", L.energy_j}});
     nlohmann::json j;
     j["network"] = {{"weights", irnet_.source}, {"layers", irnet_.net.layers.size()}, {"macs", r.macs}};
     j["ir"] = {{"level", to_string(r.fidelity)},
@@ -650,7 +625,7 @@ class MpbrPlatform final : public Platform {
                {"offchip_bytes", r.offchip_bytes},
                {"offchip_time_s", r.offchip_seconds},
                {"offchip_note", "feature maps between layers through the scan I/O; not in the IR time"},
-               {"layers", layers}};
+               {"layers", to_json(r)["layers"]}};
     j["mode_switch"] = {{"bytes_out", r.mode_switch.out_bytes},
                         {"bytes_in", r.mode_switch.in_bytes},
                         {"time_s", r.mode_switch.seconds},
