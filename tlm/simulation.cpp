@@ -28,7 +28,9 @@ Event::Event(Simulation& sim, std::string name) : sim_(&sim), name_(std::move(na
 Event::~Event() {
   if (sim_->tearing_down_) return;
   cancel();
-  if (heap_refs_ > 0) sim_->drop_timed_entries(this);
+  // cancel() made a live timed entry stale.
+  RTLM_KERNEL_ASSERT(sim_->timed_entries_of(this) == stale_refs_);
+  if (stale_refs_ > 0) sim_->drop_timed_entries(this);
   for (const Waiter& w : waiters_) {
     if (w.gen != w.p->wait_gen_) continue;
     if (w.p->waiting_one_ == this) w.p->waiting_one_ = nullptr;
@@ -60,7 +62,7 @@ void Event::cancel_pending() { sim_->unschedule(*this); }
 
 void Event::trigger() {
   Process* first = nullptr;
-  sim_->trigger(*this, first);
+  sim_->trigger<false>(*this, static_first_, first);
 }
 
 // ---------------------------------------------------------------- Process
@@ -168,15 +170,16 @@ Simulation::TimeAwaiter wait_cycles(Simulation& sim, const Clock& clock, std::ui
 void Simulation::request_update(Updatable& u) {
   if (u.update_requested_) return;
   u.update_requested_ = true;
+  rare_ |= kRareUpdates;
   updates_.push(&u);
 }
 
-void Simulation::push_timed_slow(Time t, std::uintptr_t target, std::uint64_t gen) {
-  if (fifo_last_ <= t) {
-    fifo_last_ = t;
-    *fifo_.push() = {t, seq_++, target, gen};
+void Simulation::push_timed_slow(const Timed& e) {
+  if (fifo_last_ <= e.t) {
+    fifo_last_ = e.t;
+    *fifo_.push() = e;
   } else
-    heap_push({t, seq_++, target, gen});
+    heap_push(e);
 }
 
 void Simulation::heap_push(const Timed& t) {
@@ -211,28 +214,55 @@ RTLM_HOT void Simulation::pop_timed(const Timed* top) {
   fifo_.pop_to(fifo_.begin() + 1);
 }
 
-// The generation alone says whether an entry is live: an event's generation changes on every
-// schedule and unschedule (so at most one queued entry carries the current one, and it is
-// consumed when it fires), a process's on every wake-up.
+// One compare says whether an entry is live: an event records the number of the entry that
+// carries its pending notification (unique, and reset on every unschedule; the entry is
+// consumed when it fires), and a thread's wait generation changes on every wake-up.
 RTLM_HOT bool Simulation::live(const Timed& e) const {
   if (!e.is_process()) {
     const Event* ev = e.event();
-    bool l = e.gen == ev->gen_;
+    bool l = e.seq == ev->live_seq_;
     RTLM_KERNEL_ASSERT(!l || ev->pending_ == Event::Pending::Timed);
     return l;
   }
   const Process* p = e.process();
-  bool l = e.gen == p->wait_gen_;
+  bool l = e.aux == p->wait_gen_;
   RTLM_KERNEL_ASSERT(!l || p->wait_ == Process::Wait::Time);
   return l;
 }
 
 RTLM_HOT void Simulation::release(const Timed& e) {
-  if (!e.is_process()) --e.event()->heap_refs_;
+  if (!e.is_process()) --e.event()->stale_refs_;
 }
 
-RTLM_HOT void Simulation::trigger(Event& e, Process*& first) {
+Process* Simulation::take_first_runnable() {
+  Process* p = runnable_[0];
+  std::copy(runnable_.begin() + 1, runnable_.end(), runnable_.begin());
+  runnable_.pop_back();
+  return p;
+}
+
+template <bool kInRegister>
+RTLM_HOT void Simulation::trigger(Event& e, Process* stat, Process*& first) {
+  auto queue = [&](Process* p) {
+    if constexpr (kInRegister)
+      make_runnable(p, first);
+    else
+      make_runnable(p);
+  };
   ++events_triggered_;
+  // The usual event has no dynamic waiter and at most one static process: one test for both
+  // lists.
+  if ((e.waiters_.size() | e.static_.size()) == 0) [[likely]] {
+    if (Process* p = stat) {
+      RTLM_KERNEL_ASSERT(p == e.static_first_);
+      if (p->wait_ == Process::Wait::Static) [[likely]] {
+        p->woken_by_ = &e;
+        p->wait_ = Process::Wait::None;
+        queue(p);
+      }
+    }
+    return;
+  }
   if (!e.waiters_.empty()) {
     for (const Event::Waiter& w : e.waiters_) {
       Process* p = w.p;
@@ -241,23 +271,24 @@ RTLM_HOT void Simulation::trigger(Event& e, Process*& first) {
       p->woken_by_ = &e;
       ++p->wait_gen_;
       p->wait_ = Process::Wait::None;
-      make_runnable(p, first);
+      queue(p);
     }
     e.waiters_.clear();
   }
   // Only methods wait on static sensitivity, and they never end.
-  if (Process* p = e.static_first_) {
-    if (p->wait_ == Process::Wait::Static) {
+  if (Process* p = stat) {
+    RTLM_KERNEL_ASSERT(p == e.static_first_);
+    if (p->wait_ == Process::Wait::Static) [[likely]] {
       p->woken_by_ = &e;
       p->wait_ = Process::Wait::None;
-      make_runnable(p, first);
+      queue(p);
     }
     if (!e.static_.empty()) [[unlikely]] {
       for (Process* q : e.static_) {
         if (q->wait_ != Process::Wait::Static) continue;
         q->woken_by_ = &e;
         q->wait_ = Process::Wait::None;
-        make_runnable(q, first);
+        queue(q);
       }
     }
   }
@@ -265,18 +296,19 @@ RTLM_HOT void Simulation::trigger(Event& e, Process*& first) {
 
 RTLM_HOT void Simulation::dispatch(const Timed& e, Process*& first) {
   if (live(e))
-    fire_live(e.target, first);
+    fire_live(e.target, e.aux, first);
   else
     release(e);
 }
 
-RTLM_HOT void Simulation::fire_live(std::uintptr_t target, Process*& first) {
+RTLM_HOT void Simulation::fire_live(std::uintptr_t target, std::uintptr_t aux, Process*& first) {
   const Timed e{Time::zero(), 0, target, 0};
   if (!e.is_process()) {
     Event* ev = e.event();
-    --ev->heap_refs_;
     ev->pending_ = Event::Pending::None;
-    trigger(*ev, first);
+    // The entry's copy of the first static process, or the event's when it had none yet.
+    Process* stat = __builtin_expect(aux != 0, 1) ? reinterpret_cast<Process*>(aux) : ev->static_first_;
+    trigger<true>(*ev, stat, first);
     return;
   }
   Process* p = e.process();
@@ -285,6 +317,12 @@ RTLM_HOT void Simulation::fire_live(std::uintptr_t target, Process*& first) {
   p->wait_ = Process::Wait::None;
   p->woken_by_ = nullptr;
   make_runnable(p, first);
+}
+
+std::size_t Simulation::timed_entries_of(const Event* e) const {
+  auto refers = [e](const Timed& t) { return !t.is_process() && t.event() == e; };
+  return static_cast<std::size_t>(std::count_if(timed_.begin(), timed_.end(), refers) +
+                                  std::count_if(fifo_.begin(), fifo_.end(), refers));
 }
 
 void Simulation::drop_timed_entries(const Event* e) {
@@ -296,9 +334,10 @@ void Simulation::drop_timed_entries(const Event* e) {
 }
 
 void Simulation::unschedule(Event& e) {
+  if (e.pending_ == Event::Pending::Timed) ++e.stale_refs_;
   if (e.pending_ == Event::Pending::Delta) delta_[e.delta_slot_] = nullptr;
   e.pending_ = Event::Pending::None;
-  ++e.gen_;
+  e.live_seq_ = 0;
 }
 
 // current_ stays set after the process returns: evaluate() clears it once per phase.
@@ -320,30 +359,34 @@ RTLM_HOT void Simulation::run_process(Process* p) {
   } else {
     // Woken methods are in Wait::None already.
     p->call_(p);
-    if (p->wait_ == Process::Wait::None) p->wait_ = Process::Wait::Static;
+    // Back to static sensitivity unless it called next_trigger.
+    if (p->wait_ == Process::Wait::None) [[likely]]
+      p->wait_ = Process::Wait::Static;
   }
 }
 
-// Runs every runnable process, including those made runnable meanwhile (immediate
-// notifications): the list may grow, so it is walked by index.
-RTLM_HOT void Simulation::evaluate(Process* p) {
-  std::size_t i = 0;
+// Runs `first`, then every process in the runnable list, including those made runnable
+// meanwhile (immediate notifications): the list may grow, so it is walked by index.
+RTLM_HOT void Simulation::evaluate(Process* first) {
+  std::size_t next = 0;  // the list entry to run after the current process
   try {
-    for (;;) {
-      run_process(p);
-      if (++i >= runnable_.size()) break;
-      p = runnable_[i];
+    run_process(first);
+    if (!runnable_.empty()) [[unlikely]] {
+      while (next < runnable_.size()) {
+        Process* p = runnable_[next++];
+        run_process(p);
+      }
+      runnable_.clear();
     }
   } catch (...) {
     // Leave the queue consistent so the simulation can be inspected or destroyed.
     // The processes not run yet wait again: methods on their static sensitivity.
-    for (std::size_t j = i + 1; j < runnable_.size(); ++j)
+    for (std::size_t j = next; j < runnable_.size(); ++j)
       if (runnable_[j]->kind_ == Process::Kind::Method) runnable_[j]->wait_ = Process::Wait::Static;
     runnable_.clear();
     current_ = nullptr;
     throw;
   }
-  runnable_.clear();
   current_ = nullptr;
 }
 
@@ -368,10 +411,11 @@ void Simulation::run_updates() {
     updates_[i]->update();
   }
   updates_.clear();
+  rare_ &= static_cast<std::uint8_t>(~kRareUpdates);
 }
 
 void Simulation::run(Time until) {
-  stop_requested_ = false;
+  rare_ &= static_cast<std::uint8_t>(~kRareStop);
   interrupted_ = false;
   // The first process of the runnable list when a phase has just queued it: the evaluation
   // starts from this register copy instead of loading back what was just stored (a
@@ -380,40 +424,49 @@ void Simulation::run(Time until) {
   for (;;) {
     if (!first) {
       if (runnable_.empty()) goto evaluated;
-      first = runnable_[0];
+      first = take_first_runnable();
     }
     evaluate(first);
     first = nullptr;
   evaluated:
-    if (stop_requested_) return;
-    if (!updates_.empty()) [[unlikely]] {
-      run_updates();
-      // Immediate notifications from the update phase: evaluate them unless a delta cycle
-      // (which evaluates them too) follows.
-      if (delta_.empty() && !runnable_.empty()) continue;
+    // Between phases, in this order: a stop request, the update phase, a delta cycle, the
+    // interrupt poll, a time step. Without a stop, an update or a poll (one byte says so)
+    // only the delta list is looked at.
+    if (rare_) [[unlikely]] {
+      if (rare_ & kRareStop) return;
+      if (rare_ & kRareUpdates) {
+        run_updates();
+        // Immediate notifications from the update phase: evaluate them unless a delta cycle
+        // (which evaluates them too) follows.
+        if (delta_.empty() && !runnable_.empty()) continue;
+      }
+      if (!delta_.empty()) goto delta_cycle;
+      if ((rare_ & kRarePoll) && interrupt_poll_()) {
+        interrupted_ = true;
+        return;
+      }
+      goto time_step;
     }
     if (!delta_.empty()) {
+    delta_cycle:
       ++delta_count_;
       // The update phase may have queued processes already.
-      if (!runnable_.empty()) [[unlikely]] first = runnable_[0];
+      if (!runnable_.empty()) [[unlikely]] first = take_first_runnable();
       // Triggering runs no process, so the list does not change under the loop.
       for (Event* e : delta_) {
         if (!e) continue;
         e->pending_ = Event::Pending::None;
-        trigger(*e, first);
+        trigger<true>(*e, e->static_first_, first);
       }
       delta_.clear();
       continue;
     }
-    if (interrupt_poll_ && interrupt_poll_()) [[unlikely]] {
-      interrupted_ = true;
-      return;
-    }
+  time_step:
     if (timed_.empty()) [[likely]] {
       // Only the FIFO holds entries (the usual case). Drop stale entries (cancelled or
       // overridden notifications), then fire every entry of the earliest time. Triggering
       // runs no process, so nothing is queued while this loop walks the FIFO (and the
-      // runnable list is empty here: `first` will be its first entry).
+      // runnable list is empty here: `first` takes the first process woken).
       Timed* it = fifo_.begin();
       Timed* end = fifo_.end();
       for (;; ++it) {
@@ -428,6 +481,7 @@ void Simulation::run(Time until) {
       // Copies: the stores below may alias the entry as far as the compiler knows.
       const Time t = it->t;
       const std::uintptr_t target = it->target;
+      const std::uintptr_t aux = it->aux;
       if (t > until) {
         fifo_.pop_to(it);
         now_ = until;
@@ -435,7 +489,7 @@ void Simulation::run(Time until) {
       }
       now_ = t;
       ++delta_count_;
-      fire_live(target, first);
+      fire_live(target, aux, first);
       for (++it; it != end && it->t == t; ++it) dispatch(*it, first);
       fifo_.pop_to(it, end);
       continue;

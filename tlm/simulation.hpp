@@ -130,9 +130,15 @@ class Event {
   std::string name_;
   Pending pending_ = Pending::None;
   Time pending_time_;
-  std::uint64_t gen_ = 0;       // invalidates queued notifications on cancel / override
+  // The sequence number of the timed entry that carries the pending notification (0: none;
+  // entries are numbered from 1). Cancelling or overriding sets it to 0, which makes every
+  // queued entry of this event stale without searching for it.
+  std::uint64_t live_seq_ = 0;
   std::size_t delta_slot_ = 0;  // index in the delta list while Pending::Delta
-  std::uint32_t heap_refs_ = 0; // entries in the timed queue that point here
+  // Stale entries in the timed queue that point here (cancelled or overridden timed
+  // notifications not yet dropped): with the live one (pending_ == Timed) these are all the
+  // entries a destroyed event must take out of the queue. Counted on the rare paths only.
+  std::uint32_t stale_refs_ = 0;
   detail::FlatList<Waiter> waiters_;
   // Static sensitivity: the first process in the event itself (one load less on the
   // trigger path, which is the common case of one method per event), the others after it.
@@ -269,12 +275,18 @@ class Simulation {
   // exception prefixed with the process name.
   void run(Time until = Time::max());
   // Ends the simulation after the current delta cycle.
-  void stop() { stop_requested_ = true; }
-  bool stopped() const { return stop_requested_; }
+  void stop() { rare_ |= kRareStop; }
+  bool stopped() const { return rare_ & kRareStop; }
   // True when the last run() ended because an interrupt (SIGINT) was requested.
   bool interrupted() const { return interrupted_; }
   // Polled between time steps; defaults to tlm::trace::interrupt_requested-free behaviour.
-  void set_interrupt_poll(std::function<bool()> poll) { interrupt_poll_ = std::move(poll); }
+  void set_interrupt_poll(std::function<bool()> poll) {
+    interrupt_poll_ = std::move(poll);
+    if (interrupt_poll_)
+      rare_ |= kRarePoll;
+    else
+      rare_ &= static_cast<std::uint8_t>(~kRarePoll);
+  }
 
   void request_update(Updatable& u);
   Process* current_process() const { return current_; }
@@ -297,14 +309,19 @@ class Simulation {
   friend class Process;
   friend struct MultiAwaiterAccess;
   friend void on_process_body_done(Process* p) noexcept;
-  // A timed notification of an event, or (ev == nullptr) the end of a thread's timed wait:
-  // a thread waiting for time sits in the queue itself, with no timeout event to trigger.
-  // 32 bytes: `target` is an Event*, or a Process* with the low bit set.
+  // A timed notification of an event, or the end of a thread's timed wait: a thread waiting
+  // for time sits in the queue itself, with no timeout event to trigger.
+  // 32 bytes: `target` is an Event*, or a Process* with the low bit set. `aux` is, for an
+  // event, its first statically sensitive process when queued (or 0): the time step reaches
+  // the process to wake from the entry instead of through the event, one dependent load less
+  // from one event to the next. Static sensitivity is only ever added, so a non-null copy is
+  // still the event's first one when the entry fires. For a thread, `aux` is its wait
+  // generation when queued.
   struct Timed {
     Time t;
     std::uint64_t seq;
     std::uintptr_t target;
-    std::uint64_t gen;  // the event's or the process's generation when queued
+    std::uintptr_t aux;
     bool is_process() const { return target & 1; }
     Event* event() const { return reinterpret_cast<Event*>(target); }
     Process* process() const { return reinterpret_cast<Process*>(target - 1); }
@@ -330,9 +347,13 @@ class Simulation {
     // Consumes every entry before `it` (the storage is reused once the FIFO runs empty);
     // `end` is end() (passed in: the caller holds it in a register).
     void pop_to(Timed* it, Timed* end) {
-      if (it == end)
-        head_ = tail_ = buf_;
-      else
+      if (it == end) {
+        // Two 8-byte stores, not one 16-byte store of both (which GCC would otherwise make):
+        // the next notification loads tail_ on its own, and that load would not be
+        // forwarded from the upper half of a 16-byte store (see push_timed).
+        head_ = buf_;
+        __atomic_store_n(&tail_, buf_, __ATOMIC_RELAXED);
+      } else
         head_ = it;
     }
     void pop_to(Timed* it) { pop_to(it, tail_); }
@@ -354,11 +375,17 @@ class Simulation {
   // The caller has just moved p out of its wait state (to Wait::None), which is what keeps
   // it from being queued a second time.
   void make_runnable(Process* p) { runnable_.push(p); }
-  // The same, also noting the first process queued (in a register, for evaluate).
+  // The same in a phase that starts an evaluation (delta cycle, time step): the first process
+  // queued stays in a register (`first`, which evaluate() runs before the list) and only the
+  // others go to the list. The phase starts with the list empty or its head moved to `first`
+  // (take_first_runnable), so the order is the order of queueing.
   void make_runnable(Process* p, Process*& first) {
-    if (!first) first = p;
-    runnable_.push(p);
+    if (!first) [[likely]]
+      first = p;
+    else
+      runnable_.push(p);
   }
+  Process* take_first_runnable();
   inline void wait_time(Process* p, Time t, std::coroutine_handle<> h);
   Event& make_timeout(Process* p);
   void wait_multi(Process* p, const Event* const* evs, std::size_t n, bool all,
@@ -366,31 +393,38 @@ class Simulation {
   void schedule_timed(Event& e, Time at) {
     e.pending_ = Event::Pending::Timed;
     e.pending_time_ = at;
-    ++e.gen_;
-    ++e.heap_refs_;
+    // The number is read once: the stores to the event may alias seq_ as far as the
+    // compiler knows, which would load it again.
+    const std::uint64_t seq = seq_;
+    e.live_seq_ = seq;
     // Most notifications are for a time at or after every one already queued: those go to
     // the sorted FIFO in O(1); the others into the heap.
-    push_timed(at, reinterpret_cast<std::uintptr_t>(&e), e.gen_);
+    push_timed(at, seq, reinterpret_cast<std::uintptr_t>(&e), reinterpret_cast<std::uintptr_t>(e.static_first_));
   }
   // The usual case inline (a free FIFO slot, not earlier than the last entry); a tail call
   // for the rest, so the inline part keeps no registers live across a call.
-  void push_timed(Time t, std::uintptr_t target, std::uint64_t gen) {
+  // `seq` is seq_, read by the caller.
+  void push_timed(Time t, std::uint64_t seq, std::uintptr_t target, std::uintptr_t aux) {
+    seq_ = seq + 1;
     if (!fifo_.full() && fifo_last_ <= t) [[likely]] {
       fifo_last_ = t;
       Timed* s = fifo_.push_unchecked();
+      // Four 8-byte stores. Two are relaxed atomic stores (a plain mov on every target we
+      // build for) so that GCC's vectoriser cannot pair the fields into 16-byte stores: the
+      // time step reads them back as 8-byte loads, and a load from the upper half of a
+      // 16-byte store is not forwarded on the machines we measured (ring1 ran 20 % slower).
       s->t = t;
-      s->seq = seq_++;
+      __atomic_store_n(&s->seq, seq, __ATOMIC_RELAXED);
       s->target = target;
-      s->gen = gen;
+      __atomic_store_n(&s->aux, aux, __ATOMIC_RELAXED);
       return;
     }
-    push_timed_slow(t, target, gen);
+    push_timed_slow({t, seq, target, aux});
   }
-  [[gnu::noinline]] void push_timed_slow(Time t, std::uintptr_t target, std::uint64_t gen);
+  [[gnu::noinline]] void push_timed_slow(const Timed& e);
   void heap_push(const Timed& t);
   void schedule_delta(Event& e) {
     e.pending_ = Event::Pending::Delta;
-    ++e.gen_;
     e.delta_slot_ = delta_.size();
     delta_.push(&e);
   }
@@ -407,18 +441,23 @@ class Simulation {
   void release(const Timed& e);
   void dispatch(const Timed& e, Process*& first);  // release, and fire when live
   // `first` is set to the first process these queue when it is still null.
-  void fire_live(std::uintptr_t target, Process*& first);  // release and fire (the entry's target)
-  void trigger(Event& e, Process*& first);
+  void fire_live(std::uintptr_t target, std::uintptr_t aux, Process*& first);  // release and fire
+  // Wakes e's waiters and static processes (`stat`: e's first static process, or null).
+  // kInRegister: queue the first woken process in `first` (a phase that starts an
+  // evaluation) rather than in the list (an immediate notification inside one).
+  template <bool kInRegister>
+  void trigger(Event& e, Process* stat, Process*& first);
   void drop_timed_entries(const Event* e);
+  std::size_t timed_entries_of(const Event* e) const;  // for invariant checks
   Process& add_method(std::string name, std::initializer_list<Event*> sensitivity, bool dont_initialize);
   void run_process(Process* p);
-  void evaluate(Process* first);  // first == runnable_[0]
+  void evaluate(Process* first);  // runs first, then the runnable list
   void run_updates();
   void check_deadlock();
 
   // The scheduler loop's state first, in two cache lines.
   Time now_;
-  std::uint64_t seq_ = 0;
+  std::uint64_t seq_ = 1;  // the next timed entry's number (0 marks "no live entry")
   // Timed notifications, ordered by (time, seq) across two containers: a sorted FIFO that
   // takes every notification not earlier than its last entry, and a binary heap for the rest.
   TimedFifo fifo_;            // sorted on (time, seq)
@@ -433,7 +472,11 @@ class Simulation {
   std::uint64_t events_triggered_ = 0;
   std::uint64_t activations_ = 0;
   std::uint64_t delta_count_ = 0;
-  bool stop_requested_ = false;
+  // What the loop has to look at between phases besides the delta list, one bit each, so
+  // that a loop with none of them tests one byte: a stop request, a requested update, an
+  // interrupt poll installed.
+  enum : std::uint8_t { kRareStop = 1, kRareUpdates = 2, kRarePoll = 4 };
+  std::uint8_t rare_ = 0;
   bool interrupted_ = false;
   bool tearing_down_ = false;
   std::function<bool()> interrupt_poll_;
@@ -458,7 +501,7 @@ inline void Event::suspend(Process* p, std::coroutine_handle<> h) {
 inline void Simulation::wait_time(Process* p, Time t, std::coroutine_handle<> h) {
   if (t != Time::zero()) {
     p->begin_wait(Process::Wait::Time, h);
-    push_timed(now_ + t, reinterpret_cast<std::uintptr_t>(p) | 1, p->wait_gen_);
+    push_timed(now_ + t, seq_, reinterpret_cast<std::uintptr_t>(p) | 1, static_cast<std::uintptr_t>(p->wait_gen_));
     return;
   }
   Event& e = p->timeout_ ? *p->timeout_ : make_timeout(p);
