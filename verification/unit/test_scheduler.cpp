@@ -302,6 +302,82 @@ TEST(Scheduler, EventDestroyedWhilePending) {
   EXPECT_EQ(log, Log{"ok"});
 }
 
+// A timed entry carries a copy of its event's first static process, taken when it was
+// queued. Static sensitivity added after the notification must still be woken by it.
+TEST(Scheduler, StaticSensitivityAddedAfterTheNotificationIsWoken) {
+  Simulation sim;
+  Event bare(sim, "bare"), one(sim, "one");
+  Log log;
+  sim.method("m1", [&] { log.push_back("m1@" + sim.now().str()); }, {&one}, /*dont_initialize=*/true);
+  bare.notify(5_ns);  // no static process yet
+  one.notify(6_ns);   // m1 only, so far
+  sim.spawn("late", [&]() -> Co<void> {
+    co_await wait(1_ns);
+    sim.method("m2", [&] { log.push_back("m2@" + sim.now().str()); }, {&bare}, true);
+    sim.method("m3", [&] { log.push_back("m3@" + sim.now().str()); }, {&one}, true);
+  });
+  sim.run();
+  EXPECT_EQ(log, (Log{"m2@5 ns", "m1@6 ns", "m3@6 ns"}));
+}
+
+// Destroying an event takes its queued entries (the live one and any stale ones left by
+// overrides and cancels) out of the queue, also after some of them were consumed. Sanitizer
+// and debug builds also check the kernel's count of stale entries against the queue.
+TEST(Scheduler, EventDestroyedWithStaleEntriesLeavesNoDanglingEntry) {
+  Simulation sim;
+  auto a = std::make_unique<Event>(sim, "a");
+  auto b = std::make_unique<Event>(sim, "b");
+  auto c = std::make_unique<Event>(sim, "c");
+  Log log;
+  sim.method("on_a", [&] { log.push_back("a@" + sim.now().str()); }, {a.get()}, true);
+  sim.method("on_b", [&] { log.push_back("b@" + sim.now().str()); }, {b.get()}, true);
+  a->notify(10_ns);
+  a->notify(4_ns);  // overrides: the 10 ns entry is stale
+  b->notify(30_ns);
+  b->notify(2_ns);  // stale at 30 ns, live at 2 ns
+  c->notify(8_ns);
+  c->cancel();      // stale at 8 ns
+  c->notify(9_ns);  // live again
+  sim.spawn("killer", [&]() -> Co<void> {
+    co_await wait(5_ns);  // a fired at 4, b at 2; their stale entries are still queued
+    a.reset();
+    c.reset();  // a live and a stale entry
+    co_await wait(20_ns);
+    b->notify(1_ns);  // b's stale 30 ns entry is still queued: it must stay stale
+    co_await wait(10_ns);
+    b.reset();  // after its stale entry was consumed
+    log.push_back("end@" + sim.now().str());
+  });
+  sim.run();
+  EXPECT_EQ(log, (Log{"b@2 ns", "a@4 ns", "b@26 ns", "end@35 ns"}));
+  EXPECT_EQ(sim.now(), 35_ns);
+}
+
+// Processes the update phase makes runnable (an immediate notification from update()) run
+// before those of the delta notifications that follow it, in one evaluation phase.
+TEST(Scheduler, UpdatePhaseWakeUpsRunBeforeTheDeltaCycleOnes) {
+  struct Kick : Updatable {
+    Event& e;
+    explicit Kick(Event& ev) : e(ev) {}
+    void update() override { e.notify(); }
+  };
+  Simulation sim;
+  Event u1(sim, "u1"), u2(sim, "u2"), d(sim, "d");
+  Kick k1(u1), k2(u2);
+  Log log;
+  for (Event* e : {&u1, &u2, &d})
+    sim.method("on_" + e->name(), [&, e] { log.push_back(e->name() + "/d" + std::to_string(sim.delta_count())); },
+               {e}, true);
+  sim.spawn("p", [&]() -> Co<void> {
+    d.notify(Time::zero());
+    sim.request_update(k1);
+    sim.request_update(k2);
+    co_return;
+  });
+  sim.run();
+  EXPECT_EQ(log, (Log{"u1/d1", "u2/d1", "d/d1"}));
+}
+
 namespace {
 // A fixed workload whose full event log is the observable behaviour.
 Log ring_workload(int seed) {
