@@ -13,33 +13,23 @@
 #include <nlohmann/json.hpp>
 
 #include "verification/calibration/fitted_defaults.hpp"
+#include "verification/support/rtlm_cli.hpp"
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 namespace {
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::path(RTLM_BINARY_DIR) / "test-out" / "calibration" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using rtlm::testing::slurp;
+fs::path scratch(const std::string& name) { return rtlm::testing::scratch("calibration/" + name); }
 struct Result {
   int code;
   std::string err;
-  nlohmann::json report;
+  nlohmann::json report;  // report.json of a run that exited 0
 };
+// `rtlm ARGS -q --out D`.
 Result run_rtlm(const std::string& args, const fs::path& d) {
-  const std::string cmd = std::string(RTLM_BINARY_DIR) + "/rtlm " + args + " -q --out " + d.string() + " 2>" +
-                          (d / "stderr.txt").string() + " >/dev/null";
-  const int st = std::system(cmd.c_str());
-  Result r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(d / "stderr.txt"), nullptr};
+  const rtlm::testing::CliResult c = rtlm::testing::run_rtlm(args + " -q --out " + d.string(), d);
+  Result r{c.code, c.err, nullptr};
   if (r.code == 0) r.report = nlohmann::json::parse(slurp(d / "report.json"));
   return r;
 }

@@ -9,12 +9,12 @@
 #include <string>
 #include <utility>
 
-#include "verification/golden/rtlm_cli.hpp"
+#include "verification/support/rtlm_cli.hpp"
 
 namespace {
 
 using rtlm::testing::read_json;
-using rtlm::testing::rtlm;
+using rtlm::testing::run_rtlm;
 using rtlm::testing::scratch;
 
 // One run per test process, shared by the report checks (a few seconds in release). CTest runs
@@ -29,7 +29,7 @@ const std::filesystem::path& run_dir() {
 const nlohmann::json& ir_rt_report() {
   static const nlohmann::json report = [] {
     const auto& dir = run_dir();
-    const auto r = rtlm("run mpbr-ir-rt --fidelity lt --set mpbr.ir.compare_render=true --out " + (dir / "out").string(), dir);
+    const auto r = run_rtlm("run mpbr-ir-rt --fidelity lt --set mpbr.ir.compare_render=true --out " + (dir / "out").string(), dir);
     EXPECT_EQ(r.code, 0) << r.err;
     return read_json(dir / "out" / "report.json");
   }();
@@ -100,14 +100,14 @@ TEST(MpbrIrRt, WritesTheInferredMaps) {
 
 TEST(MpbrIrRt, Errors) {
   const auto dir = scratch("mpbr_ir_rt_errors");
-  auto r = rtlm("run mpbr-synthetic --set mpbr.mode=ir-rt --out " + (dir / "a").string(), dir);
+  auto r = run_rtlm("run mpbr-synthetic --set mpbr.mode=ir-rt --out " + (dir / "a").string(), dir);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("mpbr.mode = ir-rt needs mpbr.workload.source = rt"), std::string::npos) << r.err;
-  r = rtlm("run mpbr-ir-rt --set mpbr.ir.weights=no-such-net.json --out " + (dir / "b").string(), dir);
+  r = run_rtlm("run mpbr-ir-rt --set mpbr.ir.weights=no-such-net.json --out " + (dir / "b").string(), dir);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("mpbr.ir.weights"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("no-such-net.json"), std::string::npos) << r.err;
-  r = rtlm("run mpbr-ir-rt --set mpbr.ir.maps=float --out " + (dir / "c").string(), dir);
+  r = run_rtlm("run mpbr-ir-rt --set mpbr.ir.maps=float --out " + (dir / "c").string(), dir);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("mpbr.ir.maps"), std::string::npos) << r.err;
 }

@@ -10,13 +10,13 @@
 #include <nlohmann/json.hpp>
 
 #include "scenes/mpbr/background.hpp"
-#include "verification/golden/rtlm_cli.hpp"
+#include "verification/support/rtlm_cli.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using rtlm::testing::read_json;
-using rtlm::testing::rtlm;
+using rtlm::testing::run_rtlm;
 using rtlm::testing::scratch;
 
 // Small: the object fills 15 % of the view.
@@ -26,7 +26,7 @@ const std::string kModels = std::string(RTLM_SOURCE_DIR) + "/../shared/data/mode
 nlohmann::json verify(const std::string& name, const std::string& scene, const std::string& sets,
                       int expect_code = 0) {
   const fs::path d = scratch("mpbr-verify-" + name);
-  const auto r = rtlm("verify " + scene + " --out " + d.string() + kSmall + sets, d);
+  const auto r = run_rtlm("verify " + scene + " --out " + d.string() + kSmall + sets, d);
   EXPECT_EQ(r.code, expect_code) << name << ": " << r.err;
   nlohmann::json j = read_json(d / "verify.json");
   EXPECT_FALSE(j.empty()) << name << ": no verify.json: " << r.err;
@@ -88,7 +88,7 @@ TEST(MpbrRunCli, EveryFidelityLevelRunsTheSameTasks) {
   double cycles_at = 0, cycles_cycle = 0, cycles_lt = 0, cycles_fn = 0;
   for (const char* level : {"functional", "lt", "at", "cycle"}) {
     const fs::path d = scratch(std::string("mpbr-run-") + level);
-    const auto r = rtlm("run mpbr-default --out " + d.string() + " --fidelity " + level + set, d);
+    const auto r = run_rtlm("run mpbr-default --out " + d.string() + " --fidelity " + level + set, d);
     ASSERT_EQ(r.code, 0) << level << ": " << r.err;
     const auto rep = read_json(d / "report.json");
     EXPECT_EQ(rep["fidelity"], level);
@@ -121,9 +121,9 @@ TEST(MpbrRunCli, BackgroundFromMapFiles) {
   const std::string files = " --set mpbr.background.source=files --set mpbr.background.albedo=albedo.png"
                             " --set mpbr.background.normal=normal.png --set mpbr.background.depth=depth.exr"
                             " --set mpbr.background.lighting=lighting.exr --set mpbr.object.view_share=0.1 -q";
-  const auto r = rtlm("run mpbr-default --out " + d.string() + " --assets " + assets.string() + files, d);
+  const auto r = run_rtlm("run mpbr-default --out " + d.string() + " --assets " + assets.string() + files, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto rb = rtlm("run mpbr-default --out " + b.string() + " --set mpbr.object.view_share=0.1 -q", b);
+  const auto rb = run_rtlm("run mpbr-default --out " + b.string() + " --set mpbr.object.view_share=0.1 -q", b);
   ASSERT_EQ(rb.code, 0) << rb.err;
   const auto rep = read_json(d / "report.json"), ref = read_json(b / "report.json");
   EXPECT_EQ(rep["summary"]["workload"]["background"]["source"], "files");
@@ -133,7 +133,7 @@ TEST(MpbrRunCli, BackgroundFromMapFiles) {
   EXPECT_NEAR(px, px_ref, 0.05 * px_ref);  // the floor found in the maps places it the same way
   // A missing map file is named.
   const fs::path e = scratch("mpbr-files-missing");
-  const auto rm = rtlm("run mpbr-default --out " + e.string() + " --assets " + e.string() + files, e);
+  const auto rm = run_rtlm("run mpbr-default --out " + e.string() + " --assets " + e.string() + files, e);
   EXPECT_EQ(rm.code, 2) << rm.err;
   EXPECT_NE(rm.err.find("albedo.png"), std::string::npos) << rm.err;
 }
@@ -153,7 +153,7 @@ TEST(MpbrRunCli, ErrorsNameTheProblem) {
   };
   for (const Case& c : cases) {
     const fs::path d = scratch("mpbr-err-" + c.name);
-    const auto r = rtlm(c.args + " --out " + d.string(), d);
+    const auto r = run_rtlm(c.args + " --out " + d.string(), d);
     EXPECT_EQ(r.code, c.code) << c.name << ": " << r.err;
     EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.name << ": " << r.err;
   }

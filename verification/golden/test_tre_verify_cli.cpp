@@ -12,13 +12,13 @@
 
 #include <nlohmann/json.hpp>
 
-#include "verification/golden/rtlm_cli.hpp"
+#include "verification/support/rtlm_cli.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-using rtlm::testing::rtlm;
+using rtlm::testing::run_rtlm;
 using Result = rtlm::testing::CliResult;
 
 fs::path scratch(const std::string& name) { return rtlm::testing::scratch("tre-verify-" + name); }
@@ -31,7 +31,7 @@ const std::string kSmall = kFrame + " --set tre.map.width=384 --set tre.map.heig
 
 nlohmann::json verify_ok(const std::string& name, const std::string& sets, const std::string& base = kSmall) {
   const fs::path d = scratch(name);
-  const Result r = rtlm("verify tre-default --out " + d.string() + base + sets, d);
+  const Result r = run_rtlm("verify tre-default --out " + d.string() + base + sets, d);
   EXPECT_EQ(r.code, 0) << r.err;
   nlohmann::json j;
   std::ifstream f(d / "verify.json");
@@ -54,7 +54,7 @@ nlohmann::json verify_ok(const std::string& name, const std::string& sets, const
 
 void rejected(const std::string& name, const std::string& sets, const std::string& needle) {
   const fs::path d = scratch(name);
-  const Result r = rtlm("verify tre-default --out " + d.string() + kSmall + sets, d);
+  const Result r = run_rtlm("verify tre-default --out " + d.string() + kSmall + sets, d);
   EXPECT_EQ(r.code, 2) << name << ": " << r.err;
   EXPECT_NE(r.err.find(needle), std::string::npos) << name << ": " << r.err;
 }
@@ -114,7 +114,7 @@ TEST(TreVerifyCli, ViewsTheMethodCannotRenderAreRejected) {
 
 TEST(TreVerifyCli, PlatformsWithoutAGoldenCheckSaySo) {
   const fs::path d = scratch("example");
-  const Result r = rtlm("verify example --out " + d.string(), d);
+  const Result r = run_rtlm("verify example --out " + d.string(), d);
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("no golden check"), std::string::npos) << r.err;
 }

@@ -13,11 +13,14 @@
 
 #include "models/platforms/auto_fidelity.hpp"
 #include "tlm/config.hpp"
+#include "verification/support/rtlm_cli.hpp"
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using rtlm::choose;
 using rtlm::FidelityBounds;
+using rtlm::testing::slurp;
+using Result = rtlm::testing::CliResult;
 
 namespace {
 
@@ -48,30 +51,11 @@ const char* kBounds = R"json({
 
 std::string level(const rtlm::AutoChoice& c, const std::string& comp) { return c.components.at(comp).level; }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+fs::path scratch(const std::string& name) { return rtlm::testing::scratch("auto_fidelity/" + name); }
 
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::path(RTLM_BINARY_DIR) / "test-out" / "auto_fidelity" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-struct Result {
-  int code;
-  std::string err;
-};
-
+// `ENV rtlm ARGS -q --out DIR`.
 Result run_rtlm(const std::string& args, const fs::path& dir, const std::string& env = "") {
-  const std::string cmd = env + " " + std::string(RTLM_BINARY_DIR) + "/rtlm " + args + " -q --out " + dir.string() +
-                          " 2>" + (dir / "stderr.txt").string() + " >" + (dir / "stdout.txt").string();
-  const int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(dir / "stderr.txt")};
+  return rtlm::testing::run_rtlm(args + " -q --out " + dir.string(), dir, env);
 }
 
 nlohmann::json report(const fs::path& dir) { return nlohmann::json::parse(slurp(dir / "report.json")); }

@@ -12,44 +12,22 @@
 
 #include <nlohmann/json.hpp>
 
+#include "verification/support/rtlm_cli.hpp"
+
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 namespace {
-struct Result {
-  int code;
-  std::string err;
-};
+using Result = rtlm::testing::CliResult;
+using rtlm::testing::run_rtlm;
+using rtlm::testing::slurp;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-fs::path scratch(const std::string& name) {
-  fs::path d = fs::path(RTLM_BINARY_DIR) / "test-out" / "cli" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-// Runs `PREFIX rtlm ARGS`, capturing stderr; returns the exit code.
-Result rtlm_wrapped(const std::string& prefix, const std::string& args, const fs::path& dir) {
-  const fs::path err = dir / "stderr.txt";
-  const std::string cmd = prefix + " " + std::string(RTLM_BINARY_DIR) + "/rtlm " + args + " 2>" + err.string() +
-                          " >" + (dir / "stdout.txt").string();
-  int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(err)};
-}
-
-Result rtlm(const std::string& args, const fs::path& dir) { return rtlm_wrapped("", args, dir); }
+fs::path scratch(const std::string& name) { return rtlm::testing::scratch("cli/" + name); }
 }  // namespace
 
 TEST(Cli, RunWritesReportWithRequiredFields) {
   fs::path d = scratch("report");
-  Result r = rtlm("run example --frames 2 --out " + d.string(), d);
+  Result r = run_rtlm("run example --frames 2 --out " + d.string(), d);
   ASSERT_EQ(r.code, 0) << r.err;
   auto rep = nlohmann::json::parse(slurp(d / "report.json"));
   for (const char* k : {"scene", "platform", "fidelity", "frames", "sim_time_per_frame_s", "fps", "host_time_s", "stats"})
@@ -67,8 +45,8 @@ TEST(Cli, RunWritesReportWithRequiredFields) {
 TEST(Cli, SameRunTwiceGivesByteIdenticalOutputs) {
   fs::path a = scratch("det_a"), b = scratch("det_b");
   const std::string args = "run example-contended --frames 1 --trace vcd,perfetto --out ";
-  ASSERT_EQ(rtlm(args + a.string(), a).code, 0);
-  ASSERT_EQ(rtlm(args + b.string(), b).code, 0);
+  ASSERT_EQ(run_rtlm(args + a.string(), a).code, 0);
+  ASSERT_EQ(run_rtlm(args + b.string(), b).code, 0);
   for (const char* f : {"trace.vcd", "trace.json", "stats.json"}) {
     std::string x = slurp(a / f), y = slurp(b / f);
     EXPECT_GT(x.size(), 100u) << f;
@@ -81,9 +59,9 @@ TEST(Cli, CellScenesAreDeterministicAndTraced) {
     fs::path a = scratch(std::string(scene) + "_a"), b = scratch(std::string(scene) + "_b");
     const std::string args = std::string("run ") + scene + " --frames 1 --set cell.traffic.bytes=65536 "
                              "--trace vcd,perfetto --out ";
-    Result ra = rtlm(args + a.string(), a);
+    Result ra = run_rtlm(args + a.string(), a);
     ASSERT_EQ(ra.code, 0) << ra.err;
-    ASSERT_EQ(rtlm(args + b.string(), b).code, 0);
+    ASSERT_EQ(run_rtlm(args + b.string(), b).code, 0);
     for (const char* f : {"trace.vcd", "trace.json", "stats.json"}) {
       std::string x = slurp(a / f), y = slurp(b / f);
       EXPECT_GT(x.size(), 100u) << scene << " " << f;
@@ -100,7 +78,7 @@ TEST(Cli, ResultsAgreeAcrossFidelityLevels) {
   const char* levels[3] = {"functional", "lt", "at"};
   for (int i = 0; i < 3; ++i) {
     fs::path d = scratch(std::string("fid_") + levels[i]);
-    ASSERT_EQ(rtlm(std::string("run example --frames 1 --fidelity ") + levels[i] + " --out " + d.string(), d).code, 0);
+    ASSERT_EQ(run_rtlm(std::string("run example --frames 1 --fidelity ") + levels[i] + " --out " + d.string(), d).code, 0);
     auto rep = nlohmann::json::parse(slurp(d / "report.json"));
     EXPECT_EQ(rep["fidelity"], levels[i]);
     EXPECT_EQ(rep["summary"]["data_errors"], 0);
@@ -112,7 +90,7 @@ TEST(Cli, ResultsAgreeAcrossFidelityLevels) {
 
 TEST(Cli, TracesAreValidAndHonourWindowAndFilter) {
   fs::path d = scratch("traces");
-  Result r = rtlm("run example --frames 1 --trace vcd,perfetto --trace-window '5 us:20 us' "
+  Result r = run_rtlm("run example --frames 1 --trace vcd,perfetto --trace-window '5 us:20 us' "
                   "--trace-filter 'example.memory*,example.gen0*' --out " + d.string(), d);
   ASSERT_EQ(r.code, 0) << r.err;
   auto tj = nlohmann::json::parse(slurp(d / "trace.json"));
@@ -145,48 +123,48 @@ TEST(Cli, TracesAreValidAndHonourWindowAndFilter) {
 
 TEST(Cli, ConfigErrorsExitTwoWithNamedKeys) {
   fs::path d = scratch("cfgerr");
-  Result r = rtlm("run example --set example.generators=100 --out " + d.string(), d);
+  Result r = run_rtlm("run example --set example.generators=100 --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("example.generators"));
   EXPECT_THAT(r.err, HasSubstr("[1, 64]"));
-  r = rtlm("run example --set example.generatorz=3 --out " + d.string(), d);
+  r = run_rtlm("run example --set example.generatorz=3 --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("did you mean 'example.generators'"));
-  r = rtlm("run example --set example.memory.latency=fast --out " + d.string(), d);
+  r = run_rtlm("run example --set example.memory.latency=fast --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("example.memory.latency"));
-  r = rtlm("run example --set example.inject_fault=sometimes --out " + d.string(), d);
+  r = run_rtlm("run example --set example.inject_fault=sometimes --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("none, address, deadlock"));
   std::ofstream(d / "bad.json") << "{\n  \"example\": {\n    \"generators\": 2,\n    \"memroy\": {\"size\": 4096}\n  }\n}\n";
-  r = rtlm("run example --config " + (d / "bad.json").string() + " --out " + d.string(), d);
+  r = run_rtlm("run example --config " + (d / "bad.json").string() + " --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("example.memroy.size"));
   EXPECT_THAT(r.err, HasSubstr("bad.json:4:"));
   std::ofstream(d / "syntax.json") << "{\"example\": {\"generators\": 2,}}";
-  r = rtlm("run example --config " + (d / "syntax.json").string() + " --out " + d.string(), d);
+  r = run_rtlm("run example --config " + (d / "syntax.json").string() + " --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("syntax.json"));
-  r = rtlm("run example --fidelity cycle --out " + d.string(), d);
+  r = run_rtlm("run example --fidelity cycle --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("offers: functional, lt, at"));
-  r = rtlm("run example --fidelity turbo --out " + d.string(), d);
+  r = run_rtlm("run example --fidelity turbo --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
-  r = rtlm("run nosuchscene --out " + d.string(), d);
+  r = run_rtlm("run nosuchscene --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("built-in scenes: example"));
-  r = rtlm("frobnicate", d);
+  r = run_rtlm("frobnicate", d);
   EXPECT_EQ(r.code, 2);
 }
 
 TEST(Cli, RunErrorsExitOneAndStillWriteValidTraces) {
   fs::path d = scratch("runerr");
-  Result r = rtlm("run example --set example.inject_fault=address --trace vcd,perfetto --out " + d.string(), d);
+  Result r = run_rtlm("run example --set example.inject_fault=address --trace vcd,perfetto --out " + d.string(), d);
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("address error"));
   EXPECT_NO_THROW(nlohmann::json::parse(slurp(d / "trace.json")));
   EXPECT_THAT(slurp(d / "trace.vcd"), HasSubstr("$enddefinitions $end"));
-  r = rtlm("run example --set example.inject_fault=deadlock --out " + d.string(), d);
+  r = run_rtlm("run example --set example.inject_fault=deadlock --out " + d.string(), d);
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("deadlock"));
   EXPECT_THAT(r.err, HasSubstr("'rtlm.frames' waits on event 'example.fault.never_notified'"));
@@ -206,7 +184,7 @@ TEST(Cli, InterruptLeavesValidTracesAndPartialReport) {
   const std::string cmd = "sh -c '" + run + " & p=$!; i=0; while [ ! -e " + vcd_path +
                           " ] && [ $i -lt 1200 ]; do sleep 0.05; i=$((i+1)); done; sleep 0.2; kill -INT $p; wait $p'";
   const int st = std::system(cmd.c_str());
-  const Result r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(d / "stderr.txt")};
+  const Result r{rtlm::testing::exit_code(st), slurp(d / "stderr.txt")};
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_THAT(r.err, HasSubstr("interrupted"));
   auto rep = nlohmann::json::parse(slurp(d / "report.json"));
@@ -220,13 +198,13 @@ TEST(Cli, InterruptLeavesValidTracesAndPartialReport) {
 
 TEST(Cli, HelpAndListing) {
   fs::path d = scratch("help");
-  EXPECT_EQ(rtlm("--help", d).code, 0);
+  EXPECT_EQ(run_rtlm("--help", d).code, 0);
   EXPECT_THAT(slurp(d / "stdout.txt"), HasSubstr("run"));
-  EXPECT_EQ(rtlm("run --help", d).code, 0);
+  EXPECT_EQ(run_rtlm("run --help", d).code, 0);
   EXPECT_THAT(slurp(d / "stdout.txt"), HasSubstr("--trace-window"));
-  EXPECT_EQ(rtlm("list", d).code, 0);
+  EXPECT_EQ(run_rtlm("list", d).code, 0);
   EXPECT_THAT(slurp(d / "stdout.txt"), HasSubstr("example-contended"));
-  EXPECT_EQ(rtlm("list --params", d).code, 0);
+  EXPECT_EQ(run_rtlm("list --params", d).code, 0);
   std::string t = slurp(d / "stdout.txt");
   EXPECT_THAT(t, HasSubstr("example.memory.latency"));
   EXPECT_THAT(t, HasSubstr("example.generator.quantum"));
@@ -239,9 +217,9 @@ TEST(Cli, MpbrScenesAreDeterministicAndReportEnergyAndScanIo) {
     fs::path a = scratch(std::string(scene) + "_a"), b = scratch(std::string(scene) + "_b");
     const std::string args = std::string("run ") + scene +
                              " --frames 2 --set mpbr.workload.tasks=960 --trace vcd,perfetto --out ";
-    Result ra = rtlm(args + a.string(), a);
+    Result ra = run_rtlm(args + a.string(), a);
     ASSERT_EQ(ra.code, 0) << ra.err;
-    ASSERT_EQ(rtlm(args + b.string(), b).code, 0);
+    ASSERT_EQ(run_rtlm(args + b.string(), b).code, 0);
     for (const char* f : {"trace.vcd", "trace.json", "stats.json"}) {
       std::string x = slurp(a / f), y = slurp(b / f);
       EXPECT_GT(x.size(), 100u) << scene << " " << f;
@@ -279,8 +257,8 @@ TEST(Cli, MpbrScenesAreDeterministicAndReportEnergyAndScanIo) {
 // the baseline's writes do conflict.
 TEST(Cli, MpbrGrtsGmacBeatTheBaseline) {
   fs::path a = scratch("mpbr_fast"), b = scratch("mpbr_base");
-  ASSERT_EQ(rtlm("run mpbr-synthetic --frames 1 --out " + a.string(), a).code, 0);
-  ASSERT_EQ(rtlm("run mpbr-baseline --frames 1 --out " + b.string(), b).code, 0);
+  ASSERT_EQ(run_rtlm("run mpbr-synthetic --frames 1 --out " + a.string(), a).code, 0);
+  ASSERT_EQ(run_rtlm("run mpbr-baseline --frames 1 --out " + b.string(), b).code, 0);
   auto fast = nlohmann::json::parse(slurp(a / "report.json"))["summary"];
   auto base = nlohmann::json::parse(slurp(b / "report.json"))["summary"];
   EXPECT_EQ(fast["compute_cycles_per_frame"], base["compute_cycles_per_frame"]);
@@ -296,8 +274,8 @@ TEST(Cli, MpbrGrtsGmacBeatTheBaseline) {
 TEST(Cli, MpbrCycleAndAtLevelsAgree) {
   fs::path a = scratch("mpbr_at"), c = scratch("mpbr_cycle");
   const std::string args = " --frames 2 --set mpbr.workload.tasks=480 --trace vcd --out ";
-  ASSERT_EQ(rtlm("run mpbr-synthetic --fidelity at" + args + a.string(), a).code, 0);
-  Result rc = rtlm("run mpbr-synthetic --fidelity cycle" + args + c.string(), c);
+  ASSERT_EQ(run_rtlm("run mpbr-synthetic --fidelity at" + args + a.string(), a).code, 0);
+  Result rc = run_rtlm("run mpbr-synthetic --fidelity cycle" + args + c.string(), c);
   ASSERT_EQ(rc.code, 0) << rc.err;
   auto x = nlohmann::json::parse(slurp(a / "report.json"));
   auto y = nlohmann::json::parse(slurp(c / "report.json"));
@@ -310,8 +288,8 @@ TEST(Cli, MpbrCycleAndAtLevelsAgree) {
   for (const char* scene : {"mpbr-synthetic", "mpbr-baseline"}) {
     fs::path p = scratch(std::string(scene) + "_noat"), q = scratch(std::string(scene) + "_nocycle");
     const std::string rest = " --frames 2 --set mpbr.workload.tasks=480 --out ";
-    ASSERT_EQ(rtlm(std::string("run ") + scene + " --fidelity at" + rest + p.string(), p).code, 0);
-    ASSERT_EQ(rtlm(std::string("run ") + scene + " --fidelity cycle" + rest + q.string(), q).code, 0);
+    ASSERT_EQ(run_rtlm(std::string("run ") + scene + " --fidelity at" + rest + p.string(), p).code, 0);
+    ASSERT_EQ(run_rtlm(std::string("run ") + scene + " --fidelity cycle" + rest + q.string(), q).code, 0);
     auto u = nlohmann::json::parse(slurp(p / "report.json"));
     auto v = nlohmann::json::parse(slurp(q / "report.json"));
     EXPECT_EQ(u["summary"]["frames"], v["summary"]["frames"]) << scene;
@@ -324,25 +302,25 @@ TEST(Cli, MpbrConfigErrorsNameTheProblem) {
   fs::path d = scratch("mpbr_cfgerr");
   // lt and functional schedule the same tasks without the RTTC: asking for them and an RTTC
   // level at once is a contradiction.
-  Result r = rtlm("run mpbr-synthetic --fidelity lt --set mpbr.rttc.fidelity=cycle --out " + d.string(), d);
+  Result r = run_rtlm("run mpbr-synthetic --fidelity lt --set mpbr.rttc.fidelity=cycle --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("contradicts mpbr.rttc.fidelity"));
-  r = rtlm("run mpbr-synthetic --fidelity cycle --set mpbr.rttc.fidelity=at --out " + d.string(), d);
+  r = run_rtlm("run mpbr-synthetic --fidelity cycle --set mpbr.rttc.fidelity=at --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("mpbr.rttc.fidelity"));
-  r = rtlm("run mpbr-synthetic --set mpbr.workload.min_cycles=600 --out " + d.string(), d);
+  r = run_rtlm("run mpbr-synthetic --set mpbr.workload.min_cycles=600 --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("mpbr.workload.max_cycles = 500 is below mpbr.workload.min_cycles = 600"));
-  r = rtlm("run mpbr-synthetic --set mpbr.workload.bbox_share=0.7 --out " + d.string(), d);
+  r = run_rtlm("run mpbr-synthetic --set mpbr.workload.bbox_share=0.7 --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("bbox_share + triangle_share"));
-  r = rtlm("run mpbr-synthetic --set mpbr.supply_v=1.2 --out " + d.string(), d);
+  r = run_rtlm("run mpbr-synthetic --set mpbr.supply_v=1.2 --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("mpbr.supply_v"));
-  r = rtlm("run mpbr-synthetic --set mpbr.array.rows=0 --out " + d.string(), d);
+  r = run_rtlm("run mpbr-synthetic --set mpbr.array.rows=0 --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("mpbr.array.rows"));
-  r = rtlm("run mpbr-synthetic --set mpbr.workload.shape=gaussian --out " + d.string(), d);
+  r = run_rtlm("run mpbr-synthetic --set mpbr.workload.shape=gaussian --out " + d.string(), d);
   EXPECT_EQ(r.code, 2);
   EXPECT_THAT(r.err, HasSubstr("uniform, heavy, bimodal"));
 }

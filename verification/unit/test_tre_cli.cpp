@@ -10,30 +10,21 @@
 
 #include <nlohmann/json.hpp>
 
+#include "verification/support/rtlm_cli.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::path(RTLM_BINARY_DIR) / "test-scratch" / ("tre-cli-" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using rtlm::testing::slurp;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+fs::path scratch(const std::string& name) { return rtlm::testing::scratch("tre-cli-" + name); }
 
-int rtlm(const std::string& args, const fs::path& dir, std::string* err = nullptr) {
-  const fs::path e = dir / "stderr.txt";
-  const std::string cmd = std::string(RTLM_BINARY_DIR) + "/rtlm " + args + " 2>" + e.string() + " >/dev/null";
-  const int st = std::system(cmd.c_str());
-  if (err) *err = slurp(e);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+// The exit code of `rtlm ARGS`; its stderr in *err if err is given.
+int run_rtlm(const std::string& args, const fs::path& dir, std::string* err = nullptr) {
+  const rtlm::testing::CliResult r = rtlm::testing::run_rtlm(args, dir);
+  if (err) *err = r.err;
+  return r.code;
 }
 
 const std::string kSmall =
@@ -46,8 +37,8 @@ nlohmann::json report(const fs::path& d) { return nlohmann::json::parse(slurp(d 
 TEST(TreCli, RunsAreBitForBitRepeatable) {
   const fs::path a = scratch("det-a"), b = scratch("det-b");
   std::string err;
-  ASSERT_EQ(rtlm("run tre-default --frames 3 --fidelity lt --out " + a.string() + kSmall, a, &err), 0) << err;
-  ASSERT_EQ(rtlm("run tre-default --frames 3 --fidelity lt --out " + b.string() + kSmall, b, &err), 0) << err;
+  ASSERT_EQ(run_rtlm("run tre-default --frames 3 --fidelity lt --out " + a.string() + kSmall, a, &err), 0) << err;
+  ASSERT_EQ(run_rtlm("run tre-default --frames 3 --fidelity lt --out " + b.string() + kSmall, b, &err), 0) << err;
   for (int f = 0; f < 3; ++f) {
     const std::string name = "frame_000" + std::to_string(f) + ".png";
     ASSERT_TRUE(fs::exists(a / name));
@@ -66,9 +57,9 @@ TEST(TreCli, RunsAreBitForBitRepeatable) {
 TEST(TreCli, EveryFidelityRendersTheSameFrames) {
   const fs::path fn = scratch("fid-functional"), lt = scratch("fid-lt"), at = scratch("fid-at");
   std::string err;
-  ASSERT_EQ(rtlm("run tre-default --frames 2 --fidelity functional --out " + fn.string() + kSmall, fn, &err), 0) << err;
-  ASSERT_EQ(rtlm("run tre-default --frames 2 --fidelity lt --out " + lt.string() + kSmall, lt, &err), 0) << err;
-  ASSERT_EQ(rtlm("run tre-default --frames 2 --fidelity at --out " + at.string() + kSmall, at, &err), 0) << err;
+  ASSERT_EQ(run_rtlm("run tre-default --frames 2 --fidelity functional --out " + fn.string() + kSmall, fn, &err), 0) << err;
+  ASSERT_EQ(run_rtlm("run tre-default --frames 2 --fidelity lt --out " + lt.string() + kSmall, lt, &err), 0) << err;
+  ASSERT_EQ(run_rtlm("run tre-default --frames 2 --fidelity at --out " + at.string() + kSmall, at, &err), 0) << err;
   for (const char* f : {"frame_0000.png", "frame_0001.png"}) {
     EXPECT_EQ(slurp(fn / f), slurp(lt / f)) << f;
     EXPECT_EQ(slurp(fn / f), slurp(at / f)) << f;
@@ -99,7 +90,7 @@ TEST(TreCli, EveryFidelityRendersTheSameFrames) {
 TEST(TreCli, CroppedMapLoadsOnlyTheWindow) {
   const fs::path d = scratch("crop");
   std::string err;
-  ASSERT_EQ(rtlm("run tre-default --frames 1 --fidelity functional --out " + d.string() + kSmall +
+  ASSERT_EQ(run_rtlm("run tre-default --frames 1 --fidelity functional --out " + d.string() + kSmall +
                      " --set tre.map.crop.x=32 --set tre.map.crop.y=48 --set tre.map.crop.w=160 --set tre.map.crop.h=128"
                      " --set tre.path.kind=fixed",
                  d, &err),
@@ -114,15 +105,15 @@ TEST(TreCli, CroppedMapLoadsOnlyTheWindow) {
 TEST(TreCli, BadParametersAreNamed) {
   const fs::path d = scratch("bad");
   std::string err;
-  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + " --set tre.render.ms_max=1 --set tre.render.ms_min=4", d, &err), 2);
+  EXPECT_EQ(run_rtlm("run tre-default --out " + d.string() + " --set tre.render.ms_max=1 --set tre.render.ms_min=4", d, &err), 2);
   EXPECT_NE(err.find("ms_max"), std::string::npos) << err;
-  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + " --set tre.map.crop.w=100", d, &err), 2);
+  EXPECT_EQ(run_rtlm("run tre-default --out " + d.string() + " --set tre.map.crop.w=100", d, &err), 2);
   EXPECT_NE(err.find("tre.map.crop"), std::string::npos) << err;
-  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + kSmall + " --set tre.path.speed=500", d, &err), 2);
+  EXPECT_EQ(run_rtlm("run tre-default --out " + d.string() + kSmall + " --set tre.path.speed=500", d, &err), 2);
   EXPECT_NE(err.find("tre.path"), std::string::npos) << err;
-  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + " --set cell.spes=1", d, &err), 2);
+  EXPECT_EQ(run_rtlm("run tre-default --out " + d.string() + " --set cell.spes=1", d, &err), 2);
   EXPECT_NE(err.find("ray-kernel SPE"), std::string::npos) << err;
-  EXPECT_EQ(rtlm("run tre-default --out " + d.string() + " --set tre.map.source=heightmap --set tre.map.file=/nonexistent.png",
+  EXPECT_EQ(run_rtlm("run tre-default --out " + d.string() + " --set tre.map.source=heightmap --set tre.map.file=/nonexistent.png",
                  d, &err),
             1);
   EXPECT_NE(err.find("nonexistent.png"), std::string::npos) << err;
@@ -136,8 +127,8 @@ TEST(TreCli, TwoWaySmpUsesFifteenRaySpesAndRendersFaster) {
   const fs::path up = scratch("up"), smp = scratch("smp");
   std::string err;
   const std::string common = " --frames 3 --fidelity lt --set cell.clock=2400000000 --set tre.g5.enable=false" + kSmall;
-  ASSERT_EQ(rtlm("run tre-default --out " + up.string() + common, up, &err), 0) << err;
-  ASSERT_EQ(rtlm("run tre-default --out " + smp.string() + common + " --set cell.chips=2", smp, &err), 0) << err;
+  ASSERT_EQ(run_rtlm("run tre-default --out " + up.string() + common, up, &err), 0) << err;
+  ASSERT_EQ(run_rtlm("run tre-default --out " + smp.string() + common + " --set cell.chips=2", smp, &err), 0) << err;
   const auto su = report(up)["summary"], ss = report(smp)["summary"];
   EXPECT_EQ(su["ray_spes"].get<int>(), 7);
   EXPECT_EQ(ss["ray_spes"].get<int>(), 15);
@@ -156,16 +147,16 @@ TEST(TreCli, KeyframePathsFromAFileOrBuiltIn) {
   std::string err;
   const std::string file = std::string(RTLM_SOURCE_DIR) + "/scenes/tre/flyover.json";
   const std::string small = " --frames 2 --fidelity functional --set tre.render.width=96 --set tre.render.height=54";
-  ASSERT_EQ(rtlm("run tre-flyover --out " + a.string() + small + " --set tre.path.keyframes_file=" + file, a, &err), 0)
+  ASSERT_EQ(run_rtlm("run tre-flyover --out " + a.string() + small + " --set tre.path.keyframes_file=" + file, a, &err), 0)
       << err;
-  ASSERT_EQ(rtlm("run tre-flyover --out " + b.string() + small, b, &err), 0) << err;
+  ASSERT_EQ(run_rtlm("run tre-flyover --out " + b.string() + small, b, &err), 0) << err;
   // The built-in scene carries the same keyframes as the file.
   EXPECT_EQ(slurp(a / "frame_0000.png"), slurp(b / "frame_0000.png"));
   EXPECT_EQ(slurp(a / "frame_0001.png"), slurp(b / "frame_0001.png"));
   EXPECT_NE(slurp(a / "frame_0000.png"), slurp(a / "frame_0001.png"));
-  EXPECT_EQ(rtlm("run tre-flyover --out " + a.string() + small + " --set tre.path.keyframes=[1,2]", a, &err), 2);
+  EXPECT_EQ(run_rtlm("run tre-flyover --out " + a.string() + small + " --set tre.path.keyframes=[1,2]", a, &err), 2);
   EXPECT_NE(err.find("tre.path.keyframes"), std::string::npos) << err;
-  EXPECT_EQ(rtlm("run tre-flyover --out " + a.string() + small + " --set tre.path.keyframes_file=/nonexistent.json", a,
+  EXPECT_EQ(run_rtlm("run tre-flyover --out " + a.string() + small + " --set tre.path.keyframes_file=/nonexistent.json", a,
                  &err),
             2);
   EXPECT_NE(err.find("/nonexistent.json"), std::string::npos) << err;
