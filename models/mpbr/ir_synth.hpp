@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "firmware/mpbr/ir_layer.hpp"
+#include "models/mpbr/ir_types.hpp"
 #include "models/mpbr/workload.hpp"
 
 namespace rtlm::mpbr::ir {

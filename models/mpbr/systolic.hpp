@@ -34,9 +34,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "firmware/mpbr/ir_layer.hpp"
 #include "models/common/context.hpp"
 #include "models/mpbr/facts.hpp"
+#include "models/mpbr/ir_types.hpp"
 #include "models/mpbr/power.hpp"
 #include "tlm/config.hpp"
 

@@ -51,6 +51,6 @@ set_tests_properties(bench_terrain.quick PROPERTIES LABELS unit TIMEOUT 60)
 # (docs/mpbr-ir.md). The quick run steps the array cycle by cycle on 48x64 and fails unless the
 # output equals ir::run_int8 bit for bit.
 add_executable(bench_mpbr_ir ${CMAKE_CURRENT_SOURCE_DIR}/bench_mpbr_ir.cpp)
-target_link_libraries(bench_mpbr_ir PRIVATE rtlm_platforms rtlm_warnings)
+target_link_libraries(bench_mpbr_ir PRIVATE rtlm_firmware rtlm_warnings)  # models + ir::run_int8
 add_test(NAME bench_mpbr_ir.quick COMMAND bench_mpbr_ir --quick)
 set_tests_properties(bench_mpbr_ir.quick PROPERTIES LABELS timing TIMEOUT 300)

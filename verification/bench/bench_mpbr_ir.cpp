@@ -13,6 +13,7 @@
 #include <fstream>
 #include <string>
 
+#include "firmware/mpbr/ir_layer.hpp"  // ir::run_int8 (--check)
 #include "models/mpbr/facts.hpp"
 #include "models/mpbr/ir_synth.hpp"
 #include "models/mpbr/systolic.hpp"

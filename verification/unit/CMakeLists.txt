@@ -8,3 +8,9 @@ foreach(src ${RTLM_UNIT_TESTS})
   endif()
   rtlm_test(${n} LABEL unit SOURCES ${src} LIBS rtlm_tlm rtlm_platforms PROPERTIES ${props})
 endforeach()
+
+# Layering guard: rtlm_models links whole, with no firmware/scenes/platforms (models_alone.cpp).
+add_executable(models_alone ${CMAKE_CURRENT_SOURCE_DIR}/models_alone.cpp)
+target_link_libraries(models_alone PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,rtlm_models>" rtlm_warnings)
+add_test(NAME models_alone COMMAND models_alone)
+set_tests_properties(models_alone PROPERTIES LABELS unit)

@@ -10,6 +10,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "firmware/mpbr/ir_layer.hpp"  // ir::conv_int8 / ir::run_int8, the reference
 #include "models/mpbr/ir_synth.hpp"
 #include "tlm/config.hpp"
 
