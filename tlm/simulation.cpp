@@ -249,18 +249,20 @@ RTLM_HOT void Simulation::trigger(Event& e, Process* stat, Process*& first) {
     else
       make_runnable(p);
   };
+  // Only methods wait on static sensitivity, and they never end.
+  auto wake_static = [&](Process* p) {
+    if (p->wait_ != Process::Wait::Static) [[unlikely]]
+      return;
+    p->woken_by_ = &e;
+    p->wait_ = Process::Wait::None;
+    queue(p);
+  };
+  RTLM_KERNEL_ASSERT(stat == e.static_first_);
   ++events_triggered_;
   // The usual event has no dynamic waiter and at most one static process: one test for both
   // lists.
   if ((e.waiters_.size() | e.static_.size()) == 0) [[likely]] {
-    if (Process* p = stat) {
-      RTLM_KERNEL_ASSERT(p == e.static_first_);
-      if (p->wait_ == Process::Wait::Static) [[likely]] {
-        p->woken_by_ = &e;
-        p->wait_ = Process::Wait::None;
-        queue(p);
-      }
-    }
+    if (stat) wake_static(stat);
     return;
   }
   if (!e.waiters_.empty()) {
@@ -275,22 +277,9 @@ RTLM_HOT void Simulation::trigger(Event& e, Process* stat, Process*& first) {
     }
     e.waiters_.clear();
   }
-  // Only methods wait on static sensitivity, and they never end.
-  if (Process* p = stat) {
-    RTLM_KERNEL_ASSERT(p == e.static_first_);
-    if (p->wait_ == Process::Wait::Static) [[likely]] {
-      p->woken_by_ = &e;
-      p->wait_ = Process::Wait::None;
-      queue(p);
-    }
-    if (!e.static_.empty()) [[unlikely]] {
-      for (Process* q : e.static_) {
-        if (q->wait_ != Process::Wait::Static) continue;
-        q->woken_by_ = &e;
-        q->wait_ = Process::Wait::None;
-        queue(q);
-      }
-    }
+  if (stat) {
+    wake_static(stat);
+    for (Process* q : e.static_) wake_static(q);
   }
 }
 
