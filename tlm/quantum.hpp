@@ -31,14 +31,11 @@ class QuantumKeeper {
     next_sync_ = quantum_ == Time::zero() ? now : now + (quantum_ - now % quantum_);
   }
 
-  // `co_await qk.sync()`: wait the local offset, then start a new quantum.
+  // `co_await qk.sync()`: wait the local offset, then start a new quantum. As with
+  // tlm_quantumkeeper::sync (`wait(m_local_time)`), a zero offset still waits: one delta cycle.
   struct SyncAwaiter {
     QuantumKeeper& qk;
-    bool await_ready() {
-      if (qk.local_ != Time::zero()) return false;
-      qk.reset();
-      return true;
-    }
+    bool await_ready() const { return false; }
     template <class P>
     void await_suspend(std::coroutine_handle<P> h) {
       Time t = qk.local_;
@@ -49,15 +46,20 @@ class QuantumKeeper {
   };
   SyncAwaiter sync() { return {*this}; }
 
-  // `co_await qk.maybe_sync()`: sync only if the rule says so.
+  // `co_await qk.maybe_sync()`: sync only if the rule says so (`if (qk.need_sync())
+  // qk.sync();` with tlm_quantumkeeper); without a sync the local offset is kept.
   struct MaybeSyncAwaiter {
     QuantumKeeper& qk;
+    bool synced = false;
     bool await_ready() const { return !qk.need_sync(); }
     template <class P>
     void await_suspend(std::coroutine_handle<P> h) {
+      synced = true;
       SyncAwaiter{qk}.await_suspend(h);
     }
-    void await_resume() { qk.reset(); }
+    void await_resume() {
+      if (synced) qk.reset();
+    }
   };
   MaybeSyncAwaiter maybe_sync() { return {*this}; }
 

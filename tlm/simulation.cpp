@@ -266,9 +266,20 @@ RTLM_HOT void Simulation::trigger(Event& e, Process* stat, Process*& first) {
     return;
   }
   if (!e.waiters_.empty()) {
+    // A process is not triggered by its own immediate notification (IEEE 1666-2011; SystemC's
+    // trigger_dynamic): a method that called next_trigger(e) and then e.notify() keeps waiting
+    // for e. Only a running method can be current and waiting (a running thread waits on
+    // nothing), and only an immediate notification runs inside a process.
+    Event::Waiter self{nullptr, 0};
     for (const Event::Waiter& w : e.waiters_) {
       Process* p = w.p;
       if (w.gen != p->wait_gen_) continue;  // woken by something else since it waited here
+      if constexpr (!kInRegister) {
+        if (p == current_) [[unlikely]] {
+          self = w;
+          continue;
+        }
+      }
       if (p->wait_ == Process::Wait::All && --p->all_remaining_ > 0) continue;
       p->woken_by_ = &e;
       ++p->wait_gen_;
@@ -276,6 +287,9 @@ RTLM_HOT void Simulation::trigger(Event& e, Process* stat, Process*& first) {
       queue(p);
     }
     e.waiters_.clear();
+    if constexpr (!kInRegister) {
+      if (self.p) e.waiters_.push(self);
+    }
   }
   if (stat) {
     wake_static(stat);
@@ -394,6 +408,13 @@ void Simulation::check_deadlock() {
   throw DeadlockError(os.str());
 }
 
+// No event is pending: a deadlock if a thread still waits; otherwise a bounded run ends at
+// its bound, as sc_start(until) does (SC_RUN_TO_TIME), and an unbounded one where it is.
+void Simulation::starved(Time until) {
+  check_deadlock();
+  if (until != Time::max()) now_ = until;
+}
+
 void Simulation::run_updates() {
   for (std::size_t i = 0; i < updates_.size(); ++i) {
     updates_[i]->update_requested_ = false;
@@ -416,6 +437,10 @@ void Simulation::run(Time until) {
       first = take_first_runnable();
     }
     evaluate(first);
+    // The delta count counts evaluation phases that ran a process, as SystemC's does
+    // (sc_simcontext::crunch advances it after every non-empty evaluation phase): a delta
+    // cycle or a time step that wakes nobody does not count.
+    ++delta_count_;
     first = nullptr;
   evaluated:
     // Between phases, in this order: a stop request, the update phase, a delta cycle, the
@@ -438,7 +463,6 @@ void Simulation::run(Time until) {
     }
     if (!delta_.empty()) {
     delta_cycle:
-      ++delta_count_;
       // The update phase may have queued processes already.
       if (!runnable_.empty()) [[unlikely]] first = take_first_runnable();
       // Triggering runs no process, so the list does not change under the loop.
@@ -461,7 +485,7 @@ void Simulation::run(Time until) {
       for (;; ++it) {
         if (it == end) {
           fifo_.pop_to(it);
-          check_deadlock();
+          starved(until);
           return;
         }
         if (live(*it)) break;
@@ -471,13 +495,12 @@ void Simulation::run(Time until) {
       const Time t = it->t;
       const std::uintptr_t target = it->target;
       const std::uintptr_t aux = it->aux;
-      if (t > until) {
+      if (t >= until) {  // sc_start(until): what is due at `until` itself stays pending
         fifo_.pop_to(it);
         now_ = until;
         return;
       }
       now_ = t;
-      ++delta_count_;
       fire_live(target, aux, first);
       for (++it; it != end && it->t == t; ++it) dispatch(*it, first);
       fifo_.pop_to(it, end);
@@ -491,16 +514,15 @@ void Simulation::run(Time until) {
       top = top_timed();
     }
     if (!top) {
-      check_deadlock();
+      starved(until);
       return;
     }
     Time t = top->t;
-    if (t > until) {
+    if (t >= until) {
       now_ = until;
       return;
     }
     now_ = t;
-    ++delta_count_;
     do {
       const Timed entry = *top;
       pop_timed(top);

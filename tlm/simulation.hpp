@@ -270,8 +270,11 @@ class Simulation {
   void next_trigger(Event& e);
   void next_trigger(Time delay);
 
-  // Runs until no event is pending (or until `until`, or stop()). Throws DeadlockError
-  // when events run out while a non-daemon thread still waits, and rethrows a process's
+  // Runs until no event is pending, or until stop(), or up to `until` as sc_start does with
+  // SystemC's default SC_RUN_TO_TIME: everything due before `until` runs, what is due at
+  // `until` itself stays pending for the next run(), and the run ends with now() == until.
+  // Throws DeadlockError when events run out while a non-daemon thread still waits (now() is
+  // then the time of the last activity; SystemC just returns), and rethrows a process's
   // exception prefixed with the process name.
   void run(Time until = Time::max());
   // Ends the simulation after the current delta cycle.
@@ -454,6 +457,7 @@ class Simulation {
   void evaluate(Process* first);  // runs first, then the runnable list
   void run_updates();
   void check_deadlock();
+  void starved(Time until);
 
   // The scheduler loop's state first, in two cache lines.
   Time now_;

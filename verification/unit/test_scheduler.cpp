@@ -278,8 +278,10 @@ TEST(Scheduler, RunUntilAndStop) {
   sim.run(55_ns);
   EXPECT_EQ(ticks, 5);
   EXPECT_EQ(sim.now(), 55_ns);
+  // As sc_start(100 ns): the tick due at 100 ns itself stays pending for the next run.
   sim.run(100_ns);
-  EXPECT_EQ(ticks, 10);
+  EXPECT_EQ(ticks, 9);
+  EXPECT_EQ(sim.now(), 100_ns);
   sim.spawn("stopper", [&]() -> Co<void> {
     co_await wait(25_ns);
     sim.stop();
@@ -404,6 +406,19 @@ Log ring_workload(int seed) {
 }
 }  // namespace
 
+// A bounded run that runs out of events ends at its bound (sc_start(until), SC_RUN_TO_TIME);
+// an unbounded one at the last event.
+TEST(SchedulerAsSystemC, BoundedRunEndsAtItsBound) {
+  Simulation sim;
+  sim.spawn("t", [&]() -> Co<void> { co_await wait(10_ns); });
+  sim.run(30_ns);
+  EXPECT_EQ(sim.now(), 30_ns);
+  Simulation unbounded;
+  unbounded.spawn("t", [&]() -> Co<void> { co_await wait(10_ns); });
+  unbounded.run();
+  EXPECT_EQ(unbounded.now(), 10_ns);
+}
+
 TEST(Scheduler, DeterministicAcrossRuns) {
   Log a = ring_workload(1), b = ring_workload(1);
   EXPECT_GT(a.size(), 20u);
@@ -471,4 +486,121 @@ TEST(Coroutines, MillionsOfSynchronousAwaitsDoNotGrowTheStack) {
   for (int i = 0; i < 3'000'000; ++i) want += i % 7 + 1;
   EXPECT_EQ(sum, want + 1);
   EXPECT_EQ(sim.now(), tlm::Time::ns(1));
+}
+
+// ------------------------------------------------------------------------------------------
+// Found by the differential test against Accellera SystemC 2.3.4 (verification/kernel_diff,
+// docs/kernel-diff.md); the expected values are SystemC's.
+
+// The delta count counts evaluation phases that ran a process (sc_simcontext::crunch): a
+// delta cycle or a time step in which nobody runs leaves it alone. One thread, nothing else
+// waiting; it reads the count after wait(3 ns).
+TEST(SchedulerAsSystemC, DeltaCountSkipsPhasesThatRunNoProcess) {
+  struct Case {
+    const char* what;
+    void (*before)(Event&);
+  };
+  const Case cases[] = {
+      {"nothing", [](Event&) {}},
+      {"e.notify(SC_ZERO_TIME), waking nobody", [](Event& e) { e.notify(Time::zero()); }},
+      {"e.notify(2 ns), waking nobody", [](Event& e) { e.notify(2_ns); }},
+      {"e.notify(SC_ZERO_TIME); e.cancel()", [](Event& e) {
+         e.notify(Time::zero());
+         e.cancel();
+       }},
+      {"e.notify(2 ns); e.cancel()", [](Event& e) {
+         e.notify(2_ns);
+         e.cancel();
+       }},
+  };
+  for (const Case& c : cases) {
+    Simulation sim;
+    Event e(sim, "e");
+    std::uint64_t at_start = 99, at_3ns = 99;
+    sim.spawn("t", [&]() -> Co<void> {
+      at_start = sim.delta_count();
+      c.before(e);
+      co_await wait(3_ns);
+      at_3ns = sim.delta_count();
+    });
+    sim.run();
+    EXPECT_EQ(at_start, 0u) << c.what;
+    EXPECT_EQ(at_3ns, 1u) << c.what;
+    EXPECT_EQ(sim.delta_count(), 2u) << c.what;  // two phases ran the thread
+    EXPECT_EQ(sim.now(), 3_ns) << c.what;
+  }
+}
+
+// Counting per phase that ran something: a chain of delta waits counts one per wait, a
+// time step whose only entry is a stale (cancelled) one counts nothing.
+TEST(SchedulerAsSystemC, DeltaCountFollowsPhasesThatRan) {
+  Simulation sim;
+  Event e(sim, "e");
+  Log log;
+  sim.spawn("t", [&]() -> Co<void> {
+    for (int i = 0; i < 3; ++i) co_await wait(Time::zero());
+    log.push_back("d" + std::to_string(sim.delta_count()));
+    e.notify(1_ns);
+    e.cancel();
+    co_await wait(2_ns);
+    log.push_back(sim.now().str() + "/d" + std::to_string(sim.delta_count()));
+  });
+  sim.run();
+  EXPECT_EQ(log, (Log{"d3", "2 ns/d4"}));
+  EXPECT_EQ(sim.delta_count(), 5u);
+}
+
+// A method is not triggered by its own immediate notification of the event it waits for
+// (IEEE 1666-2011, sc_method_process::trigger_dynamic): it keeps waiting for that event, and
+// a trigger of its static sensitivity meanwhile is ignored. Before the fix it ran again in
+// the same delta, went back to its static sensitivity while still queued, and a static
+// trigger queued it a second time: three runs at 0 ns.
+TEST(SchedulerAsSystemC, MethodIgnoresItsOwnImmediateNotification) {
+  for (bool thread_waits_a_delta : {false, true}) {
+    Simulation sim;
+    Event e0(sim, "e0"), e1(sim, "e1");
+    Log log;
+    sim.method("p0", [&] {
+      log.push_back("p0@" + sim.now().str() + "/d" + std::to_string(sim.delta_count()));
+      sim.next_trigger(e0);
+      e0.notify();
+    }, {&e1});
+    sim.spawn("t", [&]() -> Co<void> {
+      if (thread_waits_a_delta) co_await wait(Time::zero());
+      e1.notify();            // p0 waits for e0, not for its static sensitivity
+      co_await wait(5_ns);
+      e0.notify(Time::zero());  // p0 runs again, and again waits for e0
+      co_await wait(5_ns);
+      e0.notify();
+    });
+    sim.run();
+    EXPECT_EQ(log, (Log{"p0@0 s/d0", "p0@5 ns/d" + std::string(thread_waits_a_delta ? "3" : "2"),
+                        "p0@10 ns/d" + std::string(thread_waits_a_delta ? "4" : "3")}))
+        << (thread_waits_a_delta ? "thread after one delta" : "thread in the first phase");
+  }
+}
+
+// A method's immediate notification of the event it waits for still wakes the other
+// processes waiting for it.
+TEST(SchedulerAsSystemC, OwnImmediateNotificationStillWakesOthers) {
+  Simulation sim;
+  Event e(sim, "e"), go(sim, "go");
+  Log log;
+  sim.spawn("w", [&]() -> Co<void> {
+    co_await e;
+    log.push_back("w@" + sim.now().str() + "/d" + std::to_string(sim.delta_count()));
+  });
+  sim.method("m", [&] {
+    log.push_back("m@" + sim.now().str() + "/d" + std::to_string(sim.delta_count()));
+    sim.next_trigger(e);
+    e.notify();  // wakes w (waiting since the start), not m
+  }, {&go}, true);
+  sim.spawn("kick", [&]() -> Co<void> {
+    co_await wait(1_ns);
+    go.notify(Time::zero());
+    co_await wait(1_ns);
+    e.notify(Time::zero());  // m waits for e: it runs again
+  });
+  sim.run();
+  EXPECT_EQ(log, (Log{"m@1 ns/d2", "w@1 ns/d2", "m@2 ns/d4"}));
 }

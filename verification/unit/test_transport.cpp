@@ -187,6 +187,33 @@ TEST(QuantumKeeper, SyncRule) {
   EXPECT_EQ(sim.now(), 335_ns);
 }
 
+// Found by the differential test against tlm_utils::tlm_quantumkeeper (docs/kernel-diff.md).
+// sync() with no local offset still waits, one delta cycle (tlm_quantumkeeper::sync is
+// `wait(m_local_time)`); maybe_sync() that does not sync keeps the local offset (it used to
+// reset it to zero, losing the time the initiator had run ahead).
+TEST(QuantumKeeper, AsTlmQuantumKeeper) {
+  Simulation sim;
+  std::vector<std::string> log;
+  sim.spawn("cpu", [&]() -> Co<void> {
+    QuantumKeeper qk(sim, 10_ns);
+    co_await qk.sync();
+    log.push_back("sync0 " + sim.now().str() + "/d" + std::to_string(sim.delta_count()));
+    qk.inc(3_ns);
+    EXPECT_FALSE(qk.need_sync());
+    co_await qk.maybe_sync();
+    EXPECT_EQ(qk.local_time(), 3_ns);
+    EXPECT_EQ(qk.current_time(), 3_ns);
+    qk.inc(7_ns);  // 10 ns: the boundary
+    EXPECT_TRUE(qk.need_sync());
+    co_await qk.maybe_sync();
+    log.push_back("maybe " + sim.now().str() + "/d" + std::to_string(sim.delta_count()));
+    EXPECT_EQ(qk.local_time(), Time::zero());
+    EXPECT_EQ(qk.next_sync_point(), 20_ns);
+  });
+  sim.run();
+  EXPECT_EQ(log, (std::vector<std::string>{"sync0 0 s/d1", "maybe 10 ns/d2"}));
+}
+
 TEST(Transport, ApproximatelyTimedBackPressure) {
   Simulation sim;
   TestMem mem(sim, 64, 10_ns);
