@@ -328,7 +328,7 @@ tlm::Co<void> Mfc::issue(MfcQueue q, MfcOpcode op, CommandParameters prm) {
   if (q == MfcQueue::Spu && fidelity_ != Fidelity::Functional) {
     if (issuer_ != nullptr) {
       issuer_->inc(issue_cost_);
-      co_await issuer_->sync();
+      co_await issuer_->sync_if_ahead();
     } else if (issue_cost_ != Time::zero()) {
       co_await tlm::wait(issue_cost_);
     }
@@ -471,7 +471,7 @@ void Mfc::set_stalled(Cmd& c) {
 }
 
 tlm::Co<std::uint32_t> Mfc::wait_list_stall() {
-  if (issuer_ != nullptr && fidelity_ != Fidelity::Functional) co_await issuer_->sync();
+  if (issuer_ != nullptr && fidelity_ != Fidelity::Functional) co_await issuer_->sync_if_ahead();
   while (list_stall_status_ == 0) co_await stall_ev_;
   const std::uint32_t s = list_stall_status_;
   list_stall_status_ = 0;
@@ -505,7 +505,7 @@ tlm::Co<std::uint32_t> Mfc::wait_tags(std::uint32_t mask, bool all) {
 tlm::Co<std::uint32_t> Mfc::wait_proxy_tags(std::uint32_t mask, bool all) { return wait_tags_in(1, mask, all); }
 
 tlm::Co<std::uint32_t> Mfc::wait_tags_in(int q, std::uint32_t mask, bool all) {
-  if (q == 0 && issuer_ != nullptr && fidelity_ != Fidelity::Functional) co_await issuer_->sync();
+  if (q == 0 && issuer_ != nullptr && fidelity_ != Fidelity::Functional) co_await issuer_->sync_if_ahead();
   ++tag_waits_;
   auto satisfied = [this, q, mask, all] {
     const std::uint32_t s = tag_status_[q] & mask;

@@ -303,7 +303,7 @@ tlm::Co<void> Spe::charge(std::uint64_t units, int op, std::uint64_t count) {
   }
   if (fidelity_ == Fidelity::Lt) {
     qk_.inc(d);
-    if (qk_.need_sync()) co_await qk_.sync();
+    if (qk_.need_sync()) co_await qk_.sync_if_ahead();
   } else {
     co_await tlm::wait(d);
   }
@@ -317,7 +317,9 @@ void Spe::flush_compute_trace() {
 
 tlm::Co<void> Spe::sync() {
   if (ctx_.perfetto) flush_compute_trace();
-  if (fidelity_ == Fidelity::Lt) co_await qk_.sync();
+  // With nothing to catch up, no delta-cycle yield: the SPE's channel accesses keep their
+  // order among the processes of the same time, as the calibration saw them.
+  if (fidelity_ == Fidelity::Lt) co_await qk_.sync_if_ahead();
 }
 
 tlm::Co<std::uint32_t> Spe::read_in_mbox() {

@@ -74,7 +74,7 @@ tlm::Co<void> TrafficGenerator::run_frame(int frame) {
     }
     co_await one(p, (static_cast<std::uint64_t>(frame) << 32) | i);
   }
-  if (fid_ == Fidelity::Lt) co_await qk_.sync();
+  if (fid_ == Fidelity::Lt) co_await qk_.sync_if_ahead();
   if (ctx_.vcd) ctx_.vcd->change(vcd_active_, sim().now(), 0);
   if (ctx_.perfetto) ctx_.perfetto->complete(track_, fmt::format("frame {}", frame), frame_start, sim().now());
 }
@@ -120,7 +120,7 @@ tlm::Co<void> TrafficGenerator::one(tlm::Payload& p, std::uint64_t id) {
       Time d = qk_.local_time();
       socket().b_transport(p, d);
       qk_.set_local_time(d);
-      if (qk_.need_sync()) co_await qk_.sync();
+      if (qk_.need_sync()) co_await qk_.sync_if_ahead();
       break;
     }
     case Fidelity::At:

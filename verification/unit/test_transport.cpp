@@ -214,6 +214,24 @@ TEST(QuantumKeeper, AsTlmQuantumKeeper) {
   EXPECT_EQ(log, (std::vector<std::string>{"sync0 0 s/d1", "maybe 10 ns/d2"}));
 }
 
+// sync_if_ahead() (ours, used by the Cell models): sync() when ahead, no yield when not.
+TEST(QuantumKeeper, SyncIfAheadDoesNotYieldWithoutAnOffset) {
+  Simulation sim;
+  std::vector<std::string> log;
+  sim.spawn("cpu", [&]() -> Co<void> {
+    QuantumKeeper qk(sim, 10_ns);
+    co_await qk.sync_if_ahead();
+    log.push_back(sim.now().str() + "/d" + std::to_string(sim.delta_count()));
+    qk.inc(4_ns);
+    co_await qk.sync_if_ahead();
+    log.push_back(sim.now().str() + "/d" + std::to_string(sim.delta_count()));
+    EXPECT_EQ(qk.local_time(), Time::zero());
+    EXPECT_EQ(qk.next_sync_point(), 10_ns);
+  });
+  sim.run();
+  EXPECT_EQ(log, (std::vector<std::string>{"0 s/d0", "4 ns/d1"}));
+}
+
 TEST(Transport, ApproximatelyTimedBackPressure) {
   Simulation sim;
   TestMem mem(sim, 64, 10_ns);
