@@ -33,6 +33,53 @@ const char* to_string(Unpartitioned u) {
   return "?";
 }
 
+const char* to_string(TaskKind k) {
+  switch (k) {
+    case TaskKind::Primary: return "primary";
+    case TaskKind::Shadow: return "shadow";
+    case TaskKind::Reflection: return "reflection";
+    case TaskKind::Refraction: return "refraction";
+    case TaskKind::BackgroundShadow: return "background_shadow";
+    case TaskKind::Composite: return "composite";
+  }
+  return "?";
+}
+
+const char* to_string(CostItem c) {
+  switch (c) {
+    case CostItem::RaySetup: return "ray_setup";
+    case CostItem::Bbie: return "bbie";
+    case CostItem::Traversal: return "traversal";
+    case CostItem::Tie: return "tie";
+    case CostItem::SegmentLoad: return "segment_load";
+    case CostItem::PamemAddress: return "pamem_address";
+    case CostItem::Shading: return "shading";
+    case CostItem::March: return "march";
+  }
+  return "?";
+}
+
+const char* to_string(Request r) {
+  switch (r) {
+    case Request::PamemRead: return "pamem_read";
+    case Request::SegmentRead: return "segment_read";
+    case Request::Write: return "write";
+  }
+  return "?";
+}
+
+std::uint64_t KindLedger::compute_cycles() const {
+  std::uint64_t c = 0;
+  for (auto v : compute) c += v;
+  return c;
+}
+
+std::uint64_t KindLedger::request_count() const {
+  std::uint64_t n = 0;
+  for (auto v : requests) n += v;
+  return n;
+}
+
 nlohmann::json to_json(const RtFrameStats& s) {
   return {{"tasks",
            {{"primary", s.primary_tasks},
@@ -151,9 +198,15 @@ struct RtKernel::Impl {
     Impl& im;
     RayTask t;
     int generation;
-    explicit Task(Impl& i, int g) : im(i), generation(g) {}
-    void compute(Stage s, std::uint64_t cycles) {
+    KindLedger& ledger;
+    Task(Impl& i, int g, TaskKind kind)
+        : im(i), generation(g), ledger(i.f.stats.ledger[static_cast<std::size_t>(kind)]) {
+      t.account = static_cast<std::uint8_t>(kind);
+    }
+    // `item` is bookkeeping only (the cycle budget): the phases depend on the stage alone.
+    void compute(Stage s, CostItem item, std::uint64_t cycles) {
       if (cycles == 0) return;
+      ledger.compute[static_cast<std::size_t>(item)] += cycles;
       if (s == Stage::Bbox) im.f.stats.bbox_cycles += cycles;
       else if (s == Stage::Triangle) im.f.stats.triangle_cycles += cycles;
       else im.f.stats.shade_cycles += cycles;
@@ -172,10 +225,11 @@ struct RtKernel::Impl {
         cycles -= c;
       }
     }
-    void mix(Stage s, const OpMix& m, std::uint64_t times = 1) {
-      compute(s, m.cycles(im.pcu) * times);
+    void mix(Stage s, CostItem item, const OpMix& m, std::uint64_t times = 1) {
+      compute(s, item, m.cycles(im.pcu) * times);
     }
-    void access(TaskPhase::Kind kind, std::uint64_t byte_addr) {
+    void access(TaskPhase::Kind kind, Request req, std::uint64_t byte_addr) {
+      ++ledger.requests[static_cast<std::size_t>(req)];
       const std::uint64_t word = byte_addr / static_cast<std::uint64_t>(im.k.p_.bank_word_bytes);
       TaskPhase ph;
       ph.kind = kind;
@@ -184,7 +238,7 @@ struct RtKernel::Impl {
       t.phases.push_back(ph);
     }
     void finish(std::uint64_t result_addr) {
-      access(TaskPhase::Kind::Write, result_addr);
+      access(TaskPhase::Kind::Write, Request::Write, result_addr);
       ++im.f.stats.writes;
       if (im.gen.size() <= static_cast<std::size_t>(generation))
         im.gen.resize(static_cast<std::size_t>(generation) + 1);
@@ -197,8 +251,8 @@ struct RtKernel::Impl {
     const PamemPath::Fetch a =
         path.address(m, static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y));
     if (cluster) *cluster = {a.cx, a.cy};
-    t.compute(Stage::Shade, a.cycles);
-    t.access(TaskPhase::Kind::Read, a.addr);
+    t.compute(Stage::Shade, CostItem::PamemAddress, a.cycles);
+    t.access(TaskPhase::Kind::Read, Request::PamemRead, a.addr);
     ++f.stats.pamem_reads;
     const auto& pm = k.scene_.processed.maps;
     return sm::decode_entry(m, pm.pamem.data() + a.addr, pm.depth_unit);
@@ -208,20 +262,21 @@ struct RtKernel::Impl {
   // cluster's plane (its normal entry, through its centre pixel at its depth entry) seen through
   // the pixel, so a floor or wall cluster gives a smooth surface rather than a step per cluster.
   // Falls back to the depth entry when the plane is seen edge-on or the result leaves
-  // [0.5, 2] x the entry. `normal` (optional) gets the unit normal entry.
-  double surface_depth(Task& t, int x, int y, glm::dvec3* normal = nullptr) {
+  // [0.5, 2] x the entry. `normal` (optional) gets the unit normal entry. `item`: what the plane
+  // arithmetic is part of (the march, or a background-shadow ray's origin).
+  double surface_depth(Task& t, CostItem item, int x, int y, glm::dvec3* normal = nullptr) {
     std::array<std::uint32_t, 2> c{};
     const double dz = fetch(t, PaMap::Depth, x, y, &c).x;
     glm::dvec3 n(fetch(t, PaMap::Normal, x, y));
     const double nl = glm::length(n);
     n = nl > 0 ? n / nl : glm::dvec3(0, 0, 1);
     if (normal) *normal = n;
-    t.mix(Stage::Shade, kPlaneDepth);
+    t.mix(Stage::Shade, item, kPlaneDepth);
     return plane_depth(k.scene_.processed.maps.program, k.scene_.maps, c[0], c[1], dz, n, x, y);
   }
 
-  void charge(Task& t, Stage s, const OpCounts& c) {
-    t.compute(s, c.cycles);
+  void charge(Task& t, Stage s, CostItem item, const OpCounts& c) {
+    t.compute(s, item, c.cycles);
     f.stats.saturated_ops += c.saturated;
   }
 
@@ -243,7 +298,7 @@ struct RtKernel::Impl {
     auto box_test = [&](std::int32_t node) {
       BoxHit bh = bbie(pcu, r, k.boxes_[static_cast<std::size_t>(node)]);
       if (t) {
-        charge(*t, Stage::Bbox, bh.ops);
+        charge(*t, Stage::Bbox, CostItem::Bbie, bh.ops);
         ++f.stats.bbie;
       }
       return bh;
@@ -254,14 +309,14 @@ struct RtKernel::Impl {
     while (!stack.empty()) {
       const Entry e = stack.back();
       stack.pop_back();
-      if (t) t->compute(Stage::Bbox, pcu.cmp_cost());
+      if (t) t->compute(Stage::Bbox, CostItem::Traversal, pcu.cmp_cost());
       if (e.t_enter > r.t_max) continue;  // a closer hit was found meanwhile
       const BboxNode& n = part.nodes[static_cast<std::size_t>(e.node)];
       if (k.p_.ebbox && !n.empties.empty()) {
         bool skip = false;
         for (std::int32_t em : n.empties) {
           const BoxHit eh = box_test(em);
-          if (t) t->compute(Stage::Bbox, 2 * pcu.cmp_cost());
+          if (t) t->compute(Stage::Bbox, CostItem::Traversal, 2 * pcu.cmp_cost());
           if (eh.hit && eh.t_enter <= e.t_enter && eh.t_exit >= std::min(e.t_exit, r.t_max)) {
             skip = true;
             break;
@@ -276,8 +331,9 @@ struct RtKernel::Impl {
         const Segment& seg = part.segments[static_cast<std::size_t>(n.segment)];
         if (t && k.p_.segment_load == SegmentLoad::Chain) {
           // One request on the object store, then the fill.
-          t->access(TaskPhase::Kind::Read, kObjectStoreBase + static_cast<std::uint64_t>(n.segment) * 4096u);
-          t->compute(Stage::Triangle, static_cast<std::uint64_t>(
+          t->access(TaskPhase::Kind::Read, Request::SegmentRead,
+                    kObjectStoreBase + static_cast<std::uint64_t>(n.segment) * 4096u);
+          t->compute(Stage::Triangle, CostItem::SegmentLoad, static_cast<std::uint64_t>(
                                           (seg.bytes + k.p_.load_bytes_per_cycle - 1) /
                                           k.p_.load_bytes_per_cycle));
           ++f.stats.segment_loads;
@@ -286,7 +342,7 @@ struct RtKernel::Impl {
           const std::uint32_t tri = part.tri_order[i];
           const TriHit th = tie(pcu, r, k.tris_[tri]);
           if (t) {
-            charge(*t, Stage::Triangle, th.ops);
+            charge(*t, Stage::Triangle, CostItem::Tie, th.ops);
             ++f.stats.tie;
           }
           if (th.hit) {
@@ -309,7 +365,7 @@ struct RtKernel::Impl {
       if (t && kids.size() > 1) {
         std::uint64_t lg = 0;
         while ((std::size_t{1} << lg) < kids.size()) ++lg;
-        t->compute(Stage::Bbox, kids.size() * lg * pcu.cmp_cost());
+        t->compute(Stage::Bbox, CostItem::Traversal, kids.size() * lg * pcu.cmp_cost());
       }
       stack.insert(stack.end(), kids.begin(), kids.end());
     }
@@ -319,7 +375,7 @@ struct RtKernel::Impl {
   Hit trace(Task& t, glm::dvec3 o, glm::dvec3 d, double tmin, double tmax, bool any_hit,
             RayKind kind) {
     FixedRay r = prepare_ray(pcu, k.frame_, o, d, tmin, tmax, k.p_.near_threshold_lsb);
-    charge(t, Stage::Bbox, r.setup);
+    charge(t, Stage::Bbox, CostItem::RaySetup, r.setup);
     Hit h;
     if (k.p_.partitioning) {
       h = traverse_fixed(&t, r, any_hit);
@@ -327,11 +383,14 @@ struct RtKernel::Impl {
       // Without partitioning: the object's box, then (if hit) the cost measured at setup for
       // the unpartitioned object (docs/mpbr-rt.md); the answer is the same closest hit.
       const BoxHit rb = bbie(pcu, r, k.boxes_[0]);
-      charge(t, Stage::Bbox, rb.ops);
+      charge(t, Stage::Bbox, CostItem::Bbie, rb.ops);
       ++f.stats.bbie;
       if (rb.hit) {
-        t.access(TaskPhase::Kind::Read, kObjectStoreBase);
-        t.compute(Stage::Triangle, k.flat_cycles_ + k.flat_loads_);
+        t.access(TaskPhase::Kind::Read, Request::SegmentRead, kObjectStoreBase);
+        // One phase, as before the split: consecutive compute of one stage merges.
+        t.compute(Stage::Triangle, CostItem::Bbie, k.flat_bbie_cycles_);
+        t.compute(Stage::Triangle, CostItem::Tie, k.flat_cycles_ - k.flat_bbie_cycles_);
+        t.compute(Stage::Triangle, CostItem::SegmentLoad, k.flat_loads_);
         f.stats.tie += k.flat_ties_;
         f.stats.segment_loads += k.flat_load_count_;
         h = traverse_fixed(nullptr, r, any_hit);
@@ -392,7 +451,7 @@ struct RtKernel::Impl {
       n = -n;
     }
     if (glm::dot(n, d) > 0) n = ng;  // interpolation turned it away: use the face's normal
-    t.mix(Stage::Shade, kHitSetup);
+    t.mix(Stage::Shade, CostItem::Shading, kHitSetup);
     const glm::vec4 w = m.albedo();
     const glm::dvec3 diffuse = glm::dvec3(m.diffuse) * static_cast<double>(w.x);
     glm::dvec3 out = diffuse * k.ambient_s_;
@@ -402,10 +461,10 @@ struct RtKernel::Impl {
       glm::dvec3 ldir(0.0);
       double dist = 0;
       const glm::dvec3 s = light_term(L, p, n, &ldir, &dist);
-      t.mix(Stage::Shade, kLightTerm);
+      t.mix(Stage::Shade, CostItem::Shading, kLightTerm);
       if (max3(s) <= 0) continue;
       if (k.p_.shadows && front) {
-        Task st(*this, depth + 1);
+        Task st(*this, depth + 1, TaskKind::Shadow);
         const Hit b = trace(st, p, ldir, secondary_tmin(), dist * (1.0 - 1e-6), true, RayKind::Shadow);
         ++f.stats.shadow_tasks;
         st.finish(ray_result_addr());
@@ -417,18 +476,19 @@ struct RtKernel::Impl {
       if (has_spec) {
         const glm::dvec3 r = glm::reflect(-ldir, n);
         const double c = std::max(0.0, glm::dot(r, -d));
-        t.compute(Stage::Shade, pow_muls(m.specular_exponent) * pcu.mul_cost() + 3 * pcu.mac_cost());
+        t.compute(Stage::Shade, CostItem::Shading,
+                  pow_muls(m.specular_exponent) * pcu.mul_cost() + 3 * pcu.mac_cost());
         out += spec * s * (std::pow(c, static_cast<double>(m.specular_exponent)) *
                            (static_cast<double>(m.specular_exponent) + 2.0) * 0.5);
       }
     }
     if (depth < k.p_.max_depth && w.z > 0) {
-      t.mix(Stage::Shade, kSecondaryDir);
+      t.mix(Stage::Shade, CostItem::RaySetup, kSecondaryDir);
       const glm::dvec3 rd = glm::normalize(glm::reflect(d, n));
       out += static_cast<double>(w.z) * secondary(p, rd, depth + 1, RayKind::Reflection);
     }
     if (depth < k.p_.max_depth && w.w > 0) {
-      t.mix(Stage::Shade, kSecondaryDir);
+      t.mix(Stage::Shade, CostItem::RaySetup, kSecondaryDir);
       const double ior = std::max(1e-3, static_cast<double>(m.refractive_index));
       const double eta = front ? 1.0 / ior : ior;
       glm::dvec3 td = glm::refract(d, n, eta);
@@ -443,7 +503,7 @@ struct RtKernel::Impl {
 
   // A reflection or refraction ray from a surface point: its own task.
   glm::dvec3 secondary(glm::dvec3 o, glm::dvec3 d, int depth, RayKind kind) {
-    Task t(*this, depth);
+    Task t(*this, depth, kind == RayKind::Reflection ? TaskKind::Reflection : TaskKind::Refraction);
     if (kind == RayKind::Reflection) ++f.stats.reflection_tasks;
     else ++f.stats.refraction_tasks;
     const Hit h = trace(t, o, d, secondary_tmin(), std::numeric_limits<double>::infinity(), false, kind);
@@ -462,7 +522,7 @@ struct RtKernel::Impl {
     const auto& maps = k.scene_.maps;
     const int W = maps.width, H = maps.height;
     const double fpx = maps.camera.focal_px(H);
-    t.mix(Stage::Shade, kMarchSetup);
+    t.mix(Stage::Shade, CostItem::March, kMarchSetup);
     BackgroundRayRecord rec;
     rec.org = o;
     rec.dir = d;
@@ -502,7 +562,7 @@ struct RtKernel::Impl {
       double s = static_cast<double>(i) / steps;
       glm::dvec3 p;
       int px = 0, py = 0;
-      t.mix(Stage::Shade, kMarchStep);
+      t.mix(Stage::Shade, CostItem::March, kMarchStep);
       ++f.stats.march_steps;
       bool last = false;
       if (!at(s, &p, &px, &py)) {
@@ -513,7 +573,7 @@ struct RtKernel::Impl {
           const double mid = 0.5 * (in + out);
           glm::dvec3 pm;
           int mx = 0, my = 0;
-          t.mix(Stage::Shade, kMarchStep);
+          t.mix(Stage::Shade, CostItem::March, kMarchStep);
           if (at(mid, &pm, &mx, &my)) in = mid;
           else out = mid;
         }
@@ -521,7 +581,7 @@ struct RtKernel::Impl {
         s = in;
         last = true;
       }
-      const double zm = surface_depth(t, px, py);
+      const double zm = surface_depth(t, CostItem::March, px, py);
       const double zr = -p.z;
       if (zr >= zm) {
         // Behind the surface here. If the previous sample was in front, the ray crossed it in
@@ -536,12 +596,12 @@ struct RtKernel::Impl {
             const double mid = 0.5 * (lo + hi);
             glm::dvec3 pm;
             int mx = 0, my = 0;
-            t.mix(Stage::Shade, kMarchStep);
+            t.mix(Stage::Shade, CostItem::March, kMarchStep);
             if (!at(mid, &pm, &mx, &my)) {
               lo = mid;
               continue;
             }
-            const double zmm = surface_depth(t, mx, my);
+            const double zmm = surface_depth(t, CostItem::March, mx, my);
             if (-pm.z >= zmm) {
               hi = mid;
               ph = pm;
@@ -591,9 +651,9 @@ struct RtKernel::Impl {
   // The primary task of pixel (x, y).
   bool primary(int x, int y, glm::dvec3* color) {
     const auto& maps = k.scene_.maps;
-    Task t(*this, 0);
+    Task t(*this, 0, TaskKind::Primary);
     ++f.stats.primary_tasks;
-    t.mix(Stage::Bbox, kRayGen);
+    t.mix(Stage::Bbox, CostItem::RaySetup, kRayGen);
     const glm::dvec3 d = maps.camera.ray(x, y, maps.width, maps.height);  // z = -1: t = depth
     const double depth = fetch(t, PaMap::Depth, x, y).x;
     const Hit h = trace(t, glm::dvec3(0.0), d, 0.0, depth * (1.0 + k.p_.occlusion_slack), false,
@@ -612,16 +672,16 @@ struct RtKernel::Impl {
     glm::dvec3 blocked(0.0);
     bool any = false;
     for (const sm::Light3D& L : k.lights_) {
-      Task t(*this, 1);
+      Task t(*this, 1, TaskKind::BackgroundShadow);
       ++f.stats.background_shadow_tasks;
       glm::dvec3 n(0.0);
-      const double depth = surface_depth(t, x, y, &n);
-      t.mix(Stage::Shade, kBgShadowSetup);
+      const double depth = surface_depth(t, CostItem::RaySetup, x, y, &n);
+      t.mix(Stage::Shade, CostItem::RaySetup, kBgShadowSetup);
       const glm::dvec3 p = depth * maps.camera.ray(x, y, maps.width, maps.height);
       glm::dvec3 ldir(0.0);
       double dist = 0;
       const glm::dvec3 s = light_term(L, p, n, &ldir, &dist);
-      t.mix(Stage::Shade, kLightTerm);
+      t.mix(Stage::Shade, CostItem::Shading, kLightTerm);
       if (max3(s) > 0) {
         const Hit b = trace(t, p, ldir, secondary_tmin(), dist * (1.0 - 1e-6), true, RayKind::Shadow);
         if (b.hit) {
@@ -633,10 +693,10 @@ struct RtKernel::Impl {
     }
     if (!any) return glm::dvec3(1.0);
     // The lighting entry says how much light the pixel had; remove what the object blocks.
-    Task t(*this, 2);
+    Task t(*this, 2, TaskKind::Composite);
     ++f.stats.composite_tasks;
     const glm::dvec3 S(fetch(t, PaMap::Lighting, x, y));
-    t.mix(Stage::Shade, kComposite);
+    t.mix(Stage::Shade, CostItem::Shading, kComposite);
     t.finish(static_cast<std::uint64_t>(y * maps.width + x) * 4u);
     ++f.stats.shadowed_background_pixels;
     glm::dvec3 ratio(1.0);
@@ -861,7 +921,7 @@ void RtKernel::measure_unpartitioned(const PcuParams& ip) {
   // loaded and their triangles tested.
   const auto& maps = scene_.maps;
   const int g = std::max(1, p_.unpartitioned_samples);
-  std::uint64_t rays = 0, cycles = 0, loads = 0, ties = 0, nloads = 0;
+  std::uint64_t rays = 0, cycles = 0, bbie_cycles = 0, loads = 0, ties = 0, nloads = 0;
   for (int iy = 0; iy < g; ++iy)
     for (int ix = 0; ix < g; ++ix) {
       const double x = box_x0_ + (box_x1_ - box_x0_ + 1) * (ix + 0.5) / g;
@@ -873,6 +933,7 @@ void RtKernel::measure_unpartitioned(const PcuParams& ip) {
       for (const Chunk& c : chunks) {
         const BoxHit bh = bbie(pc, r, c.box);
         cycles += bh.ops.cycles;
+        bbie_cycles += bh.ops.cycles;
         if (!bh.hit) continue;
         loads += c.load;
         ++nloads;
@@ -886,6 +947,7 @@ void RtKernel::measure_unpartitioned(const PcuParams& ip) {
     }
   if (rays == 0) rays = 1;
   flat_cycles_ = cycles / rays;
+  flat_bbie_cycles_ = std::min(flat_cycles_, bbie_cycles / rays);
   flat_loads_ = loads / rays;
   flat_ties_ = ties / rays;
   flat_load_count_ = nloads / rays;

@@ -21,6 +21,7 @@
 // Task costs depend only on the scene, never on the schedule, so the same workload runs on
 // every scheduler configuration and fidelity level.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -83,6 +84,49 @@ struct RtKernelParams {
   int bank_word_bytes = 4;       // interleave: consecutive 32-bit words in consecutive banks
 };
 
+// The task kinds of a frame; each task carries its kind as its accounting class
+// (RayTask::account), so the array reports busy and wait cycles by kind.
+enum class TaskKind : std::uint8_t {
+  Primary,
+  Shadow,            // from an object hit toward a light (object onto itself)
+  Reflection,
+  Refraction,
+  BackgroundShadow,  // from a background pixel of the shadow region toward a light
+  Composite,         // a shadowed background pixel's lighting update
+};
+inline constexpr std::size_t kTaskKinds = 6;
+static_assert(kTaskKinds <= kAccounts);
+// primary, shadow, reflection, refraction, background_shadow, composite
+const char* to_string(TaskKind k);
+
+// What a compute cycle of the kernel goes to: finer than the evaluator stage it runs on (Stage),
+// for the cycle budget (firmware/mpbr/pe_cycles.hpp, docs/mpbr-budget.md). Bookkeeping only.
+enum class CostItem : std::uint8_t {
+  RaySetup,      // camera rays, secondary directions, prepare_ray, a background-shadow ray's origin
+  Bbie,          // box tests (TBBOX, EBBOX)
+  Traversal,     // stack pops, EBBOX cover and child-order comparisons
+  Tie,           // triangle tests
+  SegmentLoad,   // a leaf's segment filled into OBJMEM
+  PamemAddress,  // PPCD/UAC address of a map read
+  Shading,       // hit setup, light terms, specular, compositing
+  March,         // the screen-space march over the depth map
+};
+inline constexpr std::size_t kCostItems = 8;
+const char* to_string(CostItem c);
+// The memory requests a task issues.
+enum class Request : std::uint8_t { PamemRead, SegmentRead, Write };
+inline constexpr std::size_t kRequests = 3;
+const char* to_string(Request r);
+
+// One task kind's share of a frame: compute cycles by item and requests by type. Schedule-free
+// (the waits are the array's: ArrayResult::account_*_wait).
+struct KindLedger {
+  std::array<std::uint64_t, kCostItems> compute{};
+  std::array<std::uint64_t, kRequests> requests{};
+  std::uint64_t compute_cycles() const;
+  std::uint64_t request_count() const;
+};
+
 // What the host prepares once per scene.
 struct RtScene {
   scenes::mpbr::BackgroundMaps maps;      // the exact maps (golden, composite)
@@ -117,6 +161,7 @@ struct RtFrameStats {
   // Cycles by evaluator stage (Bbox: ray setup + BBIE; Triangle: segment loads + TIE; Shade:
   // shading, background reads and march).
   std::uint64_t bbox_cycles = 0, triangle_cycles = 0, shade_cycles = 0;
+  std::array<KindLedger, kTaskKinds> ledger{};  // by TaskKind
   int screen_x0 = 0, screen_y0 = 0, screen_x1 = 0, screen_y1 = 0;  // object box, inclusive
   int shadow_x0 = 0, shadow_y0 = 0, shadow_x1 = -1, shadow_y1 = -1;
 };
@@ -172,6 +217,7 @@ class RtKernel {
   int shadow_x0_ = 0, shadow_y0_ = 0, shadow_x1_ = -1, shadow_y1_ = -1;
   int box_x0_ = 0, box_y0_ = 0, box_x1_ = -1, box_y1_ = -1;
   std::uint64_t flat_cycles_ = 0;
+  std::uint64_t flat_bbie_cycles_ = 0;  // the box tests among flat_cycles_ (the rest is TIE)
   std::uint64_t flat_loads_ = 0;
   std::uint64_t flat_ties_ = 0, flat_load_count_ = 0;
 };

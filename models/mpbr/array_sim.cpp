@@ -52,6 +52,11 @@ void add(SchedCounters& a, const SchedCounters& b) {
   a.rounds += b.rounds;
   a.rttc_captures += b.rttc_captures;
   a.rttc_full_drops += b.rttc_full_drops;
+  for (std::size_t i = 0; i < kAccounts; ++i) {
+    a.account_busy[i] += b.account_busy[i];
+    a.account_read_wait[i] += b.account_read_wait[i];
+    a.account_write_wait[i] += b.account_write_wait[i];
+  }
 }
 
 }  // namespace
@@ -199,7 +204,11 @@ ArrayResult ArraySim::result() const {
   for (const PeSlot& p : state_->pes()) {
     r.pe_busy.push_back(p.busy);
     r.pe_idle.push_back(r.total_cycles >= p.busy ? r.total_cycles - p.busy : 0);
+    r.pe_last_end.push_back(p.last_end);
   }
+  r.account_busy = k.account_busy;
+  r.account_read_wait = k.account_read_wait;
+  r.account_write_wait = k.account_write_wait;
   r.log = state_->log();
   return r;
 }

@@ -3,6 +3,7 @@
 // workload under a scheduler configuration (GRTS / GMAC / baselines, scheduler.hpp), clocked
 // by the RTTC (rttc.hpp) at either level. The PE datapath is abstracted to the workload's
 // compute phases; models/mpbr/pcu.* is the detailed PE.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -45,6 +46,10 @@ struct ArrayResult {
   std::uint64_t tasks = 0;
   std::vector<std::uint64_t> pe_busy;  // cycles running tasks, per PE
   std::vector<std::uint64_t> pe_idle;  // total_cycles - busy
+  std::vector<std::uint64_t> pe_last_end;  // cycle each PE's last task completed (0: none)
+  // By accounting class (RayTask::account; SchedCounters): busy cycles, and the cycles reads
+  // and writes waited beyond their port latency. Summed over classes, busy is sum(pe_busy).
+  std::array<std::uint64_t, kAccounts> account_busy{}, account_read_wait{}, account_write_wait{};
   std::vector<LogEvent> log;           // when ArrayConfig::record_log
   double host_seconds = 0;
   std::uint64_t clock_hz = 148'000'000;

@@ -43,6 +43,7 @@ ArrayResult start(const ArrayConfig& cfg, const Workload& wl, const char* level)
   r.clock_hz = cfg.clock_hz;
   r.tasks = wl.tasks.size();
   r.pe_busy.assign(cfg.pes(), 0);
+  r.pe_last_end.assign(cfg.pes(), 0);
   return r;
 }
 
@@ -70,6 +71,8 @@ ArrayResult lt_schedule(const ArrayConfig& cfg, const Workload& wl) {
       free.pop();
       const std::uint64_t end = at + refresh + c.cycles;
       r.pe_busy[pe] += c.cycles;
+      r.pe_last_end[pe] = end;
+      r.account_busy[account_index(t)] += c.cycles;  // no waits: every request costs its latency
       r.compute_cycles += c.cycles - c.mem_cycles;
       r.mem_requests += c.requests;
       r.mem_access_cycles += c.mem_cycles;
@@ -86,6 +89,8 @@ ArrayResult lt_schedule(const ArrayConfig& cfg, const Workload& wl) {
       for (std::size_t j = i; j < std::min(wl.tasks.size(), i + pes); ++j) {
         const TaskCost c = cost(cfg.sched, wl.tasks[j]);
         r.pe_busy[j - i] += c.cycles;
+        r.pe_last_end[j - i] = now + refresh + c.cycles;
+        r.account_busy[account_index(wl.tasks[j])] += c.cycles;
         r.compute_cycles += c.cycles - c.mem_cycles;
         r.mem_requests += c.requests;
         r.mem_access_cycles += c.mem_cycles;
@@ -110,6 +115,7 @@ ArrayResult functional_schedule(const ArrayConfig& cfg, const Workload& wl) {
     const TaskCost c = cost(cfg.sched, t);
     sum += c.cycles;
     longest = std::max(longest, c.cycles);
+    r.account_busy[account_index(t)] += c.cycles;
     r.compute_cycles += c.cycles - c.mem_cycles;
     r.mem_requests += c.requests;
     r.mem_access_cycles += c.mem_cycles;
@@ -119,6 +125,7 @@ ArrayResult functional_schedule(const ArrayConfig& cfg, const Workload& wl) {
   r.total_cycles = std::max(longest, (sum + pes - 1) / pes);
   // Even spread of the busy time (the ideal balance has no per-PE story).
   for (std::uint64_t i = 0; i < pes; ++i) r.pe_busy[i] = sum / pes + (i < sum % pes ? 1 : 0);
+  r.pe_last_end = r.pe_busy;  // no gaps between tasks: all idle is at the end
   r.rounds = 1;
   finish(r);
   r.host_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -90,6 +90,7 @@ ArrayState::ArrayState(std::uint32_t pes, const SchedulerConfig& cfg, const Work
   if (pes > 65535) throw std::invalid_argument("array: at most 65535 PEs");
   report_bits_.assign((pes + 63) / 64, 0);
   if (cfg.refresh_latency == 0) throw std::invalid_argument("refresh_latency must be >= 1");
+  for (const RayTask& t : wl_.tasks) (void)account_index(t);
   // Cycle 0: PE i starts task i (the first round in the baseline).
   counters_.rounds = 1;
   for (std::uint32_t pe = 0; pe < pes; ++pe)
@@ -190,6 +191,8 @@ void ArrayState::enter_phase(std::uint32_t pe, std::uint64_t c) {
     ++counters_.tasks_done;
     counters_.last_done = c;
     p.busy += c - p.task_start;
+    counters_.account_busy[t.account] += c - p.task_start;
+    p.last_end = c;
     if (on_task) on_task(pe, p.task, p.task_start, c);
     --active_;
     set_until(pe, kNever);
@@ -289,8 +292,10 @@ void ArrayState::advance(std::uint32_t pe, std::uint64_t c) {
     case PeState::MemAccess: {
       log(c, pe, EventKind::MemDone, 0);
       counters_.mem_access_cycles += c - p.issued;
-      const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
+      const RayTask& t = wl_.tasks[static_cast<std::size_t>(p.task)];
+      const TaskPhase& ph = t.phases[p.phase];
       if (ph.kind == TaskPhase::Kind::Write) counters_.write_access_cycles += c - p.issued;
+      count_wait(t, ph, c - p.issued);
       ++p.phase;
       enter_phase(pe, c);
       break;
@@ -299,6 +304,13 @@ void ArrayState::advance(std::uint32_t pe, std::uint64_t c) {
     case PeState::Done:
       break;
   }
+}
+
+void ArrayState::count_wait(const RayTask& t, const TaskPhase& ph, std::uint64_t access_cycles) {
+  const bool write = ph.kind == TaskPhase::Kind::Write;
+  const std::uint64_t lat = write ? cfg_.write_latency : cfg_.read_latency;
+  auto& wait = write ? counters_.account_write_wait : counters_.account_read_wait;
+  wait[t.account] += access_cycles - lat;
 }
 
 void ArrayState::barrier(std::uint64_t c) {
@@ -580,6 +592,8 @@ void ArrayState::ahead_run(std::uint32_t pe, std::uint64_t t) {
     ++counters_.tasks_done;
     counters_.last_done = std::max(counters_.last_done, t);
     p.busy += t - p.task_start;
+    counters_.account_busy[task.account] += t - p.task_start;
+    p.last_end = t;
     --active_;
     p.state = PeState::Done;
     if (cfg_.grts) {
@@ -610,8 +624,10 @@ void ArrayState::ahead_mem_done(std::uint32_t pe, std::uint64_t t) {
   PeSlot& p = pes_[pe];
   log(t, pe, EventKind::MemDone, 0);
   counters_.mem_access_cycles += t - p.issued;
-  const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
+  const RayTask& task = wl_.tasks[static_cast<std::size_t>(p.task)];
+  const TaskPhase& ph = task.phases[p.phase];
   if (ph.kind == TaskPhase::Kind::Write) counters_.write_access_cycles += t - p.issued;
+  count_wait(task, ph, t - p.issued);
   ++p.phase;
   ahead_run(pe, t);
 }

@@ -13,6 +13,7 @@
 // Reads always go straight to their bank's read port with the same conflict rule (the paper
 // puts only writes under GMAC). The two mechanisms switch independently
 // (mpbr.sched.grts, mpbr.sched.gmac), and share the RTTC's single FIFO.
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -77,6 +78,7 @@ struct PeSlot {
   bool direct = false;     // MemWait: goes straight to the bank (not through GMAC)
   bool captured = false;   // its report is in the RTTC FIFO
   std::uint64_t busy = 0;  // cycles spent running tasks
+  std::uint64_t last_end = 0;  // cycle its last task completed (0: none yet)
 };
 
 // Counters of one run.
@@ -92,6 +94,11 @@ struct SchedCounters {
   std::uint64_t rounds = 0;
   std::uint64_t rttc_captures = 0;
   std::uint64_t rttc_full_drops = 0;
+  // By accounting class (RayTask::account): cycles from task start to done, and the cycles
+  // requests waited beyond their port's latency (issue to grant: a taken port, a conflict's
+  // penalty, GMAC's turn), reads and writes apart. A task's busy cycles are its compute
+  // cycles + its requests' latencies + these waits.
+  std::array<std::uint64_t, kAccounts> account_busy{}, account_read_wait{}, account_write_wait{};
 };
 
 // The array's scheduling state and the rules above. The RTTC clocks it (RttcTarget).
@@ -164,6 +171,8 @@ class ArrayState : public RttcTarget {
   // Keeps the pending-report bitset in step with has_report().
   void update_report(std::uint32_t pe);
   void advance(std::uint32_t pe, std::uint64_t c);
+  // A request of task t done after access_cycles (issue to completion): its wait by class.
+  void count_wait(const RayTask& t, const TaskPhase& ph, std::uint64_t access_cycles);
   void barrier(std::uint64_t c);
   void assign_next(std::uint32_t pe, std::uint64_t start);
   void enter_phase(std::uint32_t pe, std::uint64_t c);

@@ -13,6 +13,13 @@ std::uint64_t RayTask::compute_cycles() const {
   return c;
 }
 
+std::size_t account_index(const RayTask& t) {
+  if (t.account >= kAccounts)
+    throw std::invalid_argument("ray task: accounting class " + std::to_string(t.account) +
+                                " not below " + std::to_string(kAccounts));
+  return t.account;
+}
+
 std::uint64_t Workload::compute_cycles() const {
   std::uint64_t c = 0;
   for (const auto& t : tasks) c += t.compute_cycles();

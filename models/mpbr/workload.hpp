@@ -5,6 +5,7 @@
 // (models/mpbr/pcu.*) produces real task costs; these generators give controlled shapes for
 // the scheduler study. Deterministic: the same spec and seed give the same workload on every
 // host (own PRNG and integer arithmetic, no std:: distributions).
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -27,10 +28,20 @@ struct TaskPhase {
   Stage stage = Stage::None;  // Compute: which evaluator
 };
 
+// Accounting classes a task can belong to (RayTask::account). The array sums each class's busy
+// and memory-wait cycles (ArrayResult); a class changes nothing in the schedule.
+inline constexpr std::size_t kAccounts = 8;
+
 struct RayTask {
   std::vector<TaskPhase> phases;
+  // Its accounting class, < kAccounts (the RT kernel puts its task kind here; synthetic
+  // workloads leave 0). Bookkeeping only: the schedule never reads it.
+  std::uint8_t account = 0;
   std::uint64_t compute_cycles() const;
 };
+
+// t.account as an index; std::invalid_argument when it is not below kAccounts.
+std::size_t account_index(const RayTask& t);
 
 struct Workload {
   std::string name;

@@ -15,6 +15,7 @@
 
 #include "firmware/mpbr/bbox_partition.hpp"
 #include "firmware/mpbr/ir_net.hpp"
+#include "firmware/mpbr/pe_cycles.hpp"
 #include "firmware/mpbr/rt_kernel.hpp"
 #include "models/mpbr/array_sim.hpp"
 #include "models/mpbr/facts.hpp"
@@ -45,6 +46,7 @@ struct FrameRecord {
   double energy_j = 0;  // ir-rt: IR + RT
   double power_mw = 0;
   double rt_energy_j = 0;
+  std::optional<PeCycles> pe;  // ray-traced scenes: where the frame's PE-cycles went
 };
 
 class MpbrPlatform final : public Platform {
@@ -264,6 +266,7 @@ class MpbrPlatform final : public Platform {
       const tlm::Clock clk(cfg_.clock_hz);
       co_await tlm::wait(clk.cycles(f.r.total_cycles));
     }
+    if (source_ == "rt") f.pe = pe_cycles(rt_frame_.stats, f.r, cfg_.sched);
     const Activity a = activity(f.r);
     const double hz = static_cast<double>(cfg_.clock_hz);
     f.energy_j = power_->energy_j(a, Mode::Rt, supply_v_, hz);
@@ -356,6 +359,11 @@ class MpbrPlatform final : public Platform {
                  {"captures", captures},
                  {"full_drops", drops}};
     j["rttc_visited_cycles"] = visited;
+    if (source_ == "rt") {
+      PeCycles pc;
+      for (const FrameRecord& f : frames_) pc += *f.pe;
+      j["pe_cycles"] = to_json(pc, frames_.size());
+    }
     j["energy_per_frame_j"] = energy / n;
     j["frames_per_joule"] = energy > 0 ? nlohmann::json(n / energy) : nlohmann::json(nullptr);
     j["power_mw"] = frame_s > 0 ? energy / n / frame_s * 1e3 : 0.0;
