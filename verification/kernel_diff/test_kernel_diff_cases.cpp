@@ -105,6 +105,21 @@ TEST(KernelDiffCases, MaybeSyncWithoutSyncKeepsTheLocalOffset) {
   EXPECT_NE(r->what.find("local 3 ns, current 3 ns, need_sync 0"), std::string::npos) << r->what;
 }
 
+// run(until) is sc_start(until): what is due at `until` stays pending, and a run that runs
+// out of events earlier still ends at `until`.
+TEST(KernelDiffCases, BoundedRunIsScStart) {
+  Program due = threads(1, {{op(OpKind::WaitTime, 0, 10), op(OpKind::WaitTime, 0, 1)}});
+  due.end_ns = 10;
+  Outcome o = check(due);
+  EXPECT_EQ(find(o.systemc, 0, "0: resumed"), nullptr);  // due at 10 ns: not run
+  EXPECT_EQ(o.systemc.end_ns, 10u);
+  Program early = threads(1, {{op(OpKind::WaitTime, 0, 3)}});
+  early.end_ns = 25;
+  o = check(early);
+  EXPECT_NE(find(o.systemc, 0, "end"), nullptr);
+  EXPECT_EQ(o.systemc.end_ns, 25u);
+}
+
 // The comparison itself: traces that differ in one delta count, or in the end, do not agree;
 // an order-dependent phase cuts the comparison there.
 TEST(KernelDiffCases, CompareSeesDifferencesAndCutsAtOrderDependentPhases) {
