@@ -46,45 +46,40 @@ class QuantumKeeper {
   };
   SyncAwaiter sync() { return {*this}; }
 
+  // A sync() only when a condition holds (the derived awaiter's await_ready says when not);
+  // the keeper is reset after a sync, and otherwise only where await_ready does it.
+  struct ConditionalSync {
+    QuantumKeeper& qk;
+    bool synced = false;
+    template <class P>
+    void await_suspend(std::coroutine_handle<P> h) {
+      synced = true;
+      SyncAwaiter{qk}.await_suspend(h);
+    }
+    void await_resume() {
+      if (synced) qk.reset();
+    }
+  };
+
   // `co_await qk.sync_if_ahead()` (not in tlm_quantumkeeper): sync() when the local offset is
   // not zero; with none, start a new quantum at once, without sync()'s delta-cycle yield. The
   // Cell models use it so that a catch-up with nothing to catch up keeps same-time processes
   // in their order.
-  struct SyncIfAheadAwaiter {
-    QuantumKeeper& qk;
-    bool synced = false;
+  struct SyncIfAheadAwaiter : ConditionalSync {
     bool await_ready() {
       if (qk.local_ != Time::zero()) return false;
       qk.reset();
       return true;
     }
-    template <class P>
-    void await_suspend(std::coroutine_handle<P> h) {
-      synced = true;
-      SyncAwaiter{qk}.await_suspend(h);
-    }
-    void await_resume() {
-      if (synced) qk.reset();
-    }
   };
-  SyncIfAheadAwaiter sync_if_ahead() { return {*this}; }
+  SyncIfAheadAwaiter sync_if_ahead() { return {{*this}}; }
 
   // `co_await qk.maybe_sync()`: sync only if the rule says so (`if (qk.need_sync())
   // qk.sync();` with tlm_quantumkeeper); without a sync the local offset is kept.
-  struct MaybeSyncAwaiter {
-    QuantumKeeper& qk;
-    bool synced = false;
+  struct MaybeSyncAwaiter : ConditionalSync {
     bool await_ready() const { return !qk.need_sync(); }
-    template <class P>
-    void await_suspend(std::coroutine_handle<P> h) {
-      synced = true;
-      SyncAwaiter{qk}.await_suspend(h);
-    }
-    void await_resume() {
-      if (synced) qk.reset();
-    }
   };
-  MaybeSyncAwaiter maybe_sync() { return {*this}; }
+  MaybeSyncAwaiter maybe_sync() { return {{*this}}; }
 
  private:
   Simulation& sim_;

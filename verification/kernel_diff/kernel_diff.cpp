@@ -8,12 +8,10 @@
 // global and cannot be elaborated twice, and a kernel that crashes or hangs on a program is
 // then reported as a difference instead of taking the test down.
 #include <CLI/CLI.hpp>
-#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <string>
-#include <tuple>
 
 #include "verification/kernel_diff/child.hpp"
 #include "verification/kernel_diff/program.hpp"
@@ -36,11 +34,7 @@ Program shrink(Program prog, int timeout_s) {
 
 void print_trace(const char* who, const Trace& t) {
   std::printf("%s trace (records as compared: by time, delta, process):\n", who);
-  std::vector<Record> rs = t.records;
-  std::stable_sort(rs.begin(), rs.end(), [](const Record& a, const Record& b) {
-    return std::tie(a.t_ns, a.delta, a.proc) < std::tie(b.t_ns, b.delta, b.proc);
-  });
-  for (const Record& r : rs)
+  for (const Record& r : sorted_records(t))
     std::printf("  %6llu ns d%-4llu p%d %s\n", static_cast<unsigned long long>(r.t_ns),
                 static_cast<unsigned long long>(r.delta), r.proc, r.what.c_str());
   std::printf("  end %llu ns, delta %llu, %s, waiting:", static_cast<unsigned long long>(t.end_ns),

@@ -409,17 +409,13 @@ Cut first_order_dependent(const Trace& t) {
   return {};
 }
 
-// Records before `cut` (all when !has_cut), each phase's records sorted by process (stable:
-// one process's records keep their program order).
+// Records before `cut` (all when !has_cut), as sorted_records orders them.
 std::vector<Record> normalised(const Trace& t, bool has_cut, Phase cut) {
-  std::vector<Record> out;
-  for (const Record& r : t.records) {
-    if (has_cut && Phase{r.t_ns, r.delta} >= cut) continue;
-    out.push_back(r);
-  }
-  std::stable_sort(out.begin(), out.end(), [](const Record& a, const Record& b) {
-    return std::tie(a.t_ns, a.delta, a.proc) < std::tie(b.t_ns, b.delta, b.proc);
-  });
+  std::vector<Record> out = sorted_records(t);
+  if (has_cut)
+    out.erase(std::remove_if(out.begin(), out.end(),
+                             [&](const Record& r) { return Phase{r.t_ns, r.delta} >= cut; }),
+              out.end());
   return out;
 }
 
@@ -429,6 +425,14 @@ std::string waiting_str(const Trace& t) {
   return s.empty() ? " none" : s;
 }
 }  // namespace
+
+std::vector<Record> sorted_records(const Trace& t) {
+  std::vector<Record> out = t.records;
+  std::stable_sort(out.begin(), out.end(), [](const Record& a, const Record& b) {
+    return std::tie(a.t_ns, a.delta, a.proc) < std::tie(b.t_ns, b.delta, b.proc);
+  });
+  return out;
+}
 
 Comparison compare(const Trace& a, const Trace& b) {
   Comparison c;

@@ -134,4 +134,8 @@ struct Comparison {
 // and reports it, SystemC's sc_start runs its clock on to the end of the window.
 Comparison compare(const Trace& rtlm, const Trace& systemc);
 
+// The trace's records as compare() sees them before any cut: by (time, delta, process),
+// stably (one process's records keep their program order).
+std::vector<Record> sorted_records(const Trace& t);
+
 }  // namespace kdiff

@@ -37,12 +37,13 @@ struct Interp {
 
   // The operations threads and methods share; false for the others.
   bool shared(int p, const std::string& tag, const Op& op) {
-    tlm::Event* e = ev[static_cast<std::size_t>(op.target)].get();
+    // The event of a notification or cancel (for a write or read, target is a signal).
+    auto e = [&] { return ev[static_cast<std::size_t>(op.target)].get(); };
     switch (op.kind) {
-      case OpKind::NotifyNow: touch(op.target, p, Touch::Now); e->notify(); return true;
-      case OpKind::NotifyDelta: touch(op.target, p, Touch::Delta); e->notify(Time::zero()); return true;
-      case OpKind::NotifyAt: touch(op.target, p, Touch::At); e->notify(Time::ns(op.t)); return true;
-      case OpKind::Cancel: touch(op.target, p, Touch::Cancel); e->cancel(); return true;
+      case OpKind::NotifyNow: touch(op.target, p, Touch::Now); e()->notify(); return true;
+      case OpKind::NotifyDelta: touch(op.target, p, Touch::Delta); e()->notify(Time::zero()); return true;
+      case OpKind::NotifyAt: touch(op.target, p, Touch::At); e()->notify(Time::ns(op.t)); return true;
+      case OpKind::Cancel: touch(op.target, p, Touch::Cancel); e()->cancel(); return true;
       case OpKind::Write: sig[static_cast<std::size_t>(op.target)]->write(op.value); return true;
       case OpKind::Read:
         log(p, tag + " = " + std::to_string(sig[static_cast<std::size_t>(op.target)]->read()));

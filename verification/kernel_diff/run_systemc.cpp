@@ -48,15 +48,16 @@ struct Interp {
   }
 
   bool shared(int p, const std::string& tag, const Op& op) {
-    sc_core::sc_event* e = ev[static_cast<std::size_t>(op.target)].get();
+    // The event of a notification or cancel (for a write or read, target is a signal).
+    auto e = [&] { return ev[static_cast<std::size_t>(op.target)].get(); };
     switch (op.kind) {
-      case OpKind::NotifyNow: touch(op.target, p, Touch::Now); e->notify(); return true;
-      case OpKind::NotifyDelta: touch(op.target, p, Touch::Delta); e->notify(SC_ZERO_TIME); return true;
+      case OpKind::NotifyNow: touch(op.target, p, Touch::Now); e()->notify(); return true;
+      case OpKind::NotifyDelta: touch(op.target, p, Touch::Delta); e()->notify(SC_ZERO_TIME); return true;
       case OpKind::NotifyAt:
         touch(op.target, p, Touch::At);
-        e->notify(sc_time(static_cast<double>(op.t), SC_NS));
+        e()->notify(sc_time(static_cast<double>(op.t), SC_NS));
         return true;
-      case OpKind::Cancel: touch(op.target, p, Touch::Cancel); e->cancel(); return true;
+      case OpKind::Cancel: touch(op.target, p, Touch::Cancel); e()->cancel(); return true;
       case OpKind::Write: sig[static_cast<std::size_t>(op.target)]->write(op.value); return true;
       case OpKind::Read:
         log(p, tag + " = " + std::to_string(sig[static_cast<std::size_t>(op.target)]->read()));
