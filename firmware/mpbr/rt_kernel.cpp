@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <stdexcept>
 
@@ -21,7 +22,12 @@ namespace rtlm::mpbr {
 namespace sm = rtlm::scenes::mpbr;
 
 const char* to_string(SegmentLoad s) {
-  return s == SegmentLoad::Chain ? "chain" : "free";
+  switch (s) {
+    case SegmentLoad::Chain: return "chain";
+    case SegmentLoad::Free: return "free";
+    case SegmentLoad::Resident: return "resident";
+  }
+  return "?";
 }
 
 const char* to_string(Unpartitioned u) {
@@ -92,6 +98,7 @@ nlohmann::json to_json(const RtFrameStats& s) {
           {"bbie", s.bbie},
           {"tie", s.tie},
           {"segment_loads", s.segment_loads},
+          {"segment_hits", s.segment_hits},
           {"ebbox_skips", s.ebbox_skips},
           {"pamem_reads", s.pamem_reads},
           {"writes", s.writes},
@@ -180,27 +187,129 @@ struct RtKernel::Impl {
   const RtKernel& k;
   bool record;
   RtFrame& f;
-  Pcu pcu;
+  Pcu pcu;  // BBIE, TIE, traversal: the intersection format
+  Pcu pcu_setup, pcu_shade, pcu_march;  // cost tables of the other stages (their widths)
   PamemPath path;
-  std::vector<std::vector<RayTask>> gen;
+  ArrayObjmem& objmem;
+  PeObjmem* pe_mem = nullptr;  // the OBJMEM of the PE running the current task
 
-  Impl(const RtKernel& kernel, bool rec, RtFrame& frame)
+  // A task waiting in GRTS's queue.
+  struct Job {
+    TaskKind kind = TaskKind::Primary;
+    std::int32_t x = 0, y = 0;  // its pixel (primary, background shadow, composite)
+    std::int32_t light = 0;     // background shadow: which light
+    std::int32_t depth = 0;     // generation after the primary ray
+    std::int32_t slot = -1;     // shadow: its gate; reflection/refraction: the node it fills
+    std::int64_t parent = -1;   // the task that spawned it
+    glm::dvec3 o{0.0}, d{0.0};  // shadow, reflection, refraction: the ray
+    double tmax = 0;
+  };
+  std::deque<Job> ready;
+  struct PeRun {
+    RayTask task;
+    Job job;
+    std::int64_t id = -1;
+    std::vector<Job> spawned;  // released to the queue with the task
+    bool held = false;         // counted in `pending`
+  };
+  std::deque<PeRun> pes;  // a deque: growing it keeps the tasks handed out in place
+  std::uint64_t taken = 0;
+  // Taken tasks whose children are not yet released, plus composites due but not spawned.
+  std::uint64_t pending = 0;
+  std::vector<RtProgram::Ran> ran;
+
+  // The frame's results, combined in the kernel's fixed order at the end (value()).
+  struct Term {
+    glm::dvec3 c{0.0};
+    double w = 0;             // child: its weight
+    std::int32_t child = -1;  // a node whose value, times w, is the term
+    std::int32_t gate = -1;   // a shadow ray that, when blocked, removes the term
+  };
+  std::vector<std::vector<Term>> nodes;
+  std::vector<std::uint8_t> blocked;     // by shadow gate
+  std::vector<std::int32_t> pixel_node;  // by pixel: the primary hit's node (-1: none)
+  std::vector<std::uint8_t> object;      // by pixel: the primary ray hit the object
+  struct BgPixel {
+    std::vector<glm::dvec3> s;  // by light: the lighting the light gives
+    std::vector<std::uint8_t> hit;
+    std::uint32_t executed = 0, released = 0;
+    bool due = false, composited = false;
+    glm::dvec3 ratio{1.0};
+  };
+  std::vector<BgPixel> bgpx;  // the shadow region, row-major
+
+  static PcuParams cost_params(const PcuParams& base, int bits) {
+    PcuParams p = intersection_pcu_params(base);
+    if (bits > 0) {
+      p.format.width = bits;
+      p.format.frac = bits / 2;
+    }
+    return p;
+  }
+
+  Impl(const RtKernel& kernel, bool rec, RtFrame& frame, ArrayObjmem& mem)
       : k(kernel),
         record(rec),
         f(frame),
         pcu(intersection_pcu_params(kernel.pcu_)),
-        path(kernel.ppcd_, kernel.scene_.processed.maps.pamem.size()) {
+        pcu_setup(cost_params(kernel.pcu_, kernel.p_.setup_bits)),
+        pcu_shade(cost_params(kernel.pcu_, kernel.p_.shade_bits)),
+        pcu_march(cost_params(kernel.pcu_, kernel.p_.march_bits)),
+        path(kernel.ppcd_, kernel.scene_.processed.maps.pamem.size()),
+        objmem(mem) {
     path.program(k.scene_.processed.maps.program);
+    const auto& maps = k.scene_.maps;
+    pixel_node.assign(maps.pixels(), -1);
+    object.assign(maps.pixels(), 0);
+    f.stats.screen_x0 = k.box_x0_;
+    f.stats.screen_y0 = k.box_y0_;
+    f.stats.screen_x1 = k.box_x1_;
+    f.stats.screen_y1 = k.box_y1_;
+    f.stats.shadow_x0 = k.shadow_x0_;
+    f.stats.shadow_y0 = k.shadow_y0_;
+    f.stats.shadow_x1 = k.shadow_x1_;
+    f.stats.shadow_y1 = k.shadow_y1_;
+    // The queue at the frame's start: a primary task per pixel of the object's box, then the
+    // background-shadow tasks of the shadow region's pixels outside the box (those inside it
+    // follow their primary ray's miss).
+    for (int y = k.box_y0_; y <= k.box_y1_; ++y)
+      for (int x = k.box_x0_; x <= k.box_x1_; ++x) ready.push_back(Job{TaskKind::Primary, x, y});
+    if (k.shadow_x1_ >= k.shadow_x0_) {
+      const auto w = static_cast<std::size_t>(k.shadow_x1_ - k.shadow_x0_ + 1);
+      bgpx.resize(w * static_cast<std::size_t>(k.shadow_y1_ - k.shadow_y0_ + 1));
+      for (int y = k.shadow_y0_; y <= k.shadow_y1_; ++y)
+        for (int x = k.shadow_x0_; x <= k.shadow_x1_; ++x)
+          if (!in_box(x, y)) queue_background_shadows(ready, x, y, -1);
+    }
   }
 
-  // One task being built.
+  bool in_box(int x, int y) const {
+    return x >= k.box_x0_ && x <= k.box_x1_ && y >= k.box_y0_ && y <= k.box_y1_;
+  }
+  bool in_shadow_region(int x, int y) const {
+    return x >= k.shadow_x0_ && x <= k.shadow_x1_ && y >= k.shadow_y0_ && y <= k.shadow_y1_;
+  }
+  BgPixel& bg_pixel(int x, int y) {
+    const auto w = static_cast<std::size_t>(k.shadow_x1_ - k.shadow_x0_ + 1);
+    return bgpx[static_cast<std::size_t>(y - k.shadow_y0_) * w + static_cast<std::size_t>(x - k.shadow_x0_)];
+  }
+  template <class Q>
+  void queue_background_shadows(Q& q, int x, int y, std::int64_t parent) {
+    for (std::size_t l = 0; l < k.lights_.size(); ++l) {
+      Job j{TaskKind::BackgroundShadow, x, y, static_cast<std::int32_t>(l), 1};
+      j.parent = parent;
+      q.push_back(j);
+    }
+  }
+
+  // One task being run.
   struct Task {
     Impl& im;
-    RayTask t;
-    int generation;
+    RayTask& t;
     KindLedger& ledger;
-    Task(Impl& i, int g, TaskKind kind)
-        : im(i), generation(g), ledger(i.f.stats.ledger[static_cast<std::size_t>(kind)]) {
+    Task(Impl& i, RayTask& task, TaskKind kind)
+        : im(i), t(task), ledger(i.f.stats.ledger[static_cast<std::size_t>(kind)]) {
+      t.phases.clear();
       t.account = static_cast<std::uint8_t>(kind);
     }
     // `item` is bookkeeping only (the cycle budget): the phases depend on the stage alone.
@@ -225,8 +334,9 @@ struct RtKernel::Impl {
         cycles -= c;
       }
     }
+    // The operation mix at the width of the stage `item` belongs to.
     void mix(Stage s, CostItem item, const OpMix& m, std::uint64_t times = 1) {
-      compute(s, item, m.cycles(im.pcu) * times);
+      compute(s, item, m.cycles(im.cost_pcu(item)) * times);
     }
     void access(TaskPhase::Kind kind, Request req, std::uint64_t byte_addr) {
       ++ledger.requests[static_cast<std::size_t>(req)];
@@ -240,11 +350,25 @@ struct RtKernel::Impl {
     void finish(std::uint64_t result_addr) {
       access(TaskPhase::Kind::Write, Request::Write, result_addr);
       ++im.f.stats.writes;
-      if (im.gen.size() <= static_cast<std::size_t>(generation))
-        im.gen.resize(static_cast<std::size_t>(generation) + 1);
-      im.gen[static_cast<std::size_t>(generation)].push_back(std::move(t));
     }
   };
+
+  const Pcu& cost_pcu(CostItem item) const {
+    switch (item) {
+      case CostItem::RaySetup: return pcu_setup;
+      case CostItem::Shading: return pcu_shade;
+      case CostItem::March: return pcu_march;
+      default: return pcu;
+    }
+  }
+
+  // The spawned tasks of the task being run.
+  std::vector<Job>* spawn_to = nullptr;
+  std::int64_t current = -1;
+  void spawn(Job j) {
+    j.parent = current;
+    spawn_to->push_back(j);
+  }
 
   // A PAMEM read through PPCD and UAC; `cluster` (optional) gets the PPCD's channel IDs.
   glm::vec3 fetch(Task& t, PaMap m, int x, int y, std::array<std::uint32_t, 2>* cluster = nullptr) {
@@ -278,6 +402,25 @@ struct RtKernel::Impl {
   void charge(Task& t, Stage s, CostItem item, const OpCounts& c) {
     t.compute(s, item, c.cycles);
     f.stats.saturated_ops += c.saturated;
+  }
+
+  // Whether segment `seg` is in the running PE's OBJMEM (made the most recently used); if
+  // not, it is loaded, the least recently used segments leaving to make room.
+  bool resident(std::int32_t seg, std::int64_t bytes) {
+    PeObjmem& m = *pe_mem;
+    for (std::size_t i = m.resident.size(); i-- > 0;)
+      if (m.resident[i].first == seg) {
+        std::rotate(m.resident.begin() + static_cast<std::ptrdiff_t>(i),
+                    m.resident.begin() + static_cast<std::ptrdiff_t>(i) + 1, m.resident.end());
+        return true;
+      }
+    const std::int64_t cap = k.scene_.partition_params.objmem_bytes;
+    std::size_t drop = 0;
+    while (drop < m.resident.size() && m.used + bytes > cap) m.used -= m.resident[drop++].second;
+    m.resident.erase(m.resident.begin(), m.resident.begin() + static_cast<std::ptrdiff_t>(drop));
+    m.resident.emplace_back(seg, bytes);
+    m.used += bytes;
+    return false;
   }
 
   struct Hit {
@@ -329,14 +472,19 @@ struct RtKernel::Impl {
       }
       if (n.leaf()) {
         const Segment& seg = part.segments[static_cast<std::size_t>(n.segment)];
-        if (t && k.p_.segment_load == SegmentLoad::Chain) {
-          // One request on the object store, then the fill.
-          t->access(TaskPhase::Kind::Read, Request::SegmentRead,
-                    kObjectStoreBase + static_cast<std::uint64_t>(n.segment) * 4096u);
-          t->compute(Stage::Triangle, CostItem::SegmentLoad, static_cast<std::uint64_t>(
-                                          (seg.bytes + k.p_.load_bytes_per_cycle - 1) /
-                                          k.p_.load_bytes_per_cycle));
-          ++f.stats.segment_loads;
+        const SegmentLoad sl = k.p_.segment_load;
+        if (t && sl != SegmentLoad::Free) {
+          if (sl == SegmentLoad::Resident && resident(n.segment, seg.bytes)) {
+            ++f.stats.segment_hits;
+          } else {
+            // One request on the object store, then the fill.
+            t->access(TaskPhase::Kind::Read, Request::SegmentRead,
+                      kObjectStoreBase + static_cast<std::uint64_t>(n.segment) * 4096u);
+            t->compute(Stage::Triangle, CostItem::SegmentLoad, static_cast<std::uint64_t>(
+                                            (seg.bytes + k.p_.load_bytes_per_cycle - 1) /
+                                            k.p_.load_bytes_per_cycle));
+            ++f.stats.segment_loads;
+          }
         }
         for (std::uint32_t i = seg.first; i < seg.first + seg.count; ++i) {
           const std::uint32_t tri = part.tri_order[i];
@@ -425,91 +573,6 @@ struct RtKernel::Impl {
     const double cos_l = glm::dot(L.normal, -*ldir);
     if (cos_p <= 0 || cos_l <= 0) return glm::dvec3(0.0);
     return L.intensity * (cos_l * cos_p / (kPi * *dist * *dist));
-  }
-
-  // Shades an object hit; spawns shadow, reflection and refraction tasks.
-  glm::dvec3 shade(Task& t, glm::dvec3 o, glm::dvec3 d, const Hit& h, int depth) {
-    const sm::Mesh& mesh = k.scene_.mesh;
-    const auto& tri = mesh.triangles[h.prim];
-    const glm::dvec3 v0(mesh.positions[tri[0]]), v1(mesh.positions[tri[1]]),
-        v2(mesh.positions[tri[2]]);
-    const glm::dvec3 p = o + h.t * d;
-    glm::dvec3 ng = glm::cross(v1 - v0, v2 - v0);
-    const double ngl = glm::length(ng);
-    ng = ngl > 0 ? ng / ngl : -d;
-    glm::dvec3 n = (1.0 - h.u - h.v) * k.vnormal_[tri[0]] + h.u * k.vnormal_[tri[1]] +
-                   h.v * k.vnormal_[tri[2]];
-    const double nl = glm::length(n);
-    n = nl > 0 ? n / nl : ng;
-    // Inside or outside matters only for refraction (it needs the winding); other materials
-    // shade whichever side the ray sees, so meshes with mixed winding shade correctly.
-    const sm::Material& m = mesh.materials[std::min<std::size_t>(
-        mesh.material_of.empty() ? 0 : mesh.material_of[h.prim], mesh.materials.size() - 1)];
-    const bool front = m.transmission > 0 ? glm::dot(ng, d) < 0 : true;
-    if (glm::dot(ng, d) > 0) {  // face the ray
-      ng = -ng;
-      n = -n;
-    }
-    if (glm::dot(n, d) > 0) n = ng;  // interpolation turned it away: use the face's normal
-    t.mix(Stage::Shade, CostItem::Shading, kHitSetup);
-    const glm::vec4 w = m.albedo();
-    const glm::dvec3 diffuse = glm::dvec3(m.diffuse) * static_cast<double>(w.x);
-    glm::dvec3 out = diffuse * k.ambient_s_;
-    const glm::dvec3 spec(m.specular);
-    const bool has_spec = max3(spec) > 0;
-    for (const sm::Light3D& L : k.lights_) {
-      glm::dvec3 ldir(0.0);
-      double dist = 0;
-      const glm::dvec3 s = light_term(L, p, n, &ldir, &dist);
-      t.mix(Stage::Shade, CostItem::Shading, kLightTerm);
-      if (max3(s) <= 0) continue;
-      if (k.p_.shadows && front) {
-        Task st(*this, depth + 1, TaskKind::Shadow);
-        const Hit b = trace(st, p, ldir, secondary_tmin(), dist * (1.0 - 1e-6), true, RayKind::Shadow);
-        ++f.stats.shadow_tasks;
-        st.finish(ray_result_addr());
-        if (b.hit) continue;
-      } else if (!front) {
-        continue;  // inside the object: no direct light
-      }
-      out += diffuse * s;
-      if (has_spec) {
-        const glm::dvec3 r = glm::reflect(-ldir, n);
-        const double c = std::max(0.0, glm::dot(r, -d));
-        t.compute(Stage::Shade, CostItem::Shading,
-                  pow_muls(m.specular_exponent) * pcu.mul_cost() + 3 * pcu.mac_cost());
-        out += spec * s * (std::pow(c, static_cast<double>(m.specular_exponent)) *
-                           (static_cast<double>(m.specular_exponent) + 2.0) * 0.5);
-      }
-    }
-    if (depth < k.p_.max_depth && w.z > 0) {
-      t.mix(Stage::Shade, CostItem::RaySetup, kSecondaryDir);
-      const glm::dvec3 rd = glm::normalize(glm::reflect(d, n));
-      out += static_cast<double>(w.z) * secondary(p, rd, depth + 1, RayKind::Reflection);
-    }
-    if (depth < k.p_.max_depth && w.w > 0) {
-      t.mix(Stage::Shade, CostItem::RaySetup, kSecondaryDir);
-      const double ior = std::max(1e-3, static_cast<double>(m.refractive_index));
-      const double eta = front ? 1.0 / ior : ior;
-      glm::dvec3 td = glm::refract(d, n, eta);
-      if (glm::dot(td, td) == 0) td = glm::reflect(d, n);  // total internal reflection
-      out += static_cast<double>(w.w) *
-             secondary(p, glm::normalize(td), depth + 1, RayKind::Refraction);
-    }
-    return out;
-  }
-
-  std::uint64_t ray_result_addr() const { return kRayResultBase + f.stats.writes * 4u; }
-
-  // A reflection or refraction ray from a surface point: its own task.
-  glm::dvec3 secondary(glm::dvec3 o, glm::dvec3 d, int depth, RayKind kind) {
-    Task t(*this, depth, kind == RayKind::Reflection ? TaskKind::Reflection : TaskKind::Refraction);
-    if (kind == RayKind::Reflection) ++f.stats.reflection_tasks;
-    else ++f.stats.refraction_tasks;
-    const Hit h = trace(t, o, d, secondary_tmin(), std::numeric_limits<double>::infinity(), false, kind);
-    glm::dvec3 c = h.hit ? shade(t, o, d, h, depth) : march(t, o, d, kind);
-    t.finish(ray_result_addr());
-    return c;
   }
 
   glm::dvec3 bg(int x, int y) const {
@@ -648,61 +711,282 @@ struct RtKernel::Impl {
     return result;
   }
 
-  // The primary task of pixel (x, y).
-  bool primary(int x, int y, glm::dvec3* color) {
-    const auto& maps = k.scene_.maps;
-    Task t(*this, 0, TaskKind::Primary);
-    ++f.stats.primary_tasks;
-    t.mix(Stage::Bbox, CostItem::RaySetup, kRayGen);
-    const glm::dvec3 d = maps.camera.ray(x, y, maps.width, maps.height);  // z = -1: t = depth
-    const double depth = fetch(t, PaMap::Depth, x, y).x;
-    const Hit h = trace(t, glm::dvec3(0.0), d, 0.0, depth * (1.0 + k.p_.occlusion_slack), false,
-                        RayKind::Primary);
-    if (h.hit) {
-      ++f.stats.object_pixels;
-      *color = shade(t, glm::dvec3(0.0), d, h, 0);
+  // Shades an object hit into node `node`: spawns shadow, reflection and refraction tasks.
+  void shade(Task& t, std::int32_t node, glm::dvec3 o, glm::dvec3 d, const Hit& h, int depth) {
+    const sm::Mesh& mesh = k.scene_.mesh;
+    const auto& tri = mesh.triangles[h.prim];
+    const glm::dvec3 v0(mesh.positions[tri[0]]), v1(mesh.positions[tri[1]]),
+        v2(mesh.positions[tri[2]]);
+    const glm::dvec3 p = o + h.t * d;
+    glm::dvec3 ng = glm::cross(v1 - v0, v2 - v0);
+    const double ngl = glm::length(ng);
+    ng = ngl > 0 ? ng / ngl : -d;
+    glm::dvec3 n = (1.0 - h.u - h.v) * k.vnormal_[tri[0]] + h.u * k.vnormal_[tri[1]] +
+                   h.v * k.vnormal_[tri[2]];
+    const double nl = glm::length(n);
+    n = nl > 0 ? n / nl : ng;
+    // Inside or outside matters only for refraction (it needs the winding); other materials
+    // shade whichever side the ray sees, so meshes with mixed winding shade correctly.
+    const sm::Material& m = mesh.materials[std::min<std::size_t>(
+        mesh.material_of.empty() ? 0 : mesh.material_of[h.prim], mesh.materials.size() - 1)];
+    const bool front = m.transmission > 0 ? glm::dot(ng, d) < 0 : true;
+    if (glm::dot(ng, d) > 0) {  // face the ray
+      ng = -ng;
+      n = -n;
     }
-    t.finish(static_cast<std::uint64_t>(y * maps.width + x) * 4u);
-    return h.hit;
-  }
-
-  // The background shadow task(s) of pixel (x, y): one per light facing it.
-  glm::dvec3 background_shadow(int x, int y) {
-    const auto& maps = k.scene_.maps;
-    glm::dvec3 blocked(0.0);
-    bool any = false;
+    if (glm::dot(n, d) > 0) n = ng;  // interpolation turned it away: use the face's normal
+    t.mix(Stage::Shade, CostItem::Shading, kHitSetup);
+    const glm::vec4 w = m.albedo();
+    const glm::dvec3 diffuse = glm::dvec3(m.diffuse) * static_cast<double>(w.x);
+    auto term = [&](glm::dvec3 c, std::int32_t gate) {
+      nodes[static_cast<std::size_t>(node)].push_back(Term{c, 0, -1, gate});
+    };
+    term(diffuse * k.ambient_s_, -1);
+    const glm::dvec3 spec(m.specular);
+    const bool has_spec = max3(spec) > 0;
     for (const sm::Light3D& L : k.lights_) {
-      Task t(*this, 1, TaskKind::BackgroundShadow);
-      ++f.stats.background_shadow_tasks;
-      glm::dvec3 n(0.0);
-      const double depth = surface_depth(t, CostItem::RaySetup, x, y, &n);
-      t.mix(Stage::Shade, CostItem::RaySetup, kBgShadowSetup);
-      const glm::dvec3 p = depth * maps.camera.ray(x, y, maps.width, maps.height);
       glm::dvec3 ldir(0.0);
       double dist = 0;
       const glm::dvec3 s = light_term(L, p, n, &ldir, &dist);
       t.mix(Stage::Shade, CostItem::Shading, kLightTerm);
-      if (max3(s) > 0) {
-        const Hit b = trace(t, p, ldir, secondary_tmin(), dist * (1.0 - 1e-6), true, RayKind::Shadow);
-        if (b.hit) {
-          blocked += s;
-          any = true;
-        }
+      if (max3(s) <= 0) continue;
+      std::int32_t gate = -1;
+      if (k.p_.shadows && front) {
+        // The light's terms count unless its shadow ray, a child task, is blocked.
+        gate = static_cast<std::int32_t>(blocked.size());
+        blocked.push_back(0);
+        Job j{TaskKind::Shadow, 0, 0, 0, depth + 1, gate};
+        j.o = p;
+        j.d = ldir;
+        j.tmax = dist * (1.0 - 1e-6);
+        spawn(j);
+      } else if (!front) {
+        continue;  // inside the object: no direct light
       }
-      t.finish(static_cast<std::uint64_t>(y * maps.width + x) * 4u);
+      term(diffuse * s, gate);
+      if (has_spec) {
+        const glm::dvec3 r = glm::reflect(-ldir, n);
+        const double c = std::max(0.0, glm::dot(r, -d));
+        t.compute(Stage::Shade, CostItem::Shading,
+                  pow_muls(m.specular_exponent) * pcu_shade.mul_cost() + 3 * pcu_shade.mac_cost());
+        term(spec * s * (std::pow(c, static_cast<double>(m.specular_exponent)) *
+                         (static_cast<double>(m.specular_exponent) + 2.0) * 0.5),
+             gate);
+      }
     }
-    if (!any) return glm::dvec3(1.0);
-    // The lighting entry says how much light the pixel had; remove what the object blocks.
-    Task t(*this, 2, TaskKind::Composite);
+    auto secondary = [&](double weight, glm::dvec3 dir, TaskKind kind) {
+      const auto child = static_cast<std::int32_t>(nodes.size());
+      nodes.emplace_back();
+      nodes[static_cast<std::size_t>(node)].push_back(Term{glm::dvec3(0.0), weight, child, -1});
+      Job j{kind, 0, 0, 0, depth + 1, child};
+      j.o = p;
+      j.d = dir;
+      spawn(j);
+    };
+    if (depth < k.p_.max_depth && w.z > 0) {
+      t.mix(Stage::Shade, CostItem::RaySetup, kSecondaryDir);
+      secondary(static_cast<double>(w.z), glm::normalize(glm::reflect(d, n)), TaskKind::Reflection);
+    }
+    if (depth < k.p_.max_depth && w.w > 0) {
+      t.mix(Stage::Shade, CostItem::RaySetup, kSecondaryDir);
+      const double ior = std::max(1e-3, static_cast<double>(m.refractive_index));
+      const double eta = front ? 1.0 / ior : ior;
+      glm::dvec3 td = glm::refract(d, n, eta);
+      if (glm::dot(td, td) == 0) td = glm::reflect(d, n);  // total internal reflection
+      secondary(static_cast<double>(w.w), glm::normalize(td), TaskKind::Refraction);
+    }
+  }
+
+  std::uint64_t ray_result_addr() const { return kRayResultBase + f.stats.writes * 4u; }
+  std::uint64_t pixel_addr(int x, int y) const {
+    return static_cast<std::uint64_t>(y * k.scene_.maps.width + x) * 4u;
+  }
+  std::size_t pixel_index(int x, int y) const {
+    return static_cast<std::size_t>(y) * static_cast<std::size_t>(k.scene_.maps.width) +
+           static_cast<std::size_t>(x);
+  }
+
+  // A reflection or refraction ray from a surface point: fills its node.
+  void run_secondary(Task& t, const Job& j) {
+    const RayKind kind = j.kind == TaskKind::Reflection ? RayKind::Reflection : RayKind::Refraction;
+    if (kind == RayKind::Reflection) ++f.stats.reflection_tasks;
+    else ++f.stats.refraction_tasks;
+    const Hit h = trace(t, j.o, j.d, secondary_tmin(), std::numeric_limits<double>::infinity(), false, kind);
+    if (h.hit) shade(t, j.slot, j.o, j.d, h, j.depth);
+    else nodes[static_cast<std::size_t>(j.slot)].push_back(Term{march(t, j.o, j.d, kind)});
+    t.finish(ray_result_addr());
+  }
+
+  // A shadow ray from an object hit toward a light: its gate.
+  void run_shadow(Task& t, const Job& j) {
+    ++f.stats.shadow_tasks;
+    const Hit b = trace(t, j.o, j.d, secondary_tmin(), j.tmax, true, RayKind::Shadow);
+    blocked[static_cast<std::size_t>(j.slot)] = b.hit ? 1 : 0;
+    t.finish(ray_result_addr());
+  }
+
+  // The primary task of pixel (x, y).
+  void run_primary(Task& t, const Job& j) {
+    const auto& maps = k.scene_.maps;
+    ++f.stats.primary_tasks;
+    t.mix(Stage::Bbox, CostItem::RaySetup, kRayGen);
+    const glm::dvec3 d = maps.camera.ray(j.x, j.y, maps.width, maps.height);  // z = -1: t = depth
+    const double depth = fetch(t, PaMap::Depth, j.x, j.y).x;
+    const Hit h = trace(t, glm::dvec3(0.0), d, 0.0, depth * (1.0 + k.p_.occlusion_slack), false,
+                        RayKind::Primary);
+    const std::size_t i = pixel_index(j.x, j.y);
+    if (h.hit) {
+      ++f.stats.object_pixels;
+      object[i] = 1;
+      const auto node = static_cast<std::int32_t>(nodes.size());
+      nodes.emplace_back();
+      pixel_node[i] = node;
+      shade(t, node, glm::dvec3(0.0), d, h, 0);
+    } else if (in_shadow_region(j.x, j.y)) {
+      // A background pixel after all: its background-shadow tasks follow this one.
+      queue_background_shadows(*spawn_to, j.x, j.y, current);
+    }
+    t.finish(pixel_addr(j.x, j.y));
+  }
+
+  // One light's shadow task on background pixel (x, y).
+  void run_background_shadow(Task& t, const Job& j) {
+    const auto& maps = k.scene_.maps;
+    const sm::Light3D& L = k.lights_[static_cast<std::size_t>(j.light)];
+    ++f.stats.background_shadow_tasks;
+    glm::dvec3 n(0.0);
+    const double depth = surface_depth(t, CostItem::RaySetup, j.x, j.y, &n);
+    t.mix(Stage::Shade, CostItem::RaySetup, kBgShadowSetup);
+    const glm::dvec3 p = depth * maps.camera.ray(j.x, j.y, maps.width, maps.height);
+    glm::dvec3 ldir(0.0);
+    double dist = 0;
+    const glm::dvec3 s = light_term(L, p, n, &ldir, &dist);
+    t.mix(Stage::Shade, CostItem::Shading, kLightTerm);
+    bool hit = false;
+    if (max3(s) > 0) hit = trace(t, p, ldir, secondary_tmin(), dist * (1.0 - 1e-6), true, RayKind::Shadow).hit;
+    BgPixel& px = bg_pixel(j.x, j.y);
+    if (px.s.empty()) {
+      px.s.assign(k.lights_.size(), glm::dvec3(0.0));
+      px.hit.assign(k.lights_.size(), 0);
+    }
+    px.s[static_cast<std::size_t>(j.light)] = s;
+    px.hit[static_cast<std::size_t>(j.light)] = hit ? 1 : 0;
+    if (++px.executed == k.lights_.size() &&
+        std::any_of(px.hit.begin(), px.hit.end(), [](std::uint8_t b) { return b != 0; })) {
+      px.due = true;  // a composite follows the last of the pixel's tasks to complete
+      ++pending;
+    }
+    t.finish(pixel_addr(j.x, j.y));
+  }
+
+  // A shadowed background pixel: the lighting entry says how much light it had; remove what
+  // the object blocks.
+  void run_composite(Task& t, const Job& j) {
     ++f.stats.composite_tasks;
-    const glm::dvec3 S(fetch(t, PaMap::Lighting, x, y));
+    const glm::dvec3 S(fetch(t, PaMap::Lighting, j.x, j.y));
     t.mix(Stage::Shade, CostItem::Shading, kComposite);
-    t.finish(static_cast<std::uint64_t>(y * maps.width + x) * 4u);
+    t.finish(pixel_addr(j.x, j.y));
     ++f.stats.shadowed_background_pixels;
-    glm::dvec3 ratio(1.0);
+    BgPixel& px = bg_pixel(j.x, j.y);
+    glm::dvec3 b(0.0);
+    for (std::size_t l = 0; l < px.s.size(); ++l)
+      if (px.hit[l]) b += px.s[l];
     for (int c = 0; c < 3; ++c)
-      ratio[c] = S[c] > 1e-9 ? std::clamp((S[c] - blocked[c]) / S[c], 0.0, 1.0) : 1.0;
-    return ratio;
+      px.ratio[c] = S[c] > 1e-9 ? std::clamp((S[c] - b[c]) / S[c], 0.0, 1.0) : 1.0;
+    px.composited = true;
+  }
+
+  // ---- GRTS's queue (RtProgram) ----
+  const RayTask* take(std::uint32_t pe, std::uint64_t cycle) {
+    if (ready.empty()) return nullptr;
+    if (pes.size() <= pe) pes.resize(pe + 1);
+    if (objmem.size() <= pe) objmem.resize(pe + 1);
+    PeRun& run = pes[pe];
+    if (run.held) throw std::logic_error("RtProgram: a PE took a task before releasing its last");
+    run.job = ready.front();
+    ready.pop_front();
+    run.id = static_cast<std::int64_t>(taken++);
+    run.spawned.clear();
+    pe_mem = &objmem[pe];
+    spawn_to = &run.spawned;
+    current = run.id;
+    Task t(*this, run.task, run.job.kind);
+    switch (run.job.kind) {
+      case TaskKind::Primary: run_primary(t, run.job); break;
+      case TaskKind::Shadow: run_shadow(t, run.job); break;
+      case TaskKind::Reflection:
+      case TaskKind::Refraction: run_secondary(t, run.job); break;
+      case TaskKind::BackgroundShadow: run_background_shadow(t, run.job); break;
+      case TaskKind::Composite: run_composite(t, run.job); break;
+    }
+    run.held = true;
+    if (!run.spawned.empty()) ++pending;
+    if (record) ran.push_back({static_cast<std::uint64_t>(run.id), run.job.parent, pe, cycle, kNever, run.job.kind});
+    return &run.task;
+  }
+
+  void release(std::uint32_t pe, std::uint64_t cycle) {
+    if (pes.size() <= pe || !pes[pe].held) throw std::logic_error("RtProgram: release without a task");
+    PeRun& run = pes[pe];
+    run.held = false;
+    if (record) ran[static_cast<std::size_t>(run.id)].released = cycle;
+    if (!run.spawned.empty()) {
+      for (const Job& j : run.spawned) ready.push_back(j);
+      run.spawned.clear();
+      --pending;
+    }
+    if (run.job.kind == TaskKind::BackgroundShadow) {
+      BgPixel& px = bg_pixel(run.job.x, run.job.y);
+      if (++px.released == k.lights_.size() && px.due) {
+        Job c{TaskKind::Composite, run.job.x, run.job.y, 0, 2};
+        c.parent = run.id;
+        ready.push_back(c);
+        --pending;
+      }
+    }
+  }
+
+  bool drained() const { return ready.empty() && pending == 0; }
+
+  static constexpr std::uint64_t kNever = ~std::uint64_t{0};
+
+  // A node's value: its terms in the order the kernel made them.
+  glm::dvec3 value(std::int32_t node) const {
+    glm::dvec3 out(0.0);
+    bool first = true;
+    for (const Term& tm : nodes[static_cast<std::size_t>(node)]) {
+      if (tm.gate >= 0 && blocked[static_cast<std::size_t>(tm.gate)]) continue;
+      const glm::dvec3 v = tm.child >= 0 ? tm.w * value(tm.child) : tm.c;
+      if (first) out = v;
+      else out += v;
+      first = false;
+    }
+    return out;
+  }
+
+  // The frame's image from the results.
+  void compose() {
+    const auto& maps = k.scene_.maps;
+    const int W = maps.width, H = maps.height;
+    std::vector<glm::dvec3> lin = k.bg_linear_;
+    for (std::size_t i = 0; i < lin.size(); ++i)
+      if (pixel_node[i] >= 0) lin[i] = value(pixel_node[i]);
+    for (int y = k.shadow_y0_; y <= k.shadow_y1_; ++y)
+      for (int x = k.shadow_x0_; x <= k.shadow_x1_; ++x) {
+        const BgPixel& px = bg_pixel(x, y);
+        if (px.composited) lin[pixel_index(x, y)] *= px.ratio;
+      }
+    // Pixels no task changed keep the camera image's values exactly (no sRGB round trip).
+    f.image = k.scene_.camera_image;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::size_t i = pixel_index(x, y);
+        if (!object[i] && lin[i] == k.bg_linear_[i]) continue;
+        const glm::dvec3 c = lin[i];
+        f.image.set(x, y, sm::srgb_encode(static_cast<float>(std::clamp(c.x, 0.0, 1.0))),
+                    sm::srgb_encode(static_cast<float>(std::clamp(c.y, 0.0, 1.0))),
+                    sm::srgb_encode(static_cast<float>(std::clamp(c.z, 0.0, 1.0))));
+      }
   }
 };
 
@@ -713,6 +997,9 @@ RtKernel::RtKernel(const RtScene& scene, const RtKernelParams& p, const PcuParam
   auto bad = [](const std::string& m) { throw std::invalid_argument("RtKernel: " + m); };
   if (p.max_depth < 0 || p.max_depth > 16) bad(fmt::format("max_depth {} not in [0, 16]", p.max_depth));
   if (p.max_lights < 0) bad("max_lights must be >= 0");
+  for (const auto& [name, bits] : {std::pair{"setup_bits", p.setup_bits}, std::pair{"shade_bits", p.shade_bits},
+                                   std::pair{"march_bits", p.march_bits}})
+    if (bits != 0 && (bits < 8 || bits > 64)) bad(fmt::format("{} {} not 0 (the PE's width) or in [8, 64]", name, bits));
   if (p.load_bytes_per_cycle < 1) bad("load_bytes_per_cycle must be >= 1");
   if (p.march_stride_px < 1 || p.march_max_steps < 1 || p.march_refine < 0)
     bad("march stride and steps must be >= 1, refine >= 0");
@@ -871,7 +1158,7 @@ void RtKernel::measure_unpartitioned(const PcuParams& ip) {
     std::uint64_t load;
   };
   auto load_cycles = [&](std::int64_t bytes) {
-    return p_.segment_load == SegmentLoad::Chain
+    return p_.segment_load != SegmentLoad::Free
                ? static_cast<std::uint64_t>((bytes + p_.load_bytes_per_cycle - 1) / p_.load_bytes_per_cycle)
                : 0;
   };
@@ -977,49 +1264,59 @@ RtScene make_rt_scene(sm::BackgroundMaps maps, scenes::Image camera_image, const
 }
 
 RtFrame RtKernel::render(bool record) const {
-  RtFrame f;
-  Impl im(*this, record, f);
-  const auto& maps = scene_.maps;
-  const int W = maps.width, H = maps.height;
-  f.stats.screen_x0 = box_x0_;
-  f.stats.screen_y0 = box_y0_;
-  f.stats.screen_x1 = box_x1_;
-  f.stats.screen_y1 = box_y1_;
-  f.stats.shadow_x0 = shadow_x0_;
-  f.stats.shadow_y0 = shadow_y0_;
-  f.stats.shadow_x1 = shadow_x1_;
-  f.stats.shadow_y1 = shadow_y1_;
-  std::vector<glm::dvec3> lin = bg_linear_;
-  std::vector<std::uint8_t> object(maps.pixels(), 0);
-  for (int y = box_y0_; y <= box_y1_; ++y)
-    for (int x = box_x0_; x <= box_x1_; ++x) {
-      glm::dvec3 c(0.0);
-      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
-      if (im.primary(x, y, &c)) {
-        lin[i] = c;
-        object[i] = 1;
-      }
-    }
-  for (int y = shadow_y0_; y <= shadow_y1_; ++y)
-    for (int x = shadow_x0_; x <= shadow_x1_; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
-      if (object[i]) continue;
-      lin[i] *= im.background_shadow(x, y);
-    }
-  // Pixels no task changed keep the camera image's values exactly (no sRGB round trip).
-  f.image = scene_.camera_image;
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
-      if (!object[i] && lin[i] == bg_linear_[i]) continue;
-      const glm::dvec3 c = lin[i];
-      f.image.set(x, y, sm::srgb_encode(static_cast<float>(std::clamp(c.x, 0.0, 1.0))),
-                  sm::srgb_encode(static_cast<float>(std::clamp(c.y, 0.0, 1.0))),
-                  sm::srgb_encode(static_cast<float>(std::clamp(c.z, 0.0, 1.0))));
-    }
-  f.workload.name = "rt";
-  for (auto& g : im.gen)
-    for (auto& t : g) f.workload.tasks.push_back(std::move(t));
+  ArrayObjmem mem;
+  RtProgram prog(*this, mem, record);
+  Workload wl;
+  wl.name = "rt";
+  std::uint64_t c = 0;
+  while (const RayTask* t = prog.take(0, c)) {
+    wl.tasks.push_back(*t);
+    prog.release(0, ++c);
+  }
+  RtFrame f = prog.finish();
+  f.workload = std::move(wl);
+  return f;
+}
+
+// ---- the program GRTS's queue runs -------------------------------------------------------------
+RtProgram::RtProgram(const RtKernel& kernel, ArrayObjmem& objmem, bool record)
+    : frame_(std::make_unique<RtFrame>()) {
+  im_ = std::make_unique<RtKernel::Impl>(kernel, record, *frame_, objmem);
+}
+
+RtProgram::~RtProgram() = default;
+
+const RayTask* RtProgram::take(std::uint32_t pe, std::uint64_t cycle) {
+  return im_->take(pe, cycle);
+}
+
+void RtProgram::release(std::uint32_t pe, std::uint64_t cycle) {
+  im_->release(pe, cycle);
+}
+
+bool RtProgram::drained() const {
+  return im_->drained();
+}
+
+std::uint64_t RtProgram::taken() const {
+  return im_->taken;
+}
+
+std::size_t RtProgram::ready() const {
+  return im_->ready.size();
+}
+
+const std::vector<RtProgram::Ran>& RtProgram::ran() const {
+  return im_->ran;
+}
+
+RtFrame RtProgram::finish() {
+  if (!frame_) throw std::logic_error("RtProgram::finish: called twice");
+  if (!im_->drained()) throw std::logic_error("RtProgram::finish: tasks are still queued or held");
+  // The last tasks of the PEs may be unreleased: drained says none of them spawned anything.
+  im_->compose();
+  RtFrame f = std::move(*frame_);
+  frame_.reset();
   return f;
 }
 

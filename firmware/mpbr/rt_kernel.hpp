@@ -1,8 +1,12 @@
 #pragma once
 // The Mobile-PBR PE ray-tracing kernel (JSSC 2025 Sec. II-III, Fig. 5, 8, 19): what a PE does
-// for each ray task GRTS hands it, run functionally on the host in the PE's fixed-point width
-// (BBIE/TIE through the PCU model, firmware/mpbr/intersect.hpp), and recorded as the task's
-// phases (models/mpbr/workload.hpp) for the array model to schedule.
+// for each ray task GRTS hands it, in the PE's fixed-point width (BBIE/TIE through the PCU
+// model, firmware/mpbr/intersect.hpp). RtProgram is the kernel as the array runs it: GRTS's
+// task queue (models/mpbr/task_source.hpp). A task runs when a PE takes it, against that PE's
+// OBJMEM (a segment still resident from an earlier task is not reloaded), and its cost is the
+// phases it issued (models/mpbr/workload.hpp) while it ran; the rays it spawns join the queue
+// when its completion reaches GRTS, so a child never starts before its parent. Costs therefore
+// depend on the schedule (which PE ran what before), as on the chip.
 //
 // A frame (docs/mpbr.md, "Ray tracing on the array"):
 //   - one primary task per pixel of the object's screen box (FOV-focused construction: every
@@ -18,12 +22,18 @@
 //   - secondary rays that leave the object meet the background through a screen-space march
 //     over the clustered depth map (each step a PAMEM read through PPCD/UAC);
 //   - every task ends with one write (its result) through GMAC.
-// Task costs depend only on the scene, never on the schedule, so the same workload runs on
-// every scheduler configuration and fidelity level.
+// Dependencies: a primary task's shadow and secondary rays are its children; a primary that
+// misses the object inside the shadow region spawns that pixel's background-shadow tasks; a
+// pixel's composite follows the last of its background-shadow tasks. Results are combined in
+// a fixed order (the kernel's own, not the schedule's), so the image does not depend on the
+// schedule: a parent shades every light when it runs, and the shadow ray's answer decides
+// whether the light's terms count.
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -33,6 +43,7 @@
 #include "firmware/mpbr/ray_record.hpp"
 #include "models/mpbr/pcu.hpp"
 #include "models/mpbr/ppcd_uac.hpp"
+#include "models/mpbr/task_source.hpp"
 #include "models/mpbr/workload.hpp"
 #include "scenes/image.hpp"
 #include "scenes/mpbr/background.hpp"
@@ -44,8 +55,10 @@ namespace rtlm::mpbr {
 
 // How a segment (one OBJMEM load) reaches the PE when a ray enters its leaf TBBOX.
 enum class SegmentLoad : std::uint8_t {
-  Chain,  // every leaf visit loads [materials][TBBOX chain][triangles] (the 5.1 % reading)
-  Free,   // segments are resident: no load cost (the "once" reading, 1.5 %)
+  Chain,     // every leaf visit loads [materials][TBBOX chain][triangles] (the 5.1 % reading)
+  Free,      // segments are resident: no load cost (the "once" reading, 1.5 %)
+  Resident,  // a leaf visit loads its segment into the PE's OBJMEM unless it is still there
+             // from an earlier visit (least recently used segments leave first)
 };
 const char* to_string(SegmentLoad s);
 
@@ -68,7 +81,11 @@ struct RtKernelParams {
   Unpartitioned unpartitioned = Unpartitioned::Leaves;  // when partitioning is false
   int unpartitioned_samples = 16;  // camera rays per axis over the object's box that measure it
   bool ebbox = true;         // EBBOX skips during traversal
-  SegmentLoad segment_load = SegmentLoad::Chain;
+  SegmentLoad segment_load = SegmentLoad::Resident;
+  // Width (bits) the PCU charges for the parts computed in double on the host: ray setup
+  // (camera rays, secondary directions, background-shadow origins), shading, and the march.
+  // 0: the PE's width (mpbr.pe.width). Costs only: the arithmetic is the same.
+  int setup_bits = 0, shade_bits = 0, march_bits = 0;
   int load_bytes_per_cycle = 8;  // OBJMEM fill bandwidth (assumed: a 64-bit port)
   std::int64_t near_threshold_lsb = kNearThresholdLsb;
   double ambient = 0.5;       // ambient = this x the mean shading of the unlit background
@@ -153,6 +170,7 @@ struct RtFrameStats {
   std::uint64_t composite_tasks = 0;  // background pixels a shadow darkens: one composite each
   std::uint64_t object_pixels = 0;  // primary rays that hit the object
   std::uint64_t bbie = 0, tie = 0, segment_loads = 0, ebbox_skips = 0;
+  std::uint64_t segment_hits = 0;  // leaf visits whose segment was still in the PE's OBJMEM
   std::uint64_t pamem_reads = 0, writes = 0;
   std::uint64_t march_steps = 0;
   std::uint64_t bg_hit = 0, bg_left_view = 0, bg_behind = 0;  // secondary rays on the background
@@ -168,7 +186,7 @@ struct RtFrameStats {
 nlohmann::json to_json(const RtFrameStats& s);
 
 struct RtFrame {
-  Workload workload;
+  Workload workload;                     // render(): the tasks in the order they ran
   scenes::Image image;                   // display values
   std::vector<RayRecord> rays;           // when recording
   std::vector<BackgroundRayRecord> background_rays;
@@ -186,7 +204,9 @@ class RtKernel {
   RtKernel& operator=(const RtKernel&) = delete;
   ~RtKernel();
 
-  // Renders the frame: the image, the workload, and (when `record`) every ray for the goldens.
+  // Renders the frame on one PE taking every task in queue order (a host-side reference: the
+  // image is the array's, the costs are one PE's): the image, the workload, and (when
+  // `record`) every ray for the goldens.
   RtFrame render(bool record) const;
 
   const CoordFrame& frame() const { return frame_; }
@@ -200,6 +220,7 @@ class RtKernel {
  private:
   struct Impl;
   friend struct Impl;
+  friend class RtProgram;
   void measure_unpartitioned(const PcuParams& intersection_params);
   const RtScene& scene_;
   RtKernelParams p_;
@@ -220,6 +241,49 @@ class RtKernel {
   std::uint64_t flat_bbie_cycles_ = 0;  // the box tests among flat_cycles_ (the rest is TIE)
   std::uint64_t flat_loads_ = 0;
   std::uint64_t flat_ties_ = 0, flat_load_count_ = 0;
+};
+
+// One PE's OBJMEM between tasks: the segments resident (least recently used first) and their
+// bytes. The array's persist across frames: the chip keeps what it loaded.
+struct PeObjmem {
+  std::vector<std::pair<std::int32_t, std::int64_t>> resident;
+  std::int64_t used = 0;
+};
+using ArrayObjmem = std::vector<PeObjmem>;
+
+// One frame of the RT kernel as GRTS's task queue: the array's PEs take tasks from it
+// (ArraySim::run, lt_schedule, functional_schedule); finish() then gives the frame.
+class RtProgram final : public TaskSource {
+ public:
+  // `objmem`: the PEs' OBJMEMs (grown to the PEs that take tasks); both must outlive it.
+  RtProgram(const RtKernel& kernel, ArrayObjmem& objmem, bool record);
+  ~RtProgram() override;
+  RtProgram(const RtProgram&) = delete;
+  RtProgram& operator=(const RtProgram&) = delete;
+
+  const RayTask* take(std::uint32_t pe, std::uint64_t cycle) override;
+  void release(std::uint32_t pe, std::uint64_t cycle) override;
+  bool drained() const override;
+  std::uint64_t taken() const override;
+  // Tasks ready now.
+  std::size_t ready() const;
+  // The tasks each PE ran in order (kind, start cycle given to take), when recording: for the
+  // dependency tests.
+  struct Ran {
+    std::uint64_t id;      // in take order
+    std::int64_t parent;   // the task that spawned it, -1 for a root
+    std::uint32_t pe;
+    std::uint64_t cycle;   // take's cycle
+    std::uint64_t released;  // release's cycle (kNever before)
+    TaskKind kind;
+  };
+  const std::vector<Ran>& ran() const;
+  // After the run (drained): the image, the stats and (when recording) the rays. Once.
+  RtFrame finish();
+
+ private:
+  std::unique_ptr<RtKernel::Impl> im_;
+  std::unique_ptr<RtFrame> frame_;
 };
 
 }  // namespace rtlm::mpbr

@@ -106,24 +106,38 @@ ArraySim::ArraySim(ModelContext& ctx, const ArrayConfig& cfg)
 
 ArraySim::ArraySim(ModelContext& ctx, const ArrayConfig& cfg, const Workload& wl)
     : ArraySim(ctx, cfg) {
-  prepare(wl);
-  if (wl.tasks.empty()) {  // nothing to run: no process
-    running_ = false;
-    live_ = nullptr;
-    add(done_, state_->counters());
-    ++runs_;
+  own_src_ = std::make_unique<WorkloadSource>(wl);
+  prepare(*own_src_);
+  if (state_->finished()) {  // nothing to run: no process
+    finish_empty();
     return;
   }
   ctx.sim.spawn("mpbr.rttc", [this]() { return execute(); });
 }
 
-void ArraySim::prepare(const Workload& wl) {
+ArraySim::ArraySim(ModelContext& ctx, const ArrayConfig& cfg, TaskSource& src)
+    : ArraySim(ctx, cfg) {
+  prepare(src);
+  if (state_->finished()) {
+    finish_empty();
+    return;
+  }
+  ctx.sim.spawn("mpbr.rttc", [this]() { return execute(); });
+}
+
+void ArraySim::finish_empty() {
+  running_ = false;
+  live_ = nullptr;
+  add(done_, state_->counters());
+  ++runs_;
+}
+
+void ArraySim::prepare(TaskSource& src) {
   if (running_) throw std::logic_error("mpbr array: run() while a run is in progress");
   running_ = true;
-  wl_ = &wl;
   origin_ = ctx_.sim.now();
   const std::uint32_t n = cfg_.pes();
-  state_ = std::make_unique<ArrayState>(n, cfg_.sched, wl, cfg_.banks, cfg_.record_log);
+  state_ = std::make_unique<ArrayState>(n, cfg_.sched, src, cfg_.banks, cfg_.record_log);
   rttc_ = make_rttc(cfg_.rttc, cfg_.fifo_depth == 0 ? n : cfg_.fifo_depth, n);
   live_ = &state_->counters();
   if (ctx_.vcd != nullptr) {
@@ -161,12 +175,15 @@ tlm::Co<void> ArraySim::execute() {
 }
 
 tlm::Co<void> ArraySim::run(const Workload& wl) {
-  prepare(wl);
-  if (wl.tasks.empty()) {
-    add(done_, state_->counters());
-    live_ = nullptr;
-    running_ = false;
-    ++runs_;
+  if (running_) throw std::logic_error("mpbr array: run() while a run is in progress");
+  own_src_ = std::make_unique<WorkloadSource>(wl);
+  co_await run(*own_src_);
+}
+
+tlm::Co<void> ArraySim::run(TaskSource& src) {
+  prepare(src);
+  if (state_->finished()) {
+    finish_empty();
     co_return;
   }
   co_await execute();
@@ -214,12 +231,17 @@ ArrayResult ArraySim::result() const {
 }
 
 ArrayResult simulate_array(const ArrayConfig& cfg, const Workload& wl) {
+  WorkloadSource src(wl);
+  return simulate_array(cfg, src);
+}
+
+ArrayResult simulate_array(const ArrayConfig& cfg, TaskSource& src) {
   tlm::Simulation sim("mpbr");
   tlm::ParamRegistry params;
   tlm::StatGroup stats;
   ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};
   const auto t0 = std::chrono::steady_clock::now();
-  ArraySim array(ctx, cfg, wl);
+  ArraySim array(ctx, cfg, src);
   sim.run();
   ArrayResult r = array.result();
   r.host_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

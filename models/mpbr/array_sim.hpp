@@ -11,6 +11,7 @@
 #include "models/common/context.hpp"
 #include "models/mpbr/rttc.hpp"
 #include "models/mpbr/scheduler.hpp"
+#include "models/mpbr/task_source.hpp"
 #include "models/mpbr/workload.hpp"
 
 namespace rtlm::mpbr {
@@ -64,6 +65,8 @@ class ArraySim {
   // One workload: spawns the RTTC clock process here; ctx.sim.run() then runs it, and
   // result() reads the outcome.
   ArraySim(ModelContext& ctx, const ArrayConfig& cfg, const Workload& wl);
+  // The same with tasks from a source (a program: firmware/mpbr/rt_program.hpp).
+  ArraySim(ModelContext& ctx, const ArrayConfig& cfg, TaskSource& src);
   // Several workloads one after another (a platform's frames): co_await run(wl) for each.
   ArraySim(ModelContext& ctx, const ArrayConfig& cfg);
   ArraySim(const ArraySim&) = delete;
@@ -71,6 +74,9 @@ class ArraySim {
   // Runs `wl` (which must outlive the run) from the current simulated time until its last
   // task completes: cycle 0 is now. std::logic_error if a run is already in progress.
   tlm::Co<void> run(const Workload& wl);
+  // Runs GRTS's queue from `src` (which must outlive the run) until it is drained and every
+  // task completed.
+  tlm::Co<void> run(TaskSource& src);
   // The last (or current) run; std::logic_error before the first.
   ArrayResult result() const;
   ArrayState& state();
@@ -80,12 +86,13 @@ class ArraySim {
   const tlm::Clock& clock() const { return clock_; }
 
  private:
-  void prepare(const Workload& wl);
+  void prepare(TaskSource& src);
+  void finish_empty();
   tlm::Co<void> execute();
 
   ModelContext& ctx_;
   ArrayConfig cfg_;
-  const Workload* wl_ = nullptr;
+  std::unique_ptr<WorkloadSource> own_src_;  // the Workload overloads'
   tlm::Clock clock_;
   std::unique_ptr<ArrayState> state_;
   std::unique_ptr<Rttc> rttc_;
@@ -103,5 +110,6 @@ class ArraySim {
 
 // Convenience: a fresh simulation, no traces; host_seconds measured around the run.
 ArrayResult simulate_array(const ArrayConfig& cfg, const Workload& wl);
+ArrayResult simulate_array(const ArrayConfig& cfg, TaskSource& src);
 
 }  // namespace rtlm::mpbr

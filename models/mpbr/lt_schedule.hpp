@@ -14,5 +14,11 @@ namespace rtlm::mpbr {
 
 ArrayResult lt_schedule(const ArrayConfig& cfg, const Workload& wl);
 ArrayResult functional_schedule(const ArrayConfig& cfg, const Workload& wl);
+// The same over GRTS's queue from a source (task_source.hpp): lt dispatches as GRTS would
+// (the earliest-free PE releases its task and takes the next ready one; the barrier releases
+// a round's tasks at the next round's start); functional draws the tasks in lt's GRTS order
+// and reports their ideal balance.
+ArrayResult lt_schedule(const ArrayConfig& cfg, TaskSource& src);
+ArrayResult functional_schedule(const ArrayConfig& cfg, TaskSource& src);
 
 }  // namespace rtlm::mpbr

@@ -78,9 +78,19 @@ const char* to_string(EventKind k) {
 
 ArrayState::ArrayState(std::uint32_t pes, const SchedulerConfig& cfg, const Workload& wl,
                        std::uint32_t banks, bool record_log)
+    : ArrayState(pes, cfg, std::make_unique<WorkloadSource>(wl), banks, record_log) {}
+
+ArrayState::ArrayState(std::uint32_t pes, const SchedulerConfig& cfg,
+                       std::unique_ptr<WorkloadSource> own, std::uint32_t banks, bool record_log)
+    : ArrayState(pes, cfg, static_cast<TaskSource&>(*own), banks, record_log) {
+  own_src_ = std::move(own);
+}
+
+ArrayState::ArrayState(std::uint32_t pes, const SchedulerConfig& cfg, TaskSource& src,
+                       std::uint32_t banks, bool record_log)
     : pes_(pes),
       cfg_(cfg),
-      wl_(wl),
+      src_(src),
       read_ports_(std::max(1u, banks)),
       write_ports_(std::max(1u, banks)),
       mod_pes_(std::max(1u, pes)),
@@ -90,11 +100,39 @@ ArrayState::ArrayState(std::uint32_t pes, const SchedulerConfig& cfg, const Work
   if (pes > 65535) throw std::invalid_argument("array: at most 65535 PEs");
   report_bits_.assign((pes + 63) / 64, 0);
   if (cfg.refresh_latency == 0) throw std::invalid_argument("refresh_latency must be >= 1");
-  for (const RayTask& t : wl_.tasks) (void)account_index(t);
-  // Cycle 0: PE i starts task i (the first round in the baseline).
+  // Cycle 0: PE i starts the i-th ready task (the first round in the baseline).
   counters_.rounds = 1;
-  for (std::uint32_t pe = 0; pe < pes; ++pe)
-    if (next_task_ < wl_.tasks.size()) assign_next(pe, 0);
+  for (std::uint32_t pe = 0; pe < pes; ++pe) {
+    if (draw(pe, 0)) assign_next(pe, 0);
+    else pes_[pe].waiting = true;
+  }
+}
+
+bool ArrayState::draw(std::uint32_t pe, std::uint64_t c) {
+  const RayTask* t = src_.take(pe, c);
+  if (t == nullptr) return false;
+  (void)account_index(*t);
+  PeSlot& p = pes_[pe];
+  p.job = t;
+  p.held = true;
+  p.waiting = false;
+  p.task = static_cast<std::int64_t>(taken_++);
+  return true;
+}
+
+void ArrayState::give_back(std::uint32_t pe, std::uint64_t c) {
+  PeSlot& p = pes_[pe];
+  if (!p.held) return;
+  p.held = false;
+  src_.release(pe, c);
+}
+
+void ArrayState::refill(std::uint64_t c) {
+  for (std::uint32_t pe = 0; pe < pes_.size(); ++pe) {
+    if (!pes_[pe].waiting) continue;
+    if (!draw(pe, c)) return;
+    assign_next(pe, c + cfg_.refresh_latency);
+  }
 }
 
 void ArrayState::append_log(std::uint64_t c, std::uint32_t pe, EventKind k, std::uint8_t rank) {
@@ -169,7 +207,6 @@ void ArrayState::begin_event_driven() {
 
 void ArrayState::assign_next(std::uint32_t pe, std::uint64_t start) {
   PeSlot& p = pes_[pe];
-  p.task = static_cast<std::int64_t>(next_task_++);
   p.phase = 0;
   p.captured = false;
   ++active_;
@@ -185,7 +222,7 @@ ArrayState::Port& ArrayState::port(const TaskPhase& ph) {
 
 void ArrayState::enter_phase(std::uint32_t pe, std::uint64_t c) {
   PeSlot& p = pes_[pe];
-  const RayTask& t = wl_.tasks[static_cast<std::size_t>(p.task)];
+  const RayTask& t = (*p.job);
   if (p.phase == t.phases.size()) {
     log(c, pe, EventKind::TaskDone, 0);
     ++counters_.tasks_done;
@@ -226,7 +263,7 @@ void ArrayState::enter_phase(std::uint32_t pe, std::uint64_t c) {
 
 void ArrayState::arbitrate(std::uint32_t pe, std::uint64_t c) {
   PeSlot& p = pes_[pe];
-  const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
+  const TaskPhase& ph = (*p.job).phases[p.phase];
   Port& pt = port(ph);
   if (pt.busy_until > c) {  // in use, or granted this cycle to a lower-numbered PE
     if (ph.kind == TaskPhase::Kind::Write)
@@ -254,17 +291,20 @@ void ArrayState::serve_fifo(std::uint64_t c, RttcFifo& fifo) {
     fifo.pop();
     log(c, e.pe, EventKind::FifoPop, 2);
     p.captured = false;
-    if (next_task_ < wl_.tasks.size()) {
+    give_back(e.pe, c);
+    if (draw(e.pe, c)) {
       assign_next(e.pe, c + cfg_.refresh_latency);
     } else {
+      p.waiting = true;
       set_until(e.pe, kNever);
       set_state(e.pe, PeState::Idle, c);
       update_report(e.pe);
     }
+    refill(c);  // what its completion released goes to the PEs waiting for work
     return;
   }
   // GMAC: grant the head write once its bank's write port is free (strict RTTC order).
-  const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
+  const TaskPhase& ph = (*p.job).phases[p.phase];
   Port& pt = port(ph);
   if (pt.busy_until > c) return;
   fifo.pop();
@@ -292,7 +332,7 @@ void ArrayState::advance(std::uint32_t pe, std::uint64_t c) {
     case PeState::MemAccess: {
       log(c, pe, EventKind::MemDone, 0);
       counters_.mem_access_cycles += c - p.issued;
-      const RayTask& t = wl_.tasks[static_cast<std::size_t>(p.task)];
+      const RayTask& t = (*p.job);
       const TaskPhase& ph = t.phases[p.phase];
       if (ph.kind == TaskPhase::Kind::Write) counters_.write_access_cycles += c - p.issued;
       count_wait(t, ph, c - p.issued);
@@ -317,8 +357,11 @@ void ArrayState::barrier(std::uint64_t c) {
   ++counters_.rounds;
   log(c, 0, EventKind::RoundStart, 3);
   const auto n = static_cast<std::uint32_t>(pes_.size());
+  for (std::uint32_t pe = 0; pe < n; ++pe) give_back(pe, c);
+  bool any = false;
   for (std::uint32_t pe = 0; pe < n; ++pe) {
-    if (next_task_ < wl_.tasks.size()) {
+    if (draw(pe, c)) {
+      any = true;
       assign_next(pe, c + cfg_.refresh_latency);
     } else {
       set_until(pe, kNever);
@@ -326,6 +369,7 @@ void ArrayState::barrier(std::uint64_t c) {
       update_report(pe);
     }
   }
+  if (!any) throw tlm::SimulationError("mpbr array: the task source is not drained but has no task ready at a round start");
 }
 
 // The reference: every PE is looked at every cycle.
@@ -343,7 +387,7 @@ void ArrayState::step(std::uint64_t c, RttcFifo& fifo) {
   // 3. The RTTC FIFO's consumers (GRTS refresh / GMAC grant), one entry per cycle.
   serve_fifo(c, fifo);
   // 4. Baseline barrier: when no PE has work left, the next round starts on all of them.
-  if (!cfg_.grts && next_task_ < wl_.tasks.size()) {
+  if (!cfg_.grts && !src_.drained()) {
     bool all_done = true;
     for (const PeSlot& p : pes_)
       if (!(p.state == PeState::Done || (p.state == PeState::Idle && p.until == kNever))) {
@@ -393,7 +437,7 @@ void ArrayState::step_due(std::uint64_t c, RttcFifo& fifo) {
     if (p.state == PeState::MemWait && p.direct && p.until == c) arbitrate(pe, c);
   }
   serve_fifo(c, fifo);
-  if (!cfg_.grts && next_task_ < wl_.tasks.size() && active_ == 0) barrier(c);
+  if (!cfg_.grts && active_ == 0 && !src_.drained()) barrier(c);
   // Drop stale timers so next_activity() sees a live one.
   while (!heap_.empty() && pes_[heap_.front() & 0xFFFF].until != (heap_.front() >> 16)) {
     std::pop_heap(heap_.begin(), heap_.end(), std::greater<>());
@@ -474,7 +518,7 @@ void ArrayState::settle(std::uint64_t) {
 }
 
 bool ArrayState::finished() const {
-  if (counters_.tasks_done != wl_.tasks.size()) return false;
+  if (active_ != 0 || !src_.drained()) return false;
   // Running ahead, the last task's end is known before the RTTC gets there; the run still
   // ends at that cycle, with every inspection up to it.
   return !ahead_ || now_ >= counters_.last_done;
@@ -502,7 +546,7 @@ std::uint64_t ArrayState::next_activity(std::uint64_t c, const RttcFifo& fifo) c
   std::uint64_t next = kNever;
   if (ahead_) {
     if (tree_[1] != kNever) next = tree_[1] >> 17;
-    if (counters_.tasks_done == wl_.tasks.size() && counters_.last_done > c)
+    if (active_ == 0 && src_.drained() && counters_.last_done > c)
       next = std::min(next, counters_.last_done);
     return next;
   }
@@ -519,7 +563,7 @@ std::uint64_t ArrayState::next_activity(std::uint64_t c, const RttcFifo& fifo) c
     std::uint64_t t = c + 1;
     if (e.kind == RttcKind::Write) {
       const PeSlot& p = pes_[e.pe];
-      const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
+      const TaskPhase& ph = (*p.job).phases[p.phase];
       t = std::max(t, write_ports_[ph.bank % write_ports_.size()].busy_until);
     }
     next = std::min(next, t);
@@ -580,7 +624,7 @@ void ArrayState::ahead_start(std::uint32_t pe, std::uint64_t start) {
 // From cycle t, at which `pe` enters phase p.phase, up to its next global event.
 void ArrayState::ahead_run(std::uint32_t pe, std::uint64_t t) {
   PeSlot& p = pes_[pe];
-  const RayTask& task = wl_.tasks[static_cast<std::size_t>(p.task)];
+  const RayTask& task = (*p.job);
   while (p.phase < task.phases.size() && task.phases[p.phase].kind == TaskPhase::Kind::Compute) {
     const std::uint32_t n = std::max<std::uint32_t>(1, task.phases[p.phase].cycles);
     counters_.compute_cycles += n;
@@ -624,7 +668,7 @@ void ArrayState::ahead_mem_done(std::uint32_t pe, std::uint64_t t) {
   PeSlot& p = pes_[pe];
   log(t, pe, EventKind::MemDone, 0);
   counters_.mem_access_cycles += t - p.issued;
-  const RayTask& task = wl_.tasks[static_cast<std::size_t>(p.task)];
+  const RayTask& task = (*p.job);
   const TaskPhase& ph = task.phases[p.phase];
   if (ph.kind == TaskPhase::Kind::Write) counters_.write_access_cycles += t - p.issued;
   count_wait(task, ph, t - p.issued);
@@ -634,7 +678,7 @@ void ArrayState::ahead_mem_done(std::uint32_t pe, std::uint64_t t) {
 
 void ArrayState::ahead_arbitrate(std::uint32_t pe, std::uint64_t c) {
   PeSlot& p = pes_[pe];
-  const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
+  const TaskPhase& ph = (*p.job).phases[p.phase];
   Port& pt = port(ph);
   if (pt.busy_until > c) {
     if (ph.kind == TaskPhase::Kind::Write)
@@ -661,7 +705,7 @@ void ArrayState::ahead_capture(std::uint32_t pe, RttcKind kind, std::uint64_t c)
   std::uint64_t s = std::max(last_serve_ + 1, c + 1);
   Port* pt = nullptr;
   if (kind == RttcKind::Write) {
-    pt = &port(wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase]);
+    pt = &port((*p.job).phases[p.phase]);
     s = std::max(s, pt->busy_until);
   }
   last_serve_ = s;
@@ -676,32 +720,45 @@ void ArrayState::ahead_capture(std::uint32_t pe, RttcKind kind, std::uint64_t c)
     pt->busy_until = s + cfg_.write_latency;
     p.state = PeState::MemAccess;
     ahead_mem_done(pe, s + cfg_.write_latency);
-  } else if (next_task_ < wl_.tasks.size()) {  // GRTS refresh
-    log(s, pe, EventKind::FifoPop, 2);
-    p.task = static_cast<std::int64_t>(next_task_++);
-    ++active_;
-    ahead_start(pe, s + cfg_.refresh_latency);
-  } else {
-    sv.log_pop = true;
-    p.state = PeState::Idle;
-    wake(pe, Wake::None, kNever);
+  } else {  // GRTS refresh
+    give_back(pe, s);
+    if (draw(pe, s)) {
+      log(s, pe, EventKind::FifoPop, 2);
+      ++active_;
+      ahead_start(pe, s + cfg_.refresh_latency);
+    } else {
+      sv.log_pop = true;
+      p.state = PeState::Idle;
+      p.waiting = true;
+      wake(pe, Wake::None, kNever);
+    }
+    ahead_refill(s);
   }
   ahead_barriers();
 }
 
 void ArrayState::ahead_barriers() {
-  while (!cfg_.grts && active_ == 0 && next_task_ < wl_.tasks.size()) {
+  while (!cfg_.grts && active_ == 0 && !src_.drained()) {
     const std::uint64_t b = round_max_done_;
     ++counters_.rounds;
     log(b, 0, EventKind::RoundStart, 3);
     const auto n = static_cast<std::uint32_t>(pes_.size());
+    for (std::uint32_t pe = 0; pe < n; ++pe) give_back(pe, b);
     std::uint32_t assigned = 0;
-    for (; assigned < n && next_task_ < wl_.tasks.size(); ++assigned) {
-      pes_[assigned].task = static_cast<std::int64_t>(next_task_++);
-      ++active_;
-    }
+    for (; assigned < n && draw(assigned, b); ++assigned) ++active_;
+    if (assigned == 0)
+      throw tlm::SimulationError("mpbr array: the task source is not drained but has no task ready at a round start");
     for (std::uint32_t pe = assigned; pe < n; ++pe) pes_[pe].state = PeState::Idle;
     for (std::uint32_t pe = 0; pe < assigned; ++pe) ahead_start(pe, b + cfg_.refresh_latency);
+  }
+}
+
+void ArrayState::ahead_refill(std::uint64_t c) {
+  for (std::uint32_t pe = 0; pe < pes_.size(); ++pe) {
+    if (!pes_[pe].waiting) continue;
+    if (!draw(pe, c)) return;
+    ++active_;
+    ahead_start(pe, c + cfg_.refresh_latency);
   }
 }
 
@@ -709,7 +766,7 @@ std::uint32_t ArrayState::writes_in_flight(std::uint32_t bank) const {
   std::uint32_t n = 0;
   for (const PeSlot& p : pes_) {
     if (p.state != PeState::MemAccess) continue;
-    const TaskPhase& ph = wl_.tasks[static_cast<std::size_t>(p.task)].phases[p.phase];
+    const TaskPhase& ph = (*p.job).phases[p.phase];
     if (ph.kind == TaskPhase::Kind::Write && ph.bank % write_ports_.size() == bank) ++n;
   }
   return n;

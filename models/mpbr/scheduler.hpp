@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "models/mpbr/rttc.hpp"
+#include "models/mpbr/task_source.hpp"
 #include "models/mpbr/workload.hpp"
 #include "tlm/config.hpp"
 
@@ -69,7 +70,10 @@ struct LogEvent {
 
 struct PeSlot {
   PeState state = PeState::Idle;
-  std::int64_t task = -1;                    // index into the workload, -1 when none
+  std::int64_t task = -1;                    // its task's number in take order, -1 when none
+  const RayTask* job = nullptr;              // that task (owned by the task source)
+  bool held = false;     // its task was taken and is not yet released to the source
+  bool waiting = false;  // idle because GRTS had no task ready: gets the next one that is
   std::uint32_t phase = 0;                   // index into the task's phases
   Stage stage = Stage::None;                 // Compute: the current phase's stage
   std::uint64_t until = RttcTarget::kNever;  // next cycle this PE changes by itself
@@ -104,6 +108,10 @@ struct SchedCounters {
 // The array's scheduling state and the rules above. The RTTC clocks it (RttcTarget).
 class ArrayState : public RttcTarget {
  public:
+  // Tasks from `src` (which must outlive the state): GRTS's queue (task_source.hpp).
+  ArrayState(std::uint32_t pes, const SchedulerConfig& cfg, TaskSource& src, std::uint32_t banks,
+             bool record_log);
+  // A fixed workload, handed out in order.
   ArrayState(std::uint32_t pes, const SchedulerConfig& cfg, const Workload& wl, std::uint32_t banks,
              bool record_log);
 
@@ -139,6 +147,8 @@ class ArrayState : public RttcTarget {
   std::function<void(std::uint64_t cycle, std::uint64_t conflicts)> on_conflict;
 
  private:
+  ArrayState(std::uint32_t pes, const SchedulerConfig& cfg, std::unique_ptr<WorkloadSource> own,
+             std::uint32_t banks, bool record_log);
   struct Port {
     std::uint64_t busy_until = 0;  // free at cycles >= busy_until
   };
@@ -174,6 +184,13 @@ class ArrayState : public RttcTarget {
   // A request of task t done after access_cycles (issue to completion): its wait by class.
   void count_wait(const RayTask& t, const TaskPhase& ph, std::uint64_t access_cycles);
   void barrier(std::uint64_t c);
+  // GRTS draws the next ready task for `pe` at cycle c: false when none is ready.
+  bool draw(std::uint32_t pe, std::uint64_t c);
+  // The PE's last task, if not yet, is released to the source at cycle c.
+  void give_back(std::uint32_t pe, std::uint64_t c);
+  // Waiting PEs, in PE order, take the tasks that became ready at c (reference / run-ahead).
+  void refill(std::uint64_t c);
+  void ahead_refill(std::uint64_t c);
   void assign_next(std::uint32_t pe, std::uint64_t start);
   void enter_phase(std::uint32_t pe, std::uint64_t c);
   void arbitrate(std::uint32_t pe, std::uint64_t c);
@@ -205,10 +222,11 @@ class ArrayState : public RttcTarget {
   std::uint64_t now_ = 0;     // the cycle being stepped
   std::uint32_t active_ = 0;  // PEs with a task assigned and not yet done
   SchedulerConfig cfg_;
-  const Workload& wl_;
+  std::unique_ptr<WorkloadSource> own_src_;  // the fixed-workload constructor's
+  TaskSource& src_;
+  std::uint64_t taken_ = 0;
   std::vector<Port> read_ports_, write_ports_;
   FastMod mod_pes_, mod_banks_;
-  std::size_t next_task_ = 0;
   bool round_pending_ = false;
   SchedCounters counters_;
   bool record_;

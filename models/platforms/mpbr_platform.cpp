@@ -248,8 +248,14 @@ class MpbrPlatform final : public Platform {
       s.seed = seed_ + static_cast<std::uint64_t>(index);
       workload_ = make_workload(s);  // outlives the run: a member
     }
-    // The ray-traced scene is static: every frame runs the same tasks (built in prepare()).
-    const Workload& wl = source_ == "rt" ? rt_frame_.workload : workload_;
+    // The ray-traced scene runs the RT program on the array: each task is computed when a PE
+    // takes it (firmware/mpbr/rt_kernel.hpp, RtProgram), against that PE's OBJMEM, which keeps
+    // its segments from one frame to the next.
+    std::unique_ptr<RtProgram> prog;
+    if (source_ == "rt") prog = std::make_unique<RtProgram>(*kernel_, objmem_state_, record_);
+    TaskSource* src = prog ? static_cast<TaskSource*>(prog.get()) : nullptr;
+    std::unique_ptr<WorkloadSource> fixed;
+    if (!src) src = (fixed = std::make_unique<WorkloadSource>(workload_)).get();
     FrameRecord f;
     if (mode_ == "ir-rt") {
       // IR mode first: the array infers the maps from this frame's camera image at the IR
@@ -259,14 +265,17 @@ class MpbrPlatform final : public Platform {
       co_await tlm::wait(ir_clk.cycles(ir_run_.cycles));
     }
     if (array_) {
-      co_await array_->run(wl);
+      co_await array_->run(*src);
       f.r = array_->result();
     } else {
-      f.r = fid_ == Fidelity::Lt ? lt_schedule(cfg_, wl) : functional_schedule(cfg_, wl);
+      f.r = fid_ == Fidelity::Lt ? lt_schedule(cfg_, *src) : functional_schedule(cfg_, *src);
       const tlm::Clock clk(cfg_.clock_hz);
       co_await tlm::wait(clk.cycles(f.r.total_cycles));
     }
-    if (source_ == "rt") f.pe = pe_cycles(rt_frame_.stats, f.r, cfg_.sched);
+    if (prog) {
+      rt_frame_ = prog->finish();
+      f.pe = pe_cycles(rt_frame_.stats, f.r, cfg_.sched);
+    }
     const Activity a = activity(f.r);
     const double hz = static_cast<double>(cfg_.clock_hz);
     f.energy_j = power_->energy_j(a, Mode::Rt, supply_v_, hz);
@@ -459,11 +468,24 @@ class MpbrPlatform final : public Platform {
         reg.get_int(r + "unpartitioned_samples", k.unpartitioned_samples, 1, 256, "rays per axis",
                     "camera rays per axis over the object's box that measure the unpartitioned cost"));
     k.ebbox = reg.get_bool(r + "ebbox", k.ebbox, "EBBOX skips during traversal");
-    k.segment_load = reg.get_enum(r + "segment_load", "chain", {"chain", "free"},
-                                  "chain: each leaf visit loads its segment (chain of TBBOXes + triangles) into "
-                                  "OBJMEM; free: segments resident, no load cost") == "chain"
-                         ? SegmentLoad::Chain
-                         : SegmentLoad::Free;
+    const std::string sl = reg.get_enum(
+        r + "segment_load", "resident", {"resident", "chain", "free"},
+        "resident: a leaf visit loads its segment (materials, TBBOX chain, triangles) into the PE's OBJMEM unless "
+        "it is still there from an earlier task on that PE (least recently used segments leave first); chain: every "
+        "leaf visit loads it; free: segments resident, no load cost");
+    k.segment_load = sl == "resident" ? SegmentLoad::Resident : sl == "chain" ? SegmentLoad::Chain : SegmentLoad::Free;
+    auto width = [&](const char* key, const char* stage) {
+      const std::string name = r + "width." + key;
+      const auto v = static_cast<int>(reg.get_int(name, 0, 0, 64, "bits",
+                                                  std::string("width the PCU charges for ") + stage +
+                                                      "; 0: the PE's width (mpbr.pe.width); else 8..64"));
+      if (v != 0 && v < 8)
+        throw tlm::ConfigError(fmt::format("{} = {}: valid are 0 (the PE's width) or 8..64 bits", name, v));
+      return v;
+    };
+    k.setup_bits = width("setup", "ray setup (camera rays, secondary directions, background-shadow origins)");
+    k.shade_bits = width("shade", "shading (hit setup, light terms, specular, compositing)");
+    k.march_bits = width("march", "the screen-space march over the depth map");
     k.load_bytes_per_cycle = static_cast<int>(reg.get_int(r + "load_bytes_per_cycle", k.load_bytes_per_cycle, 1,
                                                           4096, "bytes/cycle", "OBJMEM fill bandwidth (assumed)"));
     k.near_threshold_lsb = reg.get_int(r + "near_threshold_lsb", k.near_threshold_lsb, 0, std::int64_t{1} << 40,
@@ -578,14 +600,15 @@ class MpbrPlatform final : public Platform {
                   {"screen_hi", {pl.screen_hi.x, pl.screen_hi.y}}};
     const auto t2 = clock::now();
     kernel_ = std::make_unique<RtKernel>(rt_scene_, kp_, pcu_, ppcd_);
-    rt_frame_ = kernel_->render(record_);
     const auto t3 = clock::now();
     if (mode_ == "ir-rt" && ir_compare_) {
       // The same object in the same place over the FP32 reference's maps.
       RtScene ref = make_rt_scene(std::move(fp32_maps_), rt_scene_.camera_image, floor, mesh, place_, proc_, pp);
+      // Both rendered on the host: the array's image does not depend on the schedule (tested).
       const RtFrame ref_frame = RtKernel(ref, kp_, pcu_, ppcd_).render(false);
-      ir_render_ssim_ = scenes::ssim(rt_frame_.image, ref_frame.image);
-      ir_render_psnr_ = scenes::psnr(rt_frame_.image, ref_frame.image);
+      const RtFrame int8_frame = kernel_->render(false);
+      ir_render_ssim_ = scenes::ssim(int8_frame.image, ref_frame.image);
+      ir_render_psnr_ = scenes::psnr(int8_frame.image, ref_frame.image);
     }
     host_background_s_ = std::chrono::duration<double>(t1 - t0).count();
     host_object_s_ = std::chrono::duration<double>(t2 - t1).count();
@@ -696,9 +719,21 @@ class MpbrPlatform final : public Platform {
       j["kernel"]["unpartitioned_loads_per_traversal"] = kernel_->flat_traversal_loads();
     }
     j["kernel"]["segment_load"] = to_string(kp_.segment_load);
-    j["tasks_per_frame"] = rt_frame_.workload.tasks.size();
-    j["task_cycles_per_frame"] = rt_frame_.workload.compute_cycles();
-    j["memory_requests_per_frame"] = rt_frame_.workload.memory_requests();
+    // The last frame's (frames differ only through the OBJMEMs' contents at their start).
+    std::uint64_t tasks = 0, cycles = 0, requests = 0;
+    for (const KindLedger& l : rt_frame_.stats.ledger) {
+      cycles += l.compute_cycles();
+      requests += l.request_count();
+    }
+    const RtFrameStats& fs = rt_frame_.stats;
+    tasks = fs.primary_tasks + fs.shadow_tasks + fs.reflection_tasks + fs.refraction_tasks +
+            fs.background_shadow_tasks + fs.composite_tasks;
+    j["tasks_per_frame"] = tasks;
+    j["task_cycles_per_frame"] = cycles;
+    j["memory_requests_per_frame"] = requests;
+    j["kernel"]["width_bits_by_stage"] = {{"setup", kp_.setup_bits ? kp_.setup_bits : pcu_.format.width},
+                                          {"shade", kp_.shade_bits ? kp_.shade_bits : pcu_.format.width},
+                                          {"march", kp_.march_bits ? kp_.march_bits : pcu_.format.width}};
     j["host_s"] = {{"background", host_background_s_}, {"scene", host_object_s_}, {"kernel", host_kernel_s_}};
     return j;
   }
@@ -720,7 +755,8 @@ class MpbrPlatform final : public Platform {
   bool record_ = false;
   RtScene rt_scene_;
   std::unique_ptr<RtKernel> kernel_;
-  RtFrame rt_frame_;
+  ArrayObjmem objmem_state_;  // the PEs' OBJMEMs, kept across frames
+  RtFrame rt_frame_;          // the last frame's
   nlohmann::json placement_;
   std::vector<std::string> mesh_warnings_;
   double host_background_s_ = 0, host_object_s_ = 0, host_kernel_s_ = 0;
