@@ -320,6 +320,30 @@ void check_params(const PartitionParams& p) {
     bad(fmt::format("ebbox_min_area_fraction = {} must be in [0, 1]", p.ebbox_min_area_fraction));
   if (p.max_ebbox_per_node < 0)
     bad(fmt::format("max_ebbox_per_node = {} must be >= 0", p.max_ebbox_per_node));
+  if (p.leaf_triangles < 0) bad(fmt::format("leaf_triangles = {} must be >= 0 (0: optimised)", p.leaf_triangles));
+  if (!(p.max_bbox_overhead > 0) || !std::isfinite(p.max_bbox_overhead))
+    bad(fmt::format("max_bbox_overhead = {} must be > 0", p.max_bbox_overhead));
+  if (!(p.bbie_cycles >= 0 && p.tie_cycles >= 0 && p.load_cycles_per_byte >= 0) ||
+      !std::isfinite(p.bbie_cycles + p.tie_cycles + p.load_cycles_per_byte))
+    bad("the optimiser's cycle weights must be finite and >= 0");
+}
+
+// The surface-area estimate of a ray's intersection cost (PartitionStats::expected_cycles).
+double expected_cycles(const Partition& part, const PartitionParams& p) {
+  const double root = half_area(part.nodes[0].box);
+  double e = p.bbie_cycles;  // the root's test
+  for (const BboxNode& n : part.nodes) {
+    if (n.kind != BoxKind::Target) continue;
+    const double pr = root > 0 ? half_area(n.box) / root : 1.0;
+    if (n.leaf()) {
+      const Segment& s = part.segments[static_cast<std::size_t>(n.segment)];
+      e += pr * (static_cast<double>(s.count) * p.tie_cycles +
+                 static_cast<double>(s.bytes) * p.load_cycles_per_byte);
+    } else {
+      e += pr * static_cast<double>(n.children.size() + n.empties.size()) * p.bbie_cycles;
+    }
+  }
+  return e;
 }
 
 }  // namespace
@@ -339,6 +363,15 @@ PartitionParams PartitionParams::from_objmem(const ObjMemParams& o, int material
   return p;
 }
 
+namespace {
+
+// The partition with leaves of at most `limit` triangles (0: the OBJMEM's capacity).
+Partition build_partition(std::span<const glm::vec3> positions,
+                          std::span<const std::array<std::uint32_t, 3>> triangles,
+                          const PartitionParams& p, std::size_t limit);
+
+}  // namespace
+
 Partition partition_mesh(std::span<const glm::vec3> positions,
                          std::span<const std::array<std::uint32_t, 3>> triangles,
                          const PartitionParams& p) {
@@ -354,6 +387,28 @@ Partition partition_mesh(std::span<const glm::vec3> positions,
         throw std::invalid_argument(
             fmt::format("partition_mesh: triangle {} uses vertex {}, the mesh has {} positions", i,
                         v, positions.size()));
+  if (p.leaf_triangles > 0) return build_partition(positions, triangles, p, static_cast<std::size_t>(p.leaf_triangles));
+  // The optimiser: leaf sizes from the capacity down by a quarter each step (smaller leaves
+  // cost more BBOX records, so the overhead only grows), while within the overhead bound.
+  Partition best = build_partition(positions, triangles, p, 0);
+  std::vector<PartitionStats::Candidate> tried{
+      {best.stats.leaf_triangles, best.stats.expected_cycles, best.stats.bbox_overhead}};
+  for (std::size_t t = best.stats.leaf_triangles * 3 / 4; t >= 1; t = t * 3 / 4) {
+    Partition c = build_partition(positions, triangles, p, t);
+    tried.push_back({t, c.stats.expected_cycles, c.stats.bbox_overhead});
+    if (c.stats.bbox_overhead > p.max_bbox_overhead) break;
+    if (c.stats.expected_cycles < best.stats.expected_cycles) best = std::move(c);
+    if (t == 1) break;
+  }
+  best.stats.candidates = std::move(tried);
+  return best;
+}
+
+namespace {
+
+Partition build_partition(std::span<const glm::vec3> positions,
+                          std::span<const std::array<std::uint32_t, 3>> triangles,
+                          const PartitionParams& p, std::size_t limit) {
 
   // Layers: a leaf at layer L-1 carries a chain of L BBOXes, which leaves room for `cap`
   // triangles; L grows until fanout^(L-1) leaves of `cap` hold the mesh.
@@ -368,6 +423,7 @@ Partition partition_mesh(std::span<const glm::vec3> positions,
           "bytes of materials and a chain of {} BBOXes x {} bytes ({} triangles need {} layers)",
           p.objmem_bytes, p.triangle_bytes, p.reserved_bytes, layers, p.bbox_bytes, n, layers));
     cap = static_cast<std::size_t>(room / p.triangle_bytes);
+    if (limit > 0) cap = std::min(cap, limit);
     const std::size_t leaves = (n + cap - 1) / cap;
     int need = 1;
     for (std::size_t reach = 1; reach < leaves; reach *= static_cast<std::size_t>(p.fanout))
@@ -407,8 +463,12 @@ Partition partition_mesh(std::span<const glm::vec3> positions,
   s.bbox_bytes = static_cast<std::int64_t>(s.tbboxes + s.ebboxes) * p.bbox_bytes;
   s.bbox_overhead = static_cast<double>(s.bbox_bytes) / static_cast<double>(s.triangle_bytes);
   s.load_overhead = static_cast<double>(s.chain_bytes) / static_cast<double>(s.triangle_bytes);
+  s.leaf_triangles = cap;
+  s.expected_cycles = expected_cycles(out, p);
   return out;
 }
+
+}  // namespace
 
 nlohmann::json to_json(const PartitionStats& s) {
   return {{"layers", s.layers},
@@ -425,7 +485,16 @@ nlohmann::json to_json(const PartitionStats& s) {
           {"bbox_overhead", s.bbox_overhead},
           {"chain_bytes", s.chain_bytes},
           {"load_overhead", s.load_overhead},
-          {"paper_bbox_overhead", 0.056}};
+          {"leaf_triangles", s.leaf_triangles},
+          {"expected_cycles_per_ray", s.expected_cycles},
+          {"paper_bbox_overhead", 0.056},
+          {"optimiser_candidates", [&] {
+             nlohmann::json a = nlohmann::json::array();
+             for (const auto& c : s.candidates)
+               a.push_back({{"leaf_triangles", c.leaf_triangles}, {"expected_cycles_per_ray", c.expected_cycles},
+                            {"bbox_overhead", c.bbox_overhead}});
+             return a;
+           }()}};
 }
 
 }  // namespace rtlm::mpbr

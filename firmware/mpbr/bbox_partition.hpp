@@ -47,6 +47,18 @@ struct PartitionParams {
   double ebbox_min_area_fraction = 0.1;  // assumed: keep an EBBOX only if it catches >= 10 % of
                                          // the rays that hit its parent
   int max_ebbox_per_node = 4;            // assumed: the largest four per parent TBBOX
+  // Leaf size ("different layers of BBOX and corresponding triangle primitives are determined
+  // offline with the consideration of on-chip buffer size", Sec. II-B):
+  //   0   the optimiser picks it: among leaf sizes from the OBJMEM's capacity down, the one
+  //       whose expected intersection cost per ray (below) is lowest while every BBOX record
+  //       stays within max_bbox_overhead of the triangle records;
+  //   N   leaves of at most N triangles (at most what the OBJMEM holds beside the chain);
+  //       a large N fills every leaf to capacity.
+  int leaf_triangles = 0;
+  double max_bbox_overhead = 0.056;  // published: "only 5.6 % memory overhead" (Sec. II-B)
+  // The optimiser's weights, cycles: one BBIE, one TIE, one byte of a segment load. The
+  // platform passes the PCU's at the configured width (the defaults are 64-bit).
+  double bbie_cycles = 138, tie_cycles = 248, load_cycles_per_byte = 0.125;
 
   // Record sizes as `objmem` stores them, `materials` material records per load.
   static PartitionParams from_objmem(const ObjMemParams& p, int materials = 1);
@@ -91,6 +103,16 @@ struct PartitionStats {
   double bbox_overhead = 0;         // bbox_bytes / triangle_bytes (paper: 0.056)
   std::int64_t chain_bytes = 0;     // sum over segments of chain x bbox_bytes
   double load_overhead = 0;         // chain_bytes / triangle_bytes
+  std::size_t leaf_triangles = 0;   // the leaf size the partition was built with
+  // Expected cycles of BBIE, TIE and segment loads for a ray that hits the root, every box it
+  // enters tested (surface-area estimate: a box is entered with probability area / root area).
+  double expected_cycles = 0;
+  // The optimiser's candidates (leaf_triangles = 0): size, expected cycles, overhead.
+  struct Candidate {
+    std::size_t leaf_triangles;
+    double expected_cycles, bbox_overhead;
+  };
+  std::vector<Candidate> candidates;
 };
 
 struct Partition {

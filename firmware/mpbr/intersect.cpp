@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+#include <glm/geometric.hpp>
 
 namespace rtlm::mpbr {
 
@@ -358,6 +359,20 @@ RefHit tie_reference(glm::dvec3 org, glm::dvec3 dir, glm::dvec3 v0, glm::dvec3 v
   h.u = v / det;
   h.v = w / det;
   return h;
+}
+
+UnitCosts unit_costs(const PcuParams& base) {
+  const PcuParams ip = intersection_pcu_params(base);
+  Pcu pcu(ip);
+  const CoordFrame f = CoordFrame::from_bounds(glm::dvec3(-1.0), glm::dvec3(1.0), ip.format);
+  const FixedRay r = prepare_ray(pcu, f, glm::dvec3(0.1, 0.2, -0.9), glm::normalize(glm::dvec3(0.05, -0.1, 1.0)),
+                                 0.0, 10.0, kNearThresholdLsb);
+  UnitCosts c;
+  c.bbie = bbie(pcu, r, quantize_box(f, glm::dvec3(-0.5), glm::dvec3(0.5))).ops.cycles;
+  c.tie = tie(pcu, r, quantize_triangle(f, glm::dvec3(-0.5, -0.5, 0.0), glm::dvec3(0.6, -0.4, 0.0),
+                                        glm::dvec3(0.0, 0.6, 0.0)))
+              .ops.cycles;
+  return c;
 }
 
 }  // namespace rtlm::mpbr

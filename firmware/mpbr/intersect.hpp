@@ -124,6 +124,13 @@ struct TriHit {
 TriHit tie(Pcu& pcu, const FixedRay& ray, const FixedTriangle& tri);
 
 // ---- double-precision reference (same algorithms, same tie rule, world coordinates) ----
+// Cycles of one BBIE and one TIE that hit (their full operation sequence) in `pcu`'s width:
+// the partition optimiser's weights (bbox_partition.hpp).
+struct UnitCosts {
+  std::uint64_t bbie = 0, tie = 0;
+};
+UnitCosts unit_costs(const PcuParams& pcu);
+
 struct RefBoxHit {
   bool hit = false;
   double t_enter = 0, t_exit = 0;

@@ -1164,12 +1164,16 @@ void RtKernel::measure_unpartitioned(const PcuParams& ip) {
   };
   std::vector<Chunk> chunks;
   if (p_.unpartitioned == Unpartitioned::Leaves) {
-    // The partitioner's leaves (spatial split) without the layers above them.
-    for (const Segment& sg : scene_.partition.segments) {
+    // The partitioner's leaves (spatial split), each filled to the OBJMEM's capacity, without
+    // the layers above them.
+    PartitionParams fill = pp;
+    fill.leaf_triangles = static_cast<int>(std::min<std::size_t>(cap, 4096));
+    const Partition leaves = partition_mesh(mesh.positions, mesh.triangles, fill);
+    for (const Segment& sg : leaves.segments) {
       Chunk c;
-      c.tris.assign(scene_.partition.tri_order.begin() + sg.first,
-                    scene_.partition.tri_order.begin() + sg.first + sg.count);
-      c.box = boxes_[static_cast<std::size_t>(sg.leaf)];
+      c.tris.assign(leaves.tri_order.begin() + sg.first, leaves.tri_order.begin() + sg.first + sg.count);
+      const Aabb& lb = leaves.nodes[static_cast<std::size_t>(sg.leaf)].box;
+      c.box = quantize_box(frame_, lb.lo, lb.hi, kBoxPadLsb);
       c.load = load_cycles(pp.reserved_bytes + pp.bbox_bytes + static_cast<std::int64_t>(sg.count) * pp.triangle_bytes);
       chunks.push_back(std::move(c));
     }

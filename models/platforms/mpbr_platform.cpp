@@ -515,6 +515,14 @@ class MpbrPlatform final : public Platform {
                                 "keep an EBBOX only if it catches this share of the rays hitting its parent (assumed)");
     ebbox_max_ = static_cast<int>(reg.get_int(pt + "max_ebbox_per_node", 4, 0, 64, "boxes",
                                               "EBBOXes kept per parent TBBOX at most (assumed)"));
+    leaf_triangles_ = static_cast<int>(reg.get_int(
+        pt + "leaf_triangles", 0, 0, 4096, "triangles",
+        "leaf TBBOX size: 0 = chosen offline by the optimiser (the lowest expected BBIE + TIE + load cycles per ray "
+        "within max_bbox_overhead, docs/mpbr-rt.md); N = at most N per leaf (a large N fills each leaf to the "
+        "OBJMEM's capacity, the reading before the optimiser)"));
+    max_bbox_overhead_ = reg.get_double(pt + "max_bbox_overhead", 0.056, 1e-4, 10.0, "",
+                                        "BBOX records at most this share of the triangle records (published 5.6 %, "
+                                        "Sec. II-B): the optimiser's bound");
     pcu_ = PcuParams::declare(reg, "mpbr.pe");
     objmem_ = ObjMemParams::declare(reg, "mpbr.objmem");
     ppcd_ = PpcdParams::declare(reg, "mpbr");
@@ -591,6 +599,12 @@ class MpbrPlatform final : public Platform {
     pp.fanout = fanout_;
     pp.ebbox_min_area_fraction = ebbox_min_;
     pp.max_ebbox_per_node = ebbox_max_;
+    pp.leaf_triangles = leaf_triangles_;
+    pp.max_bbox_overhead = max_bbox_overhead_;
+    const UnitCosts uc = unit_costs(pcu_);  // the optimiser weighs BBIE and TIE at the PE's width
+    pp.bbie_cycles = static_cast<double>(uc.bbie);
+    pp.tie_cycles = static_cast<double>(uc.tie);
+    pp.load_cycles_per_byte = 1.0 / kp_.load_bytes_per_cycle;
     sm::Placement pl;
     rt_scene_ = make_rt_scene(std::move(maps), std::move(camera_image), floor, mesh, place_, proc_, pp, &pl);
     placement_ = {{"scale", pl.scale},
@@ -750,7 +764,8 @@ class MpbrPlatform final : public Platform {
   PcuParams pcu_;
   ObjMemParams objmem_;
   PpcdParams ppcd_;
-  int fanout_ = 8, ebbox_max_ = 4;
+  int fanout_ = 8, ebbox_max_ = 4, leaf_triangles_ = 0;
+  double max_bbox_overhead_ = 0.056;
   double ebbox_min_ = 0.1;
   bool record_ = false;
   RtScene rt_scene_;

@@ -202,7 +202,8 @@ void check_partition(const Mesh& m, const PartitionParams& pp, const Partition& 
 
 TEST(MpbrPartition, SmallMeshIsOneLayerOneSegment) {
   const Mesh m = sphere(4, 6);  // 48 triangles: 12 + 48 + 48 x 72 = 3516 <= 4096
-  const PartitionParams pp = PartitionParams::from_objmem(ObjMemParams{});
+  PartitionParams pp = PartitionParams::from_objmem(ObjMemParams{});
+  pp.leaf_triangles = 4096;  // leaves filled to the OBJMEM's capacity
   EXPECT_EQ(pp.triangle_bytes, 72);
   EXPECT_EQ(pp.bbox_bytes, 48);
   EXPECT_EQ(pp.reserved_bytes, 12);
@@ -217,7 +218,8 @@ TEST(MpbrPartition, SmallMeshIsOneLayerOneSegment) {
 
 TEST(MpbrPartition, PropertiesAndLayersGrowWithMeshSize) {
   const ObjMemParams om;
-  const PartitionParams pp = PartitionParams::from_objmem(om);
+  PartitionParams pp = PartitionParams::from_objmem(om);
+  pp.leaf_triangles = 4096;  // leaves filled to the OBJMEM's capacity
   int prev_layers = 0;
   std::size_t prev_segments = 0;
   std::vector<int> layers;
@@ -345,6 +347,61 @@ TEST(MpbrPartition, TableIIMeshOverhead) {
   fmt::print("mean BBOX overhead {:.2f} % (paper: 5.6 %), mean load overhead {:.2f} %\n",
              100 * sum / static_cast<double>(files.size()),
              100 * sum_load / static_cast<double>(files.size()));
+}
+
+TEST(MpbrPartition, TheOptimiserPicksTheCheapestLeafSizeWithinTheOverheadBound) {
+  const ObjMemParams om;
+  const Mesh m = sphere(60, 120);
+  const PartitionParams pp = PartitionParams::from_objmem(om);  // leaf_triangles 0: optimised
+  const Partition p = rtlm::mpbr::partition_mesh(m.pos, m.tri, pp);
+  check_partition(m, pp, p, &om);
+  const auto& c = p.stats.candidates;
+  ASSERT_GE(c.size(), 3u);
+  PartitionParams full_p = pp;
+  full_p.leaf_triangles = 4096;
+  const std::size_t full = rtlm::mpbr::partition_mesh(m.pos, m.tri, full_p).stats.leaf_triangles;
+  EXPECT_EQ(c.front().leaf_triangles, full);  // the first candidate fills the OBJMEM
+  for (std::size_t i = 1; i < c.size(); ++i) {
+    EXPECT_LT(c[i].leaf_triangles, c[i - 1].leaf_triangles);
+    EXPECT_GT(c[i].bbox_overhead, c[i - 1].bbox_overhead);  // smaller leaves, more boxes
+  }
+  EXPECT_GT(c.back().bbox_overhead, pp.max_bbox_overhead);  // it stops past the bound
+  // The choice: within the bound, no candidate within it is cheaper, and smaller than a full leaf.
+  EXPECT_LE(p.stats.bbox_overhead, pp.max_bbox_overhead);
+  EXPECT_LT(p.stats.leaf_triangles, full);
+  for (const auto& k : c)
+    if (k.bbox_overhead <= pp.max_bbox_overhead) {
+      EXPECT_LE(p.stats.expected_cycles, k.expected_cycles) << k.leaf_triangles;
+    }
+  // It is the partition that size gives.
+  PartitionParams fixed = pp;
+  fixed.leaf_triangles = static_cast<int>(p.stats.leaf_triangles);
+  const Partition q = rtlm::mpbr::partition_mesh(m.pos, m.tri, fixed);
+  EXPECT_EQ(q.stats.segments, p.stats.segments);
+  EXPECT_EQ(q.tri_order, p.tri_order);
+  EXPECT_DOUBLE_EQ(q.stats.expected_cycles, p.stats.expected_cycles);
+  // A bound below what full leaves need keeps full leaves; free triangle tests make full leaves
+  // the cheapest; free box tests and loads make the smallest leaves within the bound the cheapest.
+  PartitionParams tight = pp;
+  tight.max_bbox_overhead = 1e-4;
+  EXPECT_EQ(rtlm::mpbr::partition_mesh(m.pos, m.tri, tight).stats.leaf_triangles, full);
+  PartitionParams free_tie = pp;
+  free_tie.tie_cycles = 0;
+  free_tie.load_cycles_per_byte = 0;
+  EXPECT_EQ(rtlm::mpbr::partition_mesh(m.pos, m.tri, free_tie).stats.leaf_triangles, full);
+  PartitionParams tie_only = pp;
+  tie_only.bbie_cycles = 0;
+  tie_only.load_cycles_per_byte = 0;
+  std::size_t smallest = full;
+  for (const auto& k : c)
+    if (k.bbox_overhead <= pp.max_bbox_overhead) smallest = k.leaf_triangles;
+  EXPECT_EQ(rtlm::mpbr::partition_mesh(m.pos, m.tri, tie_only).stats.leaf_triangles, smallest);
+  PartitionParams bad = pp;
+  bad.leaf_triangles = -1;
+  EXPECT_THROW(rtlm::mpbr::partition_mesh(m.pos, m.tri, bad), std::invalid_argument);
+  bad = pp;
+  bad.max_bbox_overhead = 0;
+  EXPECT_THROW(rtlm::mpbr::partition_mesh(m.pos, m.tri, bad), std::invalid_argument);
 }
 
 }  // namespace
