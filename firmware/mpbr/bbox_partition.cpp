@@ -122,10 +122,15 @@ class Builder {
     int best_axis = 0;
     std::size_t best_cut = 0;
     double best_cost = INFINITY;
-    std::vector<std::uint32_t> order(first, last);
+    std::vector<std::uint32_t> order(first, last), best_order;
     std::vector<Aabb> suffix(n + 1);
+    // Sorted as (centroid, id) pairs: the same order as by_axis, without chasing centroid_.
+    std::vector<std::pair<double, std::uint32_t>> keyed(n);
     for (int axis = 0; axis < 3; ++axis) {
-      std::sort(order.begin(), order.end(), by_axis(axis));
+      for (std::size_t i = 0; i < n; ++i) keyed[i] = {centroid_[order[i]][axis], order[i]};
+      std::sort(keyed.begin(), keyed.end());
+      for (std::size_t i = 0; i < n; ++i) order[i] = keyed[i].second;
+      bool improved = false;
       suffix[n] = Aabb{glm::dvec3(INFINITY), glm::dvec3(-INFINITY)};
       for (std::size_t i = n; i-- > 0;) suffix[i] = merge(suffix[i + 1], box_[order[i]]);
       Aabb prefix{glm::dvec3(INFINITY), glm::dvec3(-INFINITY)};
@@ -136,11 +141,14 @@ class Builder {
           best_cost = cost;
           best_cut = cut;
           best_axis = axis;
+          improved = true;
         }
         prefix = merge(prefix, box_[order[cut]]);
       }
+      if (improved) best_order = order;
     }
-    std::sort(first, last, by_axis(best_axis));
+    if (best_order.empty()) std::sort(first, last, by_axis(best_axis));  // no finite cost
+    else std::copy(best_order.begin(), best_order.end(), first);
     const std::size_t mid = b + best_cut;
     bisect(b, mid, (best_cut + cap_ - 1) / cap_, limit, levels - 1, out);
     bisect(mid, e, (n - best_cut + cap_ - 1) / cap_, limit, levels - 1, out);
