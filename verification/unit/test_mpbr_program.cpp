@@ -29,11 +29,11 @@ struct Small {
 };
 
 const Small& knot() {
-  static const Small s(sm::builtin_object("builtin:torus-knot"), 0.12);
+  static const Small s(sm::builtin_object("builtin:torus-knot"), 0.06);
   return s;
 }
 const Small& spheres() {
-  static const Small s(sm::builtin_object("builtin:spheres"), 0.2);
+  static const Small s(sm::builtin_object("builtin:spheres"), 0.1);
   return s;
 }
 
