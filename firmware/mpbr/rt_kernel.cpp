@@ -126,10 +126,12 @@ constexpr std::uint64_t kObjectStoreBase = 0x8000'0000u;
 // generation, shading, the march): their cycles come from the PCU's cost table.
 struct OpMix {
   std::uint32_t add = 0, mul = 0, mac = 0, div = 0, sqrt = 0, cmp = 0;
-  std::uint64_t cycles(const Pcu& p) const {
+  // `p`: the stage's width for the MAC, adder and compares; `unit`: the 64-bit divider and
+  // square root (one width: the PE's).
+  std::uint64_t cycles(const Pcu& p, const Pcu& unit) const {
     return std::uint64_t{add} * p.add_cost() + std::uint64_t{mul} * p.mul_cost() +
-           std::uint64_t{mac} * p.mac_cost() + std::uint64_t{div} * p.div_cost() +
-           std::uint64_t{sqrt} * p.sqrt_cost() + std::uint64_t{cmp} * p.cmp_cost();
+           std::uint64_t{mac} * p.mac_cost() + std::uint64_t{div} * unit.div_cost() +
+           std::uint64_t{sqrt} * unit.sqrt_cost() + std::uint64_t{cmp} * p.cmp_cost();
   }
 };
 constexpr OpMix kRayGen{.add = 2, .mul = 2, .mac = 0, .div = 0, .sqrt = 0, .cmp = 0};
@@ -336,7 +338,7 @@ struct RtKernel::Impl {
     }
     // The operation mix at the width of the stage `item` belongs to.
     void mix(Stage s, CostItem item, const OpMix& m, std::uint64_t times = 1) {
-      compute(s, item, m.cycles(im.cost_pcu(item)) * times);
+      compute(s, item, m.cycles(im.cost_pcu(item), im.pcu) * times);
     }
     void access(TaskPhase::Kind kind, Request req, std::uint64_t byte_addr) {
       ++ledger.requests[static_cast<std::size_t>(req)];
@@ -438,8 +440,12 @@ struct RtKernel::Impl {
       std::int64_t t_enter, t_exit;
     };
     std::vector<Entry> stack;
+    // Without early exits (a closest-hit ray that tests every box along its whole extent), box
+    // tests use the ray as it started; the triangle tests keep the closest hit so far.
+    const bool early = k.p_.early_exit || any_hit;
+    const FixedRay whole = r;
     auto box_test = [&](std::int32_t node) {
-      BoxHit bh = bbie(pcu, r, k.boxes_[static_cast<std::size_t>(node)]);
+      BoxHit bh = bbie(pcu, early ? r : whole, k.boxes_[static_cast<std::size_t>(node)]);
       if (t) {
         charge(*t, Stage::Bbox, CostItem::Bbie, bh.ops);
         ++f.stats.bbie;
@@ -453,7 +459,7 @@ struct RtKernel::Impl {
       const Entry e = stack.back();
       stack.pop_back();
       if (t) t->compute(Stage::Bbox, CostItem::Traversal, pcu.cmp_cost());
-      if (e.t_enter > r.t_max) continue;  // a closer hit was found meanwhile
+      if (early && e.t_enter > r.t_max) continue;  // a closer hit was found meanwhile
       const BboxNode& n = part.nodes[static_cast<std::size_t>(e.node)];
       if (k.p_.ebbox && !n.empties.empty()) {
         bool skip = false;

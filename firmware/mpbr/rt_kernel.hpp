@@ -81,11 +81,19 @@ struct RtKernelParams {
   Unpartitioned unpartitioned = Unpartitioned::Leaves;  // when partitioning is false
   int unpartitioned_samples = 16;  // camera rays per axis over the object's box that measure it
   bool ebbox = true;         // EBBOX skips during traversal
+  // A closest-hit ray skips the boxes that begin beyond its closest hit so far (nearest
+  // child first). false: it tests every box along its whole extent and every triangle of
+  // every leaf it enters (the same closest hit; shadow rays still stop at their first hit).
+  bool early_exit = true;
   SegmentLoad segment_load = SegmentLoad::Resident;
-  // Width (bits) the PCU charges for the parts computed in double on the host: ray setup
-  // (camera rays, secondary directions, background-shadow origins), shading, and the march.
-  // 0: the PE's width (mpbr.pe.width). Costs only: the arithmetic is the same.
-  int setup_bits = 0, shade_bits = 0, march_bits = 0;
+  // Width (bits) of the MAC, adder and compares the PCU charges for the parts computed in
+  // double on the host: ray setup (camera rays, secondary directions, background-shadow
+  // origins), shading, and the march. Division and square root stay on the 64-bit divider and
+  // square-root unit (the PE's width). 0: the PE's width (mpbr.pe.width). Costs only: the
+  // arithmetic is the same.
+  // Default 32 (docs/mpbr-rt.md, reading 9): the paper enables 64 bits "during the object
+  // intersection evaluation stage"; the divider and square root stay 64-bit.
+  int setup_bits = 32, shade_bits = 32, march_bits = 32;
   int load_bytes_per_cycle = 8;  // OBJMEM fill bandwidth (assumed: a 64-bit port)
   std::int64_t near_threshold_lsb = kNearThresholdLsb;
   double ambient = 0.5;       // ambient = this x the mean shading of the unlit background

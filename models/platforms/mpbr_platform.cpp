@@ -468,6 +468,10 @@ class MpbrPlatform final : public Platform {
         reg.get_int(r + "unpartitioned_samples", k.unpartitioned_samples, 1, 256, "rays per axis",
                     "camera rays per axis over the object's box that measure the unpartitioned cost"));
     k.ebbox = reg.get_bool(r + "ebbox", k.ebbox, "EBBOX skips during traversal");
+    k.early_exit = reg.get_bool(r + "early_exit", k.early_exit,
+                                "a closest-hit ray skips boxes that begin beyond its closest hit so far (nearest "
+                                "child first); false: every box along the ray and every triangle of every leaf "
+                                "it enters is tested (same image; shadow rays stop at their first hit either way)");
     const std::string sl = reg.get_enum(
         r + "segment_load", "resident", {"resident", "chain", "free"},
         "resident: a leaf visit loads its segment (materials, TBBOX chain, triangles) into the PE's OBJMEM unless "
@@ -476,9 +480,11 @@ class MpbrPlatform final : public Platform {
     k.segment_load = sl == "resident" ? SegmentLoad::Resident : sl == "chain" ? SegmentLoad::Chain : SegmentLoad::Free;
     auto width = [&](const char* key, const char* stage) {
       const std::string name = r + "width." + key;
-      const auto v = static_cast<int>(reg.get_int(name, 0, 0, 64, "bits",
-                                                  std::string("width the PCU charges for ") + stage +
-                                                      "; 0: the PE's width (mpbr.pe.width); else 8..64"));
+      const auto v = static_cast<int>(reg.get_int(name, 32, 0, 64, "bits",
+                                                  std::string("width of the MAC, adder and compares the PCU charges for ") +
+                                                      stage + " (division and sqrt stay on the 64-bit unit); 0: the "
+                                                      "PE's width (mpbr.pe.width); else 8..64 (default 32: the paper "
+                                                      "enables 64 bits for the intersection stage)"));
       if (v != 0 && v < 8)
         throw tlm::ConfigError(fmt::format("{} = {}: valid are 0 (the PE's width) or 8..64 bits", name, v));
       return v;

@@ -193,8 +193,9 @@ TEST(MpbrRtProgram, AResidentSegmentIsNotReloaded) {
 }
 
 TEST(MpbrRtProgram, StageWidthsAreChargedAsConfigured) {
-  const RtKernel base(knot().scene, {}, PcuParams{}, PpcdParams{});
-  const RtFrame b = base.render(false);
+  RtKernelParams wide;  // every stage at the PE's width (64 bits)
+  wide.setup_bits = wide.shade_bits = wide.march_bits = 0;
+  const RtFrame b = RtKernel(knot().scene, wide, PcuParams{}, PpcdParams{}).render(false);
   auto item_cycles = [](const RtFrame& f, CostItem c) {
     std::uint64_t n = 0;
     for (const auto& l : f.stats.ledger) n += l.compute[static_cast<std::size_t>(c)];
@@ -202,10 +203,9 @@ TEST(MpbrRtProgram, StageWidthsAreChargedAsConfigured) {
   };
   for (CostItem which : {CostItem::RaySetup, CostItem::Shading}) {
     SCOPED_TRACE(to_string(which));
-    RtKernelParams p;
+    RtKernelParams p = wide;
     (which == CostItem::RaySetup ? p.setup_bits : p.shade_bits) = 32;
-    const RtKernel k(knot().scene, p, PcuParams{}, PpcdParams{});
-    const RtFrame f = k.render(false);
+    const RtFrame f = RtKernel(knot().scene, p, PcuParams{}, PpcdParams{}).render(false);
     EXPECT_EQ(differing_pixels(b.image, f.image), 0u);  // costs only
     EXPECT_LT(item_cycles(f, which), item_cycles(b, which));
     for (CostItem other : {CostItem::RaySetup, CostItem::Bbie, CostItem::Tie, CostItem::Shading,
@@ -214,12 +214,24 @@ TEST(MpbrRtProgram, StageWidthsAreChargedAsConfigured) {
         EXPECT_EQ(item_cycles(f, other), item_cycles(b, other)) << to_string(other);
       }
   }
-  // The same width as the PE's charges what the default does.
+  // 64 set by hand charges what the PE's width does; the default is 32 bits.
   RtKernelParams same;
   same.setup_bits = same.shade_bits = same.march_bits = 64;
   const RtFrame s = RtKernel(knot().scene, same, PcuParams{}, PpcdParams{}).render(false);
   for (std::size_t i = 0; i < kCostItems; ++i)
     EXPECT_EQ(item_cycles(s, static_cast<CostItem>(i)), item_cycles(b, static_cast<CostItem>(i)));
+  EXPECT_EQ(RtKernelParams{}.shade_bits, 32);
+  // A composite is one lighting read, its address, and kComposite (3 add, 3 mul, 3 div, 3 cmp)
+  // at the stage's width, with the divisions on the 64-bit divider: 32-bit MACs save exactly
+  // 3 x (16 - 4) cycles on each of its multiplies.
+  RtKernelParams narrow = wide;
+  narrow.shade_bits = 32;
+  const RtFrame n = RtKernel(knot().scene, narrow, PcuParams{}, PpcdParams{}).render(false);
+  const auto comp = static_cast<std::size_t>(TaskKind::Composite);
+  const auto shading = static_cast<std::size_t>(CostItem::Shading);
+  ASSERT_GT(b.stats.composite_tasks, 0u);
+  EXPECT_EQ(b.stats.ledger[comp].compute[shading] - n.stats.ledger[comp].compute[shading],
+            b.stats.composite_tasks * (3 * (16 - 4) + 3 * (4 - 2)));
   RtKernelParams bad;
   bad.march_bits = 7;
   EXPECT_THROW(RtKernel(knot().scene, bad, PcuParams{}, PpcdParams{}), std::invalid_argument);
