@@ -423,9 +423,15 @@ class MpbrPlatform final : public Platform {
                                 "found under --assets DIR");
     material_ = reg.get_enum(o + "material", "file", {"file", "diffuse", "plastic", "mirror", "glass"},
                              "material of every triangle: as the file (or built-in) gives it, or one of the presets");
-    place_.view_share = reg.get_double(o + "view_share", place_.view_share, 0.01, 1.0, "",
-                                       "share of the view the object's box fills (assumed; the paper does not "
-                                       "publish its placements)");
+    place_.share_of = reg.get_enum(o + "share_of", "box", {"box", "pixels"},
+                                   "what view_share measures: box = the projected bounding box's height or width "
+                                   "against the image's; pixels = the share of the image's pixels the object's "
+                                   "silhouette covers (every shape then covers the same pixels)") == "pixels"
+                          ? scenes::mpbr::PlacementParams::ShareOf::Pixels
+                          : scenes::mpbr::PlacementParams::ShareOf::Box;
+    place_.view_share = reg.get_double(o + "view_share", place_.view_share, 0.001, 1.0, "",
+                                       "share of the view the object fills (mpbr.object.share_of; assumed 0.4 of the "
+                                       "box: the paper does not publish its placements)");
     place_.anchor_row = reg.get_double(o + "anchor_row", place_.anchor_row, 0.01, 0.99, "",
                                        "image row (share of the height) whose centre pixel sees the floor point "
                                        "the object stands on (assumed)");
@@ -615,6 +621,8 @@ class MpbrPlatform final : public Platform {
     rt_scene_ = make_rt_scene(std::move(maps), std::move(camera_image), floor, mesh, place_, proc_, pp, &pl);
     placement_ = {{"scale", pl.scale},
                   {"share", pl.share},
+                  {"pixel_share", pl.pixel_share},
+                  {"share_of", place_.share_of == sm::PlacementParams::ShareOf::Pixels ? "pixels" : "box"},
                   {"anchor", {pl.anchor.x, pl.anchor.y, pl.anchor.z}},
                   {"screen_lo", {pl.screen_lo.x, pl.screen_lo.y}},
                   {"screen_hi", {pl.screen_hi.x, pl.screen_hi.y}}};

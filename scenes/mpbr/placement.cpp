@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -16,6 +17,42 @@ namespace rtlm::scenes::mpbr {
 glm::dvec2 project(const glm::dvec3& p, const CameraIntrinsics& camera, int width, int height) {
   const double f = camera.focal_px(height);
   return {0.5 * width + f * p.x / -p.z, 0.5 * height - f * p.y / -p.z};
+}
+
+std::size_t covered_pixels(const Mesh& mesh, const glm::dmat4& m, const CameraIntrinsics& camera,
+                           int width, int height) {
+  std::vector<std::uint8_t> hit(static_cast<std::size_t>(width) * static_cast<std::size_t>(height), 0);
+  std::vector<glm::dvec2> px(mesh.positions.size());
+  std::vector<std::uint8_t> front(mesh.positions.size(), 0);
+  for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+    const glm::dvec3 q(m * glm::dvec4(glm::dvec3(mesh.positions[i]), 1.0));
+    front[i] = q.z < -1e-9 ? 1 : 0;
+    if (front[i]) px[i] = project(q, camera, width, height);
+  }
+  std::size_t n = 0;
+  for (const auto& t : mesh.triangles) {
+    if (!front[t[0]] || !front[t[1]] || !front[t[2]]) continue;
+    const glm::dvec2 a = px[t[0]], b = px[t[1]], c = px[t[2]];
+    const double area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+    if (area == 0.0) continue;
+    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x, b.x, c.x}))));
+    const int x1 = std::min(width - 1, static_cast<int>(std::ceil(std::max({a.x, b.x, c.x}))));
+    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y, b.y, c.y}))));
+    const int y1 = std::min(height - 1, static_cast<int>(std::ceil(std::max({a.y, b.y, c.y}))));
+    const double sg = area > 0 ? 1.0 : -1.0;
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const glm::dvec2 q(x + 0.5, y + 0.5);
+        auto edge = [&](glm::dvec2 u, glm::dvec2 v) { return sg * ((v.x - u.x) * (q.y - u.y) - (v.y - u.y) * (q.x - u.x)); };
+        if (edge(a, b) < 0 || edge(b, c) < 0 || edge(c, a) < 0) continue;
+        std::uint8_t& h = hit[static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x)];
+        if (!h) {
+          h = 1;
+          ++n;
+        }
+      }
+  }
+  return n;
 }
 
 Placement place_object(const Mesh& mesh, const Plane& floor_in, const CameraIntrinsics& camera,
@@ -106,6 +143,20 @@ Placement place_object(const Mesh& mesh, const Plane& floor_in, const CameraIntr
     }
     s *= p.view_share / sc.share;
   }
+  if (p.share_of == PlacementParams::ShareOf::Pixels) {
+    // The silhouette's area grows as the scale squared (nearly: perspective): a few steps.
+    const double target = p.view_share * static_cast<double>(width) * static_cast<double>(height);
+    for (int it = 0; it < 8; ++it) {
+      const double cov = static_cast<double>(covered_pixels(mesh, make(s), camera, width, height));
+      if (cov <= 0.0) {
+        s *= 2.0;
+        continue;
+      }
+      const double f = std::sqrt(target / cov);
+      s *= f;
+      if (std::abs(f - 1.0) < 1e-3) break;
+    }
+  }
   auto inside = [&](const Screen& sc) {
     return sc.in_front && sc.lo.x >= 0.0 && sc.lo.y >= 0.0 && sc.hi.x <= width && sc.hi.y <= height;
   };
@@ -125,6 +176,8 @@ Placement place_object(const Mesh& mesh, const Plane& floor_in, const CameraIntr
   out.screen_lo = sc.lo;
   out.screen_hi = sc.hi;
   out.share = sc.share;
+  out.pixel_share = static_cast<double>(covered_pixels(mesh, out.transform, camera, width, height)) /
+                    (static_cast<double>(width) * static_cast<double>(height));
   out.mesh = mesh;
   for (auto& v : out.mesh.positions) {
     const glm::dvec3 q(out.transform * glm::dvec4(glm::dvec3(v), 1.0));

@@ -10,8 +10,13 @@
 //      image width, whichever is larger, equals view_share),
 //   3. stood with the centre of its bounding box's bottom face on the floor point seen through
 //      pixel (width/2, anchor_row * height).
+// With share_of = Pixels, step 2 scales it instead until its silhouette covers view_share of
+// the image's pixel centres.
 // Steps 2-3 are iterated (perspective makes the share depend on the scale); if the box leaves
 // the image the scale is reduced until it fits. All in the camera frame of background.hpp.
+#include <cstddef>
+#include <cstdint>
+
 #include <glm/mat4x4.hpp>
 #include <glm/vec2.hpp>
 
@@ -27,6 +32,11 @@ struct PlacementParams {
   // Image row (fraction of the height from the top) whose centre pixel sees the floor point the
   // object stands on (assumed 0.75: the lower part of the view, where the floor is).
   double anchor_row = 0.75;
+  // What view_share measures. Box: the projected bounding box's height or width (above).
+  // Pixels: the share of the image's pixels whose centres the object covers (its silhouette),
+  // so objects of every shape cover the same number of pixels.
+  enum class ShareOf : std::uint8_t { Box, Pixels };
+  ShareOf share_of = ShareOf::Box;
 };
 
 struct Placement {
@@ -36,6 +46,7 @@ struct Placement {
   // The projected bounding box of the placed vertices in pixels, and the share it fills.
   glm::dvec2 screen_lo{0.0}, screen_hi{0.0};
   double share = 0.0;
+  double pixel_share = 0.0;   // share of the image's pixel centres the silhouette covers
   Mesh mesh;  // the placed mesh (positions in the camera frame)
 };
 
@@ -44,6 +55,11 @@ struct Placement {
 // ray does not meet the floor in front of the camera or the object cannot be fitted in view.
 Placement place_object(const Mesh& mesh, const Plane& floor, const CameraIntrinsics& camera,
                        int width, int height, const PlacementParams& p = {});
+
+// The pixels of a width x height image whose centres the mesh, transformed by `m` into the
+// camera frame, covers (triangles with a vertex behind the camera are left out).
+std::size_t covered_pixels(const Mesh& mesh, const glm::dmat4& m, const CameraIntrinsics& camera,
+                           int width, int height);
 
 // Pixel coordinates (x right, y down, continuous: pixel (i, j)'s centre is (i + 0.5, j + 0.5))
 // of a camera-frame point in front of the camera (z < 0).

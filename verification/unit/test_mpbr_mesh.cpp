@@ -476,4 +476,30 @@ TEST(MpbrPlacement, TableIIBunnyOnTheFloorFoundInTheMaps) {
   EXPECT_EQ(pl.mesh.triangle_count(), bunny.triangle_count());
 }
 
+TEST(MpbrPlacement, ByPixelsTheSilhouetteCoversTheShare) {
+  SyntheticParams sp;
+  sp.area_light_samples = 1;
+  const SyntheticScene s = synthetic_indoor(sp);
+  // covered_pixels on a known square: 10 x 10 pixel centres inside a square facing the camera.
+  Mesh sq;
+  const double f = s.maps.camera.focal_px(480);
+  const double z = -2.0, h = 5.0 * 2.0 / f;  // 5 px from the centre each way at depth 2
+  sq.positions = {{-h, -h, z}, {h, -h, z}, {h, h, z}, {-h, h, z}};
+  sq.triangles = {{0, 1, 2}, {0, 2, 3}};
+  EXPECT_EQ(covered_pixels(sq, glm::dmat4(1.0), s.maps.camera, 640, 480), 100u);
+  // Two shapes of the same box share cover the same pixels under share_of = pixels.
+  Mesh thin = sq, wide = sq;
+  thin.positions = {{0, 0, 0}, {0.3f, 0, 0}, {0.3f, 3, 0}, {0, 3, 0}};
+  wide.positions = {{-1, 0, 0}, {1, 0, 0}, {1, 2, 0}, {-1, 2, 0}};
+  for (const Mesh* m : {&thin, &wide}) {
+    PlacementParams pp;
+    pp.share_of = PlacementParams::ShareOf::Pixels;
+    pp.view_share = 0.03;
+    const Placement pl = place_object(*m, s.floor, s.maps.camera, 640, 480, pp);
+    EXPECT_NEAR(pl.pixel_share, 0.03, 0.0015);
+    EXPECT_EQ(covered_pixels(pl.mesh, glm::dmat4(1.0), s.maps.camera, 640, 480),
+              static_cast<std::size_t>(std::lround(pl.pixel_share * 640 * 480)));
+  }
+}
+
 }  // namespace
