@@ -199,15 +199,27 @@ def main():
           "prediction of one from the other carries the 4 % mismatch. A super-linear ratio suggests the "
           "paper's two Cells differed in more than the clock (e.g. memory or firmware).\n")
     if any(t["id"].startswith("mpbr.fps.") for t in T):
-        w("**Mobile-PBR frame rates are out of reach of the cost table.** The model is 1.6-18x below Table II "
-          "and the fit puts the PE's pass costs (`mac_pass`, `add_pass`, `cmp`) at their lower bound of one "
-          "cycle, where the uncalibrated table already had them (a 64-bit multiply is then 16 passes of the "
-          "16-bit MAC, as the paper describes the datapath); the divider and sqrt overheads barely move the "
-          "frame time (few divisions and roots per task). The gap is therefore in what the kernel does per "
-          "frame (rays, BBOX/TIE tests per ray, the object's unpublished placement and screen share "
-          "`mpbr.object.view_share` 0.4), not in what each operation costs; docs/mpbr-rt.md. The fit leaves "
-          "those targets at their full error and they do not pull the other platforms' parameters (separate "
-          "parameter sets).\n")
+        fps = [t for t in T if t["id"].startswith("mpbr.fps.")]
+        P = {p["name"]: p for p in r["params"]}
+        need = [t["value"] / t["uncalibrated_full"] for t in fps if t["uncalibrated_full"]]
+        err = [100 * t["rel_error"] for t in fps]
+        loo_f = [100 * l["rel_error_without_it"] for l in r["loo"] if l["target"].startswith("mpbr.fps.")]
+        costs = [n for n in ("mpbr.pe.cost.mac_pass", "mpbr.pe.cost.add_pass", "mpbr.pe.cost.cmp") if n in P]
+        at_lo = [n.split(".")[-1] for n in costs if P[n]["at_bound"] == "lower"]
+        vs = P.get("mpbr.object.view_share")
+        w("**Mobile-PBR frame rates: one set of values for all six meshes.** Uncalibrated, Table II is "
+          f"{min(need):.1f}-{max(need):.1f}x faster than the model (docs/mpbr-budget.md shows where the cycles go). "
+          + (f"The fit leaves the PE's pass costs ({', '.join('`' + x + '`' for x in at_lo)}) at their lower bound of one cycle "
+             "(a 64-bit multiply is then 16 passes of the 16-bit MAC, as the paper describes the datapath); " if at_lo else "")
+          + (f"the one scene convention fitted, the object's screen share `mpbr.object.view_share`, common to every "
+             f"Table II run, goes from {vs['default']:g} to {vs['fitted']:.3f}"
+             + (f" (at its {vs['at_bound']} bound)" if vs["at_bound"] else "") + ". " if vs else "")
+          + f"After the fit the meshes are {min(err):+.0f} % to {max(err):+.0f} % off"
+          + (f", and predicted without their own target {min(loo_f):+.0f} % to {max(loo_f):+.0f} %" if loo_f else "")
+          + ": the goal of 15 % in leave-one-out is not met. One common value cannot serve meshes that need "
+          "such different factors: the model's rate follows the object's screen coverage and the paper's falls "
+          "with the triangle count (docs/mpbr-budget.md, docs/mpbr-rt.md readings 9-11). The fit's other "
+          "platforms' parameters are separate and not pulled by these targets.\n")
     if any(t["id"] == "mpbr.power_rt_mW" for t in T):
         w("**Mobile-PBR power barely depends on the fitted leakage.** The power model derives its per-event "
           "energies from `mpbr.power.leakage_mw` so that full load gives 55 mW (models/mpbr/power.cpp): raising "
