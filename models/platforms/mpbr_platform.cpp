@@ -628,7 +628,6 @@ class MpbrPlatform final : public Platform {
                   {"screen_hi", {pl.screen_hi.x, pl.screen_hi.y}}};
     const auto t2 = clock::now();
     kernel_ = std::make_unique<RtKernel>(rt_scene_, kp_, pcu_, ppcd_);
-    const auto t3 = clock::now();
     if (mode_ == "ir-rt" && ir_compare_) {
       // The same object in the same place over the FP32 reference's maps.
       RtScene ref = make_rt_scene(std::move(fp32_maps_), rt_scene_.camera_image, floor, mesh, place_, proc_, pp);
@@ -640,7 +639,6 @@ class MpbrPlatform final : public Platform {
     }
     host_background_s_ = std::chrono::duration<double>(t1 - t0).count();
     host_object_s_ = std::chrono::duration<double>(t2 - t1).count();
-    host_kernel_s_ = std::chrono::duration<double>(t3 - t2).count();
   }
 
   void apply_material(scenes::mpbr::Mesh& mesh) const {
@@ -762,7 +760,9 @@ class MpbrPlatform final : public Platform {
     j["kernel"]["width_bits_by_stage"] = {{"setup", kp_.setup_bits ? kp_.setup_bits : pcu_.format.width},
                                           {"shade", kp_.shade_bits ? kp_.shade_bits : pcu_.format.width},
                                           {"march", kp_.march_bits ? kp_.march_bits : pcu_.format.width}};
-    j["host_s"] = {{"background", host_background_s_}, {"scene", host_object_s_}, {"kernel", host_kernel_s_}};
+    // Host seconds of building the scene; the RT program itself runs inside each frame
+    // (report.json host_run_s).
+    j["host_s"] = {{"background", host_background_s_}, {"scene", host_object_s_}};
     return j;
   }
 
@@ -788,7 +788,7 @@ class MpbrPlatform final : public Platform {
   RtFrame rt_frame_;          // the last frame's
   nlohmann::json placement_;
   std::vector<std::string> mesh_warnings_;
-  double host_background_s_ = 0, host_object_s_ = 0, host_kernel_s_ = 0;
+  double host_background_s_ = 0, host_object_s_ = 0;
   // ir-rt
   std::string mode_ = "rt", ir_weights_, ir_maps_ = "int8";
   bool ir_compare_ = false;

@@ -2,8 +2,9 @@
 """Mobile-PBR ray-tracing host speed (issue 6; docs/performance.md, "Mobile-PBR").
 
 Runs `rtlm run` on mpbr-default and mpbr-stanford-bunny at functional, lt, at and cycle and
-reports host seconds per frame (the whole run: maps, placement, partitioning, the PE kernel, the
-schedule), the part spent scheduling the tasks (host_run_s), the simulated frame cycles and fps
+reports host seconds per frame (the whole run: maps, placement, partitioning, the frame), the
+part spent in the frame itself (host_run_s: the RT program executing on the array, i.e. the PE
+kernel's arithmetic and the schedule it runs in), the simulated frame cycles and fps
 at each level with its error against cycle (the most detailed level), and lt/functional (goal
 <= 1.5). Each configuration runs --repeat times; medians are quoted, levels interleaved.
 
@@ -43,7 +44,16 @@ def main():
     a = ap.parse_args()
     sets = ["mpbr.object.view_share=0.1"] if a.quick else []
     tmp = tempfile.mkdtemp(prefix="bench-mpbr-rt-")
-    out = {"repeat": a.repeat, "quick": a.quick, "scenes": {}}
+    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
+    root = os.path.normpath(os.path.join(here, "..", ".."))
+    commit = subprocess.run(["git", "-C", root, "rev-parse", "--short=12", "HEAD"], capture_output=True,
+                            text=True).stdout.strip() or "?"
+    dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True).stdout.strip() != ""
+    out = {"repeat": a.repeat, "quick": a.quick, "machine": cpu, "cores": os.cpu_count(),
+           "load_average_start": os.getloadavg()[0], "commit": commit + ("+dirty" if dirty else ""),
+           "scenes": {}}
+    print(f"machine: {cpu}, {os.cpu_count()} cores, load {out['load_average_start']:.2f}; commit {out['commit']}")
     for scene in ["mpbr-default", "mpbr-stanford-bunny"]:
         samples = {lv: [] for lv in LEVELS}
         for rep in range(a.repeat):
@@ -57,7 +67,7 @@ def main():
             cyc = statistics.median(r["summary"]["frame_cycles"] for r in rs)
             res[lv] = {"host_s_per_frame": statistics.median(r["host_s_per_frame"] for r in rs),
                        "host_run_s_per_frame": statistics.median(r["host_run_s_per_frame"] for r in rs),
-                       "host_kernel_s": statistics.median(r["summary"]["workload"]["host_s"]["kernel"] for r in rs),
+                       "host_build_s": statistics.median(r["host_build_s"] for r in rs),
                        "frame_cycles": cyc, "fps": statistics.median(r["summary"]["fps"] for r in rs),
                        "frame_error_vs_cycle": (cyc - ref) / ref,
                        "tasks": rs[0]["summary"]["workload"]["tasks_per_frame"]}
@@ -66,7 +76,7 @@ def main():
             res[lv]["vs_functional"] = res[lv]["host_s_per_frame"] / f
         out["scenes"][scene] = res
         print(f"{scene} ({res['at']['tasks']} tasks per frame)")
-        print(f"  {'level':<11} {'host s/frame':>12} {'vs functional':>14} {'scheduling s':>13} "
+        print(f"  {'level':<11} {'host s/frame':>12} {'vs functional':>14} {'frame s':>13} "
               f"{'frame cycles':>13} {'fps':>8} {'error vs cycle':>15}")
         for lv in LEVELS:
             x = res[lv]
@@ -74,6 +84,7 @@ def main():
                   f"{x['frame_cycles']:13.0f} {x['fps']:8.2f} {100 * x['frame_error_vs_cycle']:14.2f}%")
         ok = res["lt"]["vs_functional"] <= 1.5
         print(f"  goal lt <= 1.5x functional: {'met' if ok else 'MISSED'} ({res['lt']['vs_functional']:.2f}x)")
+    out["load_average_end"] = os.getloadavg()[0]
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(out, fh, indent=1)
