@@ -1,6 +1,10 @@
 // scenes/image_io.hpp: PNG output and image input through OpenImageIO.
 #include "scenes/image_io.hpp"
 
+#include <string_view>
+
+#include "tlm/input_file.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -37,13 +41,38 @@ void write_png(const std::filesystem::path& path, const Image& img) {
         fmt::format("write_png '{}': cannot close: {}", path.string(), out->geterror()));
 }
 
+void check_image_header(const std::filesystem::path& path, const char* role, const char* format_name,
+                        int width, int height, int channels, std::size_t bytes_per_value,
+                        std::uint64_t file_bytes, std::uint64_t max_pixels, std::uint64_t pixels) {
+  if (width <= 0 || height <= 0 || channels <= 0)
+    throw std::runtime_error(fmt::format("{} '{}': the header declares {}x{} pixels of {} channel(s)", role,
+                                         path.string(), width, height, channels));
+  const auto w = static_cast<std::uint64_t>(width), h = static_cast<std::uint64_t>(height);
+  const std::uint64_t held = pixels ? pixels : w * h;
+  if (held > max_pixels)
+    throw std::runtime_error(fmt::format(
+        "{} '{}': the header declares {}x{} pixels ({} to hold); the limit is {} pixels", role,
+        path.string(), width, height, held, max_pixels));
+  if (std::string_view(format_name) == "png") {
+    const double raw = static_cast<double>(h) *
+                       (1.0 + static_cast<double>(w) * channels * static_cast<double>(bytes_per_value));
+    const double most = kPngMaxExpansion * static_cast<double>(file_bytes) + 65536.0;
+    if (raw > most)
+      throw std::runtime_error(fmt::format(
+          "{} '{}': the header declares {}x{} pixels of {} channel(s) ({:.0f} raw bytes), more than a "
+          "{}-byte PNG can hold (deflate expands at most {:.0f}:1): a truncated or corrupt header",
+          role, path.string(), width, height, channels, raw, file_bytes, kPngMaxExpansion));
+  }
+}
+
 Image read_image(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path))
-    throw std::runtime_error(fmt::format("read_image '{}': no such file", path.string()));
+  const std::uint64_t bytes = tlm::check_input_file(path, "read_image");
   auto in = OIIO::ImageInput::open(path.string());
   if (!in)
     throw std::runtime_error(fmt::format("read_image '{}': {}", path.string(), OIIO::geterror()));
   const OIIO::ImageSpec& spec = in->spec();
+  check_image_header(path, "read_image", in->format_name(), spec.width, spec.height, spec.nchannels,
+                     spec.format.size(), bytes);
   const int nc = spec.nchannels;
   if (nc != 1 && nc != 3 && nc != 4)
     throw std::runtime_error(fmt::format(

@@ -67,6 +67,10 @@ META_COLUMNS = ("key", "sweep", "idx", "status", "exit_code", "stderr_tail", "wa
 # Test-only hook (verification/scripts/test_sweep.py): points whose index is >= this number
 # sleep for an hour before running, so a test can kill the sweep at a known point.
 HANG_ENV = "RTLM_SWEEP_TEST_HANG_FROM"
+# The most points one sweep may expand to, and the largest sweep file read: checked before
+# anything is expanded or read, so a {range: [1, 1000000000]} axis cannot exhaust memory.
+MAX_POINTS = 100_000
+MAX_FILE_BYTES = 16 << 20
 STDERR_TAIL = 2000
 # rtlm children started by this process's thread workers, killed on Ctrl-C / SIGTERM.
 _RUNNING = set()
@@ -79,11 +83,22 @@ class SweepError(Exception):
 # ---------------------------------------------------------------- the sweep file
 
 def load_file(path):
+    import stat
+    try:
+        st = os.stat(path)
+    except OSError as e:
+        raise SweepError(f"{path}: cannot read: {e.strerror}")
+    if not stat.S_ISREG(st.st_mode):  # a FIFO would block the open
+        raise SweepError(f"{path}: not a regular file")
+    if st.st_size > MAX_FILE_BYTES:
+        raise SweepError(f"{path}: {st.st_size} bytes; a sweep file may have at most {MAX_FILE_BYTES}")
     try:
         with open(path, encoding="utf-8") as f:
             text = f.read()
     except OSError as e:
         raise SweepError(f"{path}: cannot read: {e.strerror}")
+    except UnicodeDecodeError as e:
+        raise SweepError(f"{path}: not UTF-8 text (byte {e.start})")
     if path.endswith(".json"):
         try:
             data = json.loads(text)
@@ -128,7 +143,11 @@ def expand_values(where, spec):
             step = args[2] if len(args) == 3 else 1
             if step == 0:
                 raise SweepError(f"{where}.range: step must not be 0")
-            vals = list(range(args[0], args[1] + (1 if step > 0 else -1), step))
+            r = range(args[0], args[1] + (1 if step > 0 else -1), step)
+            if len(r) > MAX_POINTS:
+                raise SweepError(f"{where}.range: {args!r} gives {len(r)} values; a sweep may have "
+                                 f"at most {MAX_POINTS} points")
+            vals = list(r)
             if not vals:
                 raise SweepError(f"{where}.range: {args!r} gives no values")
             return vals
@@ -137,6 +156,9 @@ def expand_values(where, spec):
                 raise SweepError(f"{where}.{kind}: needs [first, last, count] with count a "
                                  f"positive integer, got {args!r}")
             a, b, n = args
+            if n > MAX_POINTS:
+                raise SweepError(f"{where}.{kind}: count {n}; a sweep may have at most "
+                                 f"{MAX_POINTS} points")
             if kind == "geomspace" and (a <= 0 or b <= 0):
                 raise SweepError(f"{where}.geomspace: first and last must be > 0, got {args!r}")
             if n == 1:
@@ -274,6 +296,8 @@ def build_points(path, data):
         n = rnd.get("samples")
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
             raise SweepError(f"{path}: random.samples: must be a positive integer, got {n!r}")
+        if n > MAX_POINTS:
+            raise SweepError(f"{path}: random.samples: {n}; a sweep may have at most {MAX_POINTS} points")
         seed = rnd.get("seed")
         if not isinstance(seed, int) or isinstance(seed, bool):
             raise SweepError(f"{path}: random.seed: must be an integer (the sample is seeded so "
@@ -299,10 +323,17 @@ def build_points(path, data):
                             for k, spec in params.items()})
         axes.append(entries)
 
-    return name, points_of(axes, fixed), extra
+    return name, points_of(axes, fixed, path), extra
 
 
-def points_of(axes, fixed):
+def points_of(axes, fixed, path="sweep"):
+    total = 1
+    for a in axes:
+        total *= len(a)
+    if total > MAX_POINTS:
+        sizes = " x ".join(str(len(a)) for a in axes)
+        raise SweepError(f"{path}: the sweep expands to {sizes} = {total} points; at most {MAX_POINTS} "
+                         f"are allowed (split it, or use random sampling)")
     points = []
     for combo in itertools.product(*axes):
         p = dict(fixed)

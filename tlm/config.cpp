@@ -1,5 +1,7 @@
 #include "tlm/config.hpp"
 
+#include "tlm/input_file.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -263,12 +265,7 @@ bool is_valid_param_name(std::string_view name) {
 // ---- Config -----------------------------------------------------------------------------
 
 void Config::load_json_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(fmt::format("cannot open config file '{}'", path));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw ConfigError(fmt::format("cannot read config file '{}'", path));
-  load_json_text(ss.str(), path);
+  load_json_text(read_text_file(path, "config file"), path);
 }
 
 void Config::load_json_text(std::string_view text, const std::string& origin) {

@@ -1,5 +1,7 @@
 #include "firmware/mpbr/ir_net.hpp"
 
+#include "tlm/input_file.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -281,11 +283,9 @@ IrNet parse_ir_net(const std::string& text, const std::string& src) {
 }
 
 IrNet load_ir_net(const std::filesystem::path& file) {
-  std::ifstream f(file, std::ios::binary);
-  if (!f) throw std::runtime_error(fmt::format("IR weights '{}': cannot open", file.string()));
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return parse_ir_net(ss.str(), file.string());
+  // A regular file under 256 MB (the committed weights are well under 1 MB), checked before it
+  // is opened: a FIFO would block, a huge file would be read whole.
+  return parse_ir_net(tlm::read_text_file(file, "IR weights", std::uint64_t{256} << 20), file.string());
 }
 
 FTensor image_tensor(const Image& im) {

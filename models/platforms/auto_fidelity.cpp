@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "tlm/config.hpp"
+#include "tlm/input_file.hpp"
 
 namespace rtlm {
 
@@ -113,11 +114,7 @@ FidelityBounds FidelityBounds::parse(const std::string& text, const std::string&
 const FidelityBounds& FidelityBounds::builtin() {
   static const FidelityBounds db = [] {
     if (const char* f = std::getenv("RTLM_FIDELITY_BOUNDS"); f != nullptr && *f != '\0') {
-      std::ifstream in(f);
-      if (!in) throw tlm::ConfigError(fmt::format("RTLM_FIDELITY_BOUNDS: cannot read '{}'", f));
-      std::stringstream ss;
-      ss << in.rdbuf();
-      return parse(ss.str(), f);
+      return parse(tlm::read_text_file(f, "RTLM_FIDELITY_BOUNDS"), f);
     }
     return parse(kFidelityBoundsJson, "models/platforms/fidelity_bounds.json (embedded)");
   }();

@@ -6,6 +6,8 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
+#include <utility>
 #include <filesystem>
 #include <iostream>
 
@@ -68,7 +70,8 @@ int main(int argc, char** argv) {
   auto* tol = run->add_option("--tolerance", tolerance,
                               "with --fidelity auto: the frame-time error allowed (relative, 0-1, e.g. 0.02); auto "
                               "picks per component the cheapest level whose measured bound meets it");
-  run->add_option("--frames", opt.frames, "frames to simulate (default: the scene's)")->check(CLI::PositiveNumber);
+  run->add_option("--frames", opt.frames, "frames to simulate (default: the scene's)")
+      ->check(CLI::Range(1, std::numeric_limits<int>::max()));
   run->add_option("--config,-c", opt.config_file, "JSON parameter file (nested objects or dotted keys)")
       ->check(CLI::ExistingFile);
   run->add_option("--set", opt.sets, "override a parameter: --set example.generators=4 (repeatable)");
@@ -94,7 +97,8 @@ int main(int argc, char** argv) {
   ver->add_option("--fidelity", vopt.fidelity, "model detail (results do not depend on it): functional, lt, at, cycle")
       ->check(CLI::IsMember({"functional", "lt", "at", "cycle"}))
       ->default_str("functional");
-  ver->add_option("--frames", vopt.frames, "frames to render and check (default 1)")->check(CLI::PositiveNumber);
+  ver->add_option("--frames", vopt.frames, "frames to render and check (default 1)")
+      ->check(CLI::Range(1, std::numeric_limits<int>::max()));
   ver->add_option("--config,-c", vopt.config_file, "JSON parameter file")->check(CLI::ExistingFile);
   ver->add_option("--set", vopt.sets, "override a parameter (repeatable)");
   ver->add_option("--assets", vopt.assets, "folder where scenes find meshes and maps (repeatable)")
@@ -119,6 +123,12 @@ int main(int argc, char** argv) {
     int rc = app.exit(e);
     return rc == 0 ? 0 : rtlm::kUsageError;
   }
+  // An explicit empty --out is a mistake, not a request for the default directory.
+  for (auto [sub, o] : {std::pair<CLI::App*, rtlm::RunOptions*>{run, &opt}, std::pair<CLI::App*, rtlm::RunOptions*>{ver, &vopt}})
+    if (*sub && sub->get_option("--out")->count() > 0 && o->out_dir.empty()) {
+      std::cerr << "rtlm: --out: the output directory name is empty (omit --out for out/SCENE)\n";
+      return rtlm::kUsageError;
+    }
   if (*run) {
     opt.traces = split_commas(traces);
     if (tol->count() > 0) opt.tolerance = tolerance;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <iostream>
 #include <array>
 #include <memory>
 #include <optional>
@@ -33,6 +34,7 @@
 #include "verification/golden/embree_device.hpp"
 #include "verification/golden/mpbr_background_mesh.hpp"
 #include "verification/golden/mpbr_embree.hpp"
+#include "tlm/input_file.hpp"
 
 namespace rtlm {
 
@@ -208,11 +210,8 @@ class MpbrPlatform final : public Platform {
   // and against the exact maps. Returns the maps RT is to use (mpbr.ir.maps).
   scenes::mpbr::BackgroundMaps run_ir(const scenes::Image& camera_image, const scenes::mpbr::BackgroundMaps& exact) {
     namespace sm = scenes::mpbr;
-    try {
-      irnet_ = ir::load_ir_net(ir_weights_path());
-    } catch (const std::runtime_error& e) {
-      throw tlm::ConfigError(std::string("mpbr.ir.weights: ") + e.what());
-    }
+    const std::filesystem::path wp = ir_weights_path();  // ConfigError naming the key if missing
+    irnet_ = tlm::load_for_key("mpbr.ir.weights", wp.string(), [&] { return ir::load_ir_net(wp); });
     const ir::QTensor input = ir::quantise_input(camera_image, irnet_.net.input_scale);
     ir_run_ = run_network(irnet_.net, input, sys_, fid_);
     sm::BackgroundMaps int8 = ir::decode_maps(irnet_, ir::dequantise(ir_run_.output), camera_);
@@ -571,7 +570,21 @@ class MpbrPlatform final : public Platform {
                                 asset("mpbr.background.normal", bg_files_[1]),
                                 asset("mpbr.background.depth", bg_files_[2]),
                                 asset("mpbr.background.lighting", bg_files_[3])};
-      maps = sm::load_background(files, camera_, ppcd_.map_width, ppcd_.map_height);
+      // A failure names the map's own key (the message says which map it was).
+      const std::array<std::pair<const char*, const std::filesystem::path*>, 4> keyed{
+          {{"albedo", &files.albedo}, {"normal", &files.normal}, {"depth", &files.depth}, {"lighting", &files.lighting}}};
+      std::string key = "mpbr.background.albedo", file = files.albedo.string();
+      try {
+        maps = sm::load_background(files, camera_, ppcd_.map_width, ppcd_.map_height);
+      } catch (const std::exception& e) {
+        const std::string m = e.what();
+        for (const auto& [name, path] : keyed)
+          if (m.find(std::string("background ") + name) != std::string::npos) {
+            key = std::string("mpbr.background.") + name;
+            file = path->string();
+          }
+        tlm::load_for_key(key, file, [&] { throw; });
+      }
       camera_image = scenes::Image(maps.width, maps.height);
       for (int y = 0; y < maps.height; ++y)
         for (int x = 0; x < maps.width; ++x)
@@ -603,10 +616,13 @@ class MpbrPlatform final : public Platform {
         throw tlm::ConfigError(std::string("mpbr.object.mesh: ") + e.what());
       }
     } else {
-      mesh = sm::load_mesh(asset("mpbr.object.mesh", mesh_name_));
+      const std::filesystem::path mp = asset("mpbr.object.mesh", mesh_name_);
+      mesh = tlm::load_for_key("mpbr.object.mesh", mp.string(), [&] { return sm::load_mesh(mp); });
     }
     apply_material(mesh);
     mesh_warnings_ = mesh.warnings;
+    // On stderr too (not only in report.json): a mesh that loaded with problems should be seen.
+    for (const std::string& w : mesh_warnings_) std::cerr << "rtlm: warning: mpbr.object.mesh: " << w << "\n";
     PartitionParams pp = PartitionParams::from_objmem(objmem_, static_cast<int>(mesh.materials.size()));
     pp.fanout = fanout_;
     pp.ebbox_min_area_fraction = ebbox_min_;

@@ -12,6 +12,7 @@
 
 #include "models/platforms/platform.hpp"
 #include "models/platforms/progress.hpp"
+#include "tlm/input_file.hpp"
 #include "tlm/trace/filter.hpp"
 #include "verification/calibration/fitted_defaults.hpp"
 
@@ -84,6 +85,14 @@ int run_scene(const RunOptions& opt) {
   fs::create_directories(out, ec);
   if (ec) {
     std::cerr << "rtlm: cannot create output directory " << out << ": " << ec.message() << "\n";
+    return kUsageError;
+  }
+  // A FIFO or device where an output goes would block the run or be clobbered: refused now.
+  try {
+    for (const char* f : {"report.json", "stats.json", "stats.txt", "trace.vcd", "trace.json"})
+      tlm::check_output_file(out / f, "--out");
+  } catch (const std::exception& e) {
+    std::cerr << "rtlm: " << e.what() << "\n";
     return kUsageError;
   }
 

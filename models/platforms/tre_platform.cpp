@@ -23,6 +23,7 @@
 #include "scenes/terrain/fractal.hpp"
 #include "scenes/image_io.hpp"
 #include "scenes/terrain/heightmap.hpp"
+#include "tlm/input_file.hpp"
 #include "verification/golden/embree_device.hpp"
 #include "verification/golden/tre_embree.hpp"
 #include "verification/golden/tre_reference.hpp"
@@ -97,13 +98,15 @@ class TrePlatform final : public Platform {
       hp_.spacing_m = reg.get_double("tre.map.spacing_m", 10, 0.01, 1e5, "m", "metres between texels");
       hp_.height_scale_m = reg.get_double("tre.map.height_scale_m", 0.1, 1e-6, 1e3, "m", "metres per 16-bit height unit");
       if (hp_.height_file.empty()) throw tlm::ConfigError("tre.map.source = heightmap needs tre.map.file");
+      const std::string named = hp_.height_file;
       if (hp_.height_file.size() > 5 && hp_.height_file.substr(hp_.height_file.size() - 5) == ".json") {
         const std::string colour = hp_.colour_file;
-        hp_ = scenes::read_heightmap_sidecar(hp_.height_file);
+        hp_ = tlm::load_for_key("tre.map.file", named, [&] { return scenes::read_heightmap_sidecar(named); });
         if (!colour.empty()) hp_.colour_file = colour;
       }
       hp_.crop = crop;
-      loaded_ = scenes::load_heightmap(hp_);  // only the crop is read
+      // Only the crop is read. Errors in the colour image name their file in the message.
+      loaded_ = tlm::load_for_key("tre.map.file", named, [&] { return scenes::load_heightmap(hp_); });
       info_ = loaded_.info;
     }
     // ---- Rendering ------------------------------------------------------------------------
@@ -454,10 +457,9 @@ class TrePlatform final : public Platform {
       std::string where;
       if (!keyframes_file_.empty()) {
         where = keyframes_file_;
-        std::ifstream f(keyframes_file_);
-        if (!f) throw tlm::ConfigError(fmt::format("tre.path.keyframes_file: cannot open '{}'", keyframes_file_));
+        const std::string text = tlm::read_text_file(keyframes_file_, "tre.path.keyframes_file");
         try {
-          f >> j;
+          j = nlohmann::json::parse(text);
         } catch (const std::exception& e) {
           throw tlm::ConfigError(fmt::format("{}: not JSON: {}", keyframes_file_, e.what()));
         }

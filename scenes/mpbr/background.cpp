@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <cstdint>
 #include <stdexcept>
 
 #include <OpenImageIO/imageio.h>
@@ -14,6 +15,7 @@
 #include <glm/geometric.hpp>
 
 #include "scenes/image_io.hpp"
+#include "tlm/input_file.hpp"
 
 namespace rtlm::scenes::mpbr {
 
@@ -84,14 +86,25 @@ struct Raw {
   std::vector<float> px;
 };
 
-Raw read_raw(const fs::path& path, const char* what) {
-  if (!fs::exists(path))
-    throw std::runtime_error(fmt::format("background {} '{}': no such file", what, path.string()));
+// The header is checked before any pixel is decoded: the size the camera needs (w x h, the
+// check_size message) and, for PNG, what the file can hold.
+Raw read_raw(const fs::path& path, const char* what, int w, int h) {
+  std::uint64_t bytes = 0;
+  try {
+    bytes = tlm::check_input_file(path, fmt::format("background {}", what));
+  } catch (const std::exception& e) {
+    throw std::runtime_error(e.what());
+  }
   auto in = OIIO::ImageInput::open(path.string());
   if (!in)
     throw std::runtime_error(
         fmt::format("background {} '{}': {}", what, path.string(), OIIO::geterror()));
   const OIIO::ImageSpec& spec = in->spec();
+  if (spec.width != w || spec.height != h)
+    throw std::runtime_error(fmt::format("background {} '{}' is {}x{}, expected {}x{}", what,
+                                         path.string(), spec.width, spec.height, w, h));
+  check_image_header(path, fmt::format("background {}", what).c_str(), in->format_name(), spec.width,
+                     spec.height, spec.nchannels, spec.format.size(), bytes);
   Raw r;
   r.width = spec.width;
   r.height = spec.height;
@@ -159,11 +172,11 @@ BackgroundMaps load_background(const BackgroundFiles& f, const CameraIntrinsics&
   m.camera = camera;
   const int w = expected_width, h = expected_height;
 
-  Raw a = read_raw(f.albedo, "albedo");
+  Raw a = read_raw(f.albedo, "albedo", w, h);
   check_size(a, f.albedo, "albedo", w, h);
   m.albedo = rgb_of(a, f.albedo, "albedo");
 
-  Raw n = read_raw(f.normal, "normal");
+  Raw n = read_raw(f.normal, "normal", w, h);
   check_size(n, f.normal, "normal", w, h);
   m.normal = rgb_of(n, f.normal, "normal");
   const bool nfloat = is_float(n.format);
@@ -180,7 +193,7 @@ BackgroundMaps load_background(const BackgroundFiles& f, const CameraIntrinsics&
       m.normal.rgb[3 * i + static_cast<std::size_t>(c)] = static_cast<float>(v[c]);
   }
 
-  Raw d = read_raw(f.depth, "depth");
+  Raw d = read_raw(f.depth, "depth", w, h);
   check_size(d, f.depth, "depth", w, h);
   if (d.channels != 1)
     throw std::runtime_error(fmt::format("background depth '{}': {} channels, expected 1",
@@ -191,7 +204,7 @@ BackgroundMaps load_background(const BackgroundFiles& f, const CameraIntrinsics&
         f.depth.string(), d.format.c_str()));
   m.depth = d.px;
 
-  Raw l = read_raw(f.lighting, "lighting");
+  Raw l = read_raw(f.lighting, "lighting", w, h);
   check_size(l, f.lighting, "lighting", w, h);
   if (!is_float(l.format))
     throw std::runtime_error(fmt::format(

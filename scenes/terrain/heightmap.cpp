@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <vector>
@@ -12,7 +13,9 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "scenes/image_io.hpp"
 #include "scenes/terrain/fractal.hpp"
+#include "tlm/input_file.hpp"
 
 namespace rtlm::scenes {
 
@@ -24,14 +27,25 @@ namespace {
 
 std::unique_ptr<OIIO::ImageInput> open_image(const std::string& file, const char* role) {
   if (file.empty()) fail(file, fmt::format("no {} file named", role));
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec))
-    fail(file, fmt::format("{} file does not exist or is not a regular file", role));
+  std::uint64_t bytes = 0;
+  try {
+    bytes = tlm::check_input_file(file, std::string(role) + " image");
+  } catch (const std::exception& e) {
+    fail(file, e.what());
+  }
   auto in = OIIO::ImageInput::open(file);
   if (!in) fail(file, fmt::format("cannot read the {} image: {}", role, OIIO::geterror()));
   const OIIO::ImageSpec& s = in->spec();
   if (s.depth > 1)
     fail(file, fmt::format("{} image is a volume (depth {}), not a 2-D image", role, s.depth));
+  // The whole image's header against the file's size (PNG) before anything is decoded; the
+  // texels held (the crop) are checked by the caller.
+  try {
+    check_image_header(file, fmt::format("{} image", role).c_str(), in->format_name(), s.width, s.height, s.nchannels, s.format.size(),
+                       bytes, std::numeric_limits<std::uint64_t>::max());
+  } catch (const std::exception& e) {
+    throw std::runtime_error(fmt::format("heightmap {}", e.what()));
+  }
   return in;
 }
 
@@ -125,6 +139,11 @@ Terrain load_heightmap(const HeightmapParams& p) {
   // The crop plus a one-texel border where the image has one (for the palette's slopes).
   const int ex0 = std::max(0, c.x - 1), ex1 = std::min(W, c.x + c.w + 1);
   const int ey0 = std::max(0, c.y - 1), ey1 = std::min(H, c.y + c.h + 1);
+  const std::uint64_t held = static_cast<std::uint64_t>(ex1 - ex0) * static_cast<std::uint64_t>(ey1 - ey0);
+  if (held > kMaxHeightmapTexels)
+    fail(file, fmt::format("the {}x{} texels to load (crop {}x{} of the {}x{} image) exceed the limit of {} "
+                           "texels; crop it with tre.map.crop.x/y/w/h",
+                           ex1 - ex0, ey1 - ey0, c.w, c.h, W, H, kMaxHeightmapTexels));
   const auto units = read_heights(*in, file, p.height_scale_m, ex0, ex1, ey0, ey1);
   in->close();
   const int ew = ex1 - ex0;
@@ -183,11 +202,15 @@ Terrain load_heightmap(const HeightmapParams& p) {
 }
 
 HeightmapParams read_heightmap_sidecar(const std::string& json_file) {
-  std::ifstream f(json_file);
-  if (!f) throw std::runtime_error(fmt::format("heightmap sidecar '{}': cannot open", json_file));
+  std::string text;
+  try {
+    text = tlm::read_text_file(json_file, "heightmap sidecar");
+  } catch (const std::exception& e) {
+    throw std::runtime_error(e.what());
+  }
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(f);
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(fmt::format("heightmap sidecar '{}': {}", json_file, e.what()));
   }

@@ -20,6 +20,7 @@
 // Cropping: only the rows of the crop window (plus one row either side for the slopes) are read,
 // a few rows at a time, and only the window's columns are kept, so a crop of a large map costs
 // the crop's memory. A crop is bit for bit the same window of the whole map.
+#include <cstdint>
 #include <limits>
 #include <string>
 
@@ -39,6 +40,11 @@ struct HeightmapParams {
   double water_level_m = -std::numeric_limits<double>::infinity();
   double snow_line_m = std::numeric_limits<double>::infinity();
 };
+
+// The most texels a heightmap load holds (the crop plus its border): 2^30, 1 G texels (the TRE
+// benchmark's map is 60 M). Above it, crop the map (tre.map.crop.*). The image header is also
+// checked against the file's size before any row is decoded (scenes/image_io.hpp).
+inline constexpr std::uint64_t kMaxHeightmapTexels = std::uint64_t{1} << 30;
 
 // Loads the crop of the heightmap. Throws std::runtime_error naming the file and the problem:
 // missing or unreadable file, wrong channel count, unsupported pixel type, a value out of the

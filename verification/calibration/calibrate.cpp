@@ -1,5 +1,7 @@
 #include "verification/calibration/calibrate.hpp"
 
+#include "tlm/input_file.hpp"
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -55,10 +57,14 @@ struct UsageError : std::runtime_error {
 };
 
 json read_json(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw UsageError("cannot read " + path);
+  std::string text;
   try {
-    return json::parse(f);
+    text = tlm::read_text_file(path, "");
+  } catch (const std::exception& e) {
+    throw UsageError(e.what());
+  }
+  try {
+    return json::parse(text);
   } catch (const std::exception& e) {
     throw UsageError(path + ": not JSON: " + e.what());
   }

@@ -1,5 +1,7 @@
 #include "verification/calibration/fitted_defaults.hpp"
 
+#include "tlm/input_file.hpp"
+
 #include <fstream>
 #include <sstream>
 
@@ -13,11 +15,7 @@ nlohmann::json load_calibration_layer(const std::string& choice, const std::stri
     text = std::string(builtin_fitted_text());
     name = std::string(kBuiltinFittedName) + " (built in)";
   } else {
-    std::ifstream f(choice);
-    if (!f) throw tlm::ConfigError("--calibration: cannot read '" + choice + "'");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    text = ss.str();
+    text = tlm::read_text_file(choice, "--calibration");
     name = choice;
   }
   nlohmann::json j;

@@ -290,6 +290,24 @@ class Errors(unittest.TestCase):
         # a parameter of another platform
         self.check("e18.yaml", "scenes: [example]\nset: {cell.spes: 2}\n",
                    "unknown parameter 'cell.spes' for scene 'example'")
+        # sizes checked before anything is expanded: one huge axis, a huge product, huge samples
+        self.check("e19.yaml", "scenes: example\ngrid: {example.generators: {range: [1, 1000000000]}}\n",
+                   "grid.example.generators.range", "1000000000 values", "at most 100000")
+        self.check("e20.yaml", "scenes: example\ngrid: {example.generators: {range: [1, 1000]},\n"
+                   "  example.memory.size: {range: [1, 1000]}}\n", "1 x 1000 x 1000 = 1000000 points")
+        self.check("e21.yaml", "scenes: example\ngrid: {example.generators: {linspace: [1, 4, 1000000000]}}\n",
+                   "linspace: count 1000000000")
+        self.check("e22.yaml", "scenes: example\nrandom: {samples: 1000000000, seed: 1, params: "
+                   "{example.generators: {int: [1, 4]}}}\n", "random.samples: 1000000000")
+        # a FIFO is refused at once (opening it would block)
+        fifo = os.path.join(SCRATCH, "fifo.yaml")
+        if not os.path.exists(fifo):
+            os.mkfifo(fifo)
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            rc = sweep.main([fifo, "--rtlm", RTLM])
+        self.assertEqual(rc, 2)
+        self.assertIn("fifo.yaml: not a regular file", err.getvalue())
         err = io.StringIO()
         with contextlib.redirect_stderr(err):
             rc = sweep.main([os.path.join(SCRATCH, "missing.yaml"), "--rtlm", RTLM])

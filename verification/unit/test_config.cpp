@@ -152,7 +152,7 @@ TEST(Config, LoadsFilesAndReportsUnreadableOnes) {
   EXPECT_EQ(c.find("cell.spe.count")->where.str(), path.string() + ":3:13");
   std::filesystem::remove(path);
   EXPECT_THAT(config_error([&] { c.load_json_file(path.string()); }),
-              AllOf(HasSubstr("cannot open"), HasSubstr(path.string())));
+              AllOf(HasSubstr("cannot read"), HasSubstr("no such file"), HasSubstr(path.string())));
 }
 
 TEST(Config, DeepNestingIsRejectedNotRecursedInto) {

@@ -87,7 +87,7 @@ TEST(IrNet, TinyFileLoads) {
 
 TEST(IrNet, LoaderErrorsNameFileAndField) {
   expect_error<std::runtime_error>([] { ir::load_ir_net("/nonexistent/ir.json"); },
-                                   {"IR weights '/nonexistent/ir.json'", "cannot open"});
+                                   {"IR weights: cannot read '/nonexistent/ir.json'", "no such file"});
   expect_error<std::runtime_error>([] { ir::parse_ir_net("{\"format\": ", "t.json"); }, {"'t.json'", "JSON"});
   json j = tiny();
   j["format"] = "onnx";

@@ -113,10 +113,11 @@ TEST(TreCli, BadParametersAreNamed) {
   EXPECT_NE(err.find("tre.path"), std::string::npos) << err;
   EXPECT_EQ(run_rtlm("run tre-default --out " + d.string() + " --set cell.spes=1", d, &err), 2);
   EXPECT_NE(err.find("ray-kernel SPE"), std::string::npos) << err;
+  // A bad input file is a usage error (exit 2) naming the key and the file.
   EXPECT_EQ(run_rtlm("run tre-default --out " + d.string() + " --set tre.map.source=heightmap --set tre.map.file=/nonexistent.png",
                  d, &err),
-            1);
-  EXPECT_NE(err.find("nonexistent.png"), std::string::npos) << err;
+            2);
+  EXPECT_NE(err.find("tre.map.file = '/nonexistent.png'"), std::string::npos) << err;
 }
 
 }  // namespace

@@ -460,7 +460,7 @@ TEST_F(TreHeightmap, Errors) {
   HeightmapParams p;
   p.height_file = path("no_such_file.png");
   expect_error<std::runtime_error>([&] { load_heightmap(p); },
-                                   {"no_such_file.png", "does not exist"});
+                                   {"no_such_file.png", "height image: cannot read", "no such file"});
   {
     std::ofstream(path("garbage.png")) << "this is not a PNG";
     p.height_file = path("garbage.png");
@@ -486,7 +486,7 @@ TEST_F(TreHeightmap, Errors) {
   expect_error<std::runtime_error>([&] { load_heightmap(p); }, {"grey_c.png", "1 channel"});
   p.colour_file = path("missing_colour.png");
   expect_error<std::runtime_error>([&] { load_heightmap(p); },
-                                   {"missing_colour.png", "colour file does not exist"});
+                                   {"missing_colour.png", "colour image: cannot read", "no such file"});
 
   p.colour_file.clear();
   p.height_file = write16("tiny.png", 3, 10);
@@ -518,7 +518,7 @@ TEST_F(TreHeightmap, Sidecar) {
   expect_error<std::runtime_error>([&] { read_heightmap_sidecar(path("bad2.json")); },
                                    {"bad2.json", "height_file"});
   expect_error<std::runtime_error>([&] { read_heightmap_sidecar(path("none.json")); },
-                                   {"none.json", "cannot open"});
+                                   {"none.json", "heightmap sidecar: cannot read", "no such file"});
 }
 
 }  // namespace
