@@ -1,8 +1,14 @@
 #include "models/platforms/run.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
+#include <memory>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -22,11 +28,68 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// Written to a temporary name beside it and renamed: a reader never sees half a file.
 void write_json(const fs::path& path, const nlohmann::json& j) {
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error("cannot write " + path.string());
-  f << j.dump(2) << "\n";
-  if (!f) throw std::runtime_error("error writing " + path.string());
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream f(tmp);
+    if (!f) throw std::runtime_error(fmt::format("cannot write {}: {}", tmp.string(), std::strerror(errno)));
+    f << j.dump(2) << "\n";
+    f.flush();
+    if (!f) throw std::runtime_error(fmt::format("error writing {}: {}", tmp.string(), std::strerror(errno)));
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw std::runtime_error(fmt::format("cannot rename {} to {}: {}", tmp.string(), path.string(), ec.message()));
+}
+
+// Holds DIR/.rtlm.lock (flock, released by the kernel when the process ends, however it
+// ends) for the run's lifetime: a second run into the same --out is refused instead of both
+// writing the same files. The file holds the holder's pid for the message.
+class OutputLock {
+ public:
+  explicit OutputLock(const fs::path& dir) : path_(dir / ".rtlm.lock") {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0)
+      throw tlm::ConfigError(fmt::format("--out: cannot create {}: {}", path_.string(), std::strerror(errno)));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      char buf[32] = {};
+      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+      ::close(fd_);
+      fd_ = -1;
+      const std::string pid = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string("?");
+      throw tlm::ConfigError(fmt::format("--out: {} is in use by another rtlm run (pid {}, holding {}); wait for it "
+                                         "or choose another --out",
+                                         dir.string(), pid.substr(0, pid.find('\n')), path_.string()));
+    }
+    const std::string pid = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
+      // The lock holds without the pid; only the message would lack it.
+    }
+  }
+  ~OutputLock() {
+    if (fd_ >= 0) ::close(fd_);  // releases the flock; the file stays (removing it would race)
+  }
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+
+ private:
+  fs::path path_;
+  int fd_ = -1;
+};
+
+// Frames an earlier run left in DIR (frame_NNNN.png): removed, so DIR holds only this run's.
+int remove_stale_frames(const fs::path& dir) {
+  int n = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() == 14 && name.rfind("frame_", 0) == 0 && name.substr(10) == ".png" && e.is_regular_file(ec) &&
+        std::all_of(name.begin() + 6, name.begin() + 10, [](char c) { return c >= '0' && c <= '9'; })) {
+      if (fs::remove(e.path(), ec)) ++n;
+    }
+  }
+  return n;
 }
 
 // Kernel-level statistics every run reports.
@@ -87,14 +150,19 @@ int run_scene(const RunOptions& opt) {
     std::cerr << "rtlm: cannot create output directory " << out << ": " << ec.message() << "\n";
     return kUsageError;
   }
-  // A FIFO or device where an output goes would block the run or be clobbered: refused now.
+  // One run per output directory; a FIFO or device where an output goes would block the run
+  // or be clobbered: refused now.
+  std::unique_ptr<OutputLock> lock;
   try {
+    lock = std::make_unique<OutputLock>(out);
     for (const char* f : {"report.json", "stats.json", "stats.txt", "trace.vcd", "trace.json"})
       tlm::check_output_file(out / f, "--out");
   } catch (const std::exception& e) {
     std::cerr << "rtlm: " << e.what() << "\n";
     return kUsageError;
   }
+  if (const int stale = remove_stale_frames(out); stale > 0)
+    std::cerr << "rtlm: removed " << stale << " frame_*.png left in " << out.string() << " by an earlier run\n";
 
   tlm::Simulation sim(scene->name);
   tlm::ParamRegistry params(config);
@@ -190,6 +258,8 @@ int run_scene(const RunOptions& opt) {
   report["host_run_s"] = host_run_s;
   report["host_run_s_per_frame"] = done ? host_run_s / done : 0.0;
   report["interrupted"] = sim.interrupted();
+  if (sim.interrupted() && tlm::trace::interrupt_signal() != 0)
+    report["interrupted_by"] = tlm::trace::interrupt_signal_name();
   if (!error.empty()) report["error"] = error;
   report["calibration"] = calib_info;
   report["summary"] = platform->summary();
@@ -219,7 +289,9 @@ int run_scene(const RunOptions& opt) {
     return kRunError;
   }
   if (sim.interrupted()) {
-    std::cerr << "rtlm: interrupted at " << sim.now().str() << " after " << done << " of " << frames
+    const std::string by = tlm::trace::interrupt_signal_name();
+    std::cerr << "rtlm: interrupted" << (by.empty() ? "" : " (" + by + ")") << " at " << sim.now().str() << " after "
+              << done << " of " << frames
               << " frames; partial results in " << out.string() << "\n";
     return kRunError;
   }

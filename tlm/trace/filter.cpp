@@ -262,22 +262,40 @@ namespace {
 std::atomic<bool> g_interrupt{false};
 static_assert(std::atomic<bool>::is_always_lock_free);
 
-void on_sigint(int /*signo*/) { g_interrupt.store(true, std::memory_order_relaxed); }
+std::atomic<int> g_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
+void on_signal(int signo) {
+  g_signal.store(signo, std::memory_order_relaxed);
+  g_interrupt.store(true, std::memory_order_relaxed);
+}
 
 }  // namespace
 
 void request_interrupt() noexcept { g_interrupt.store(true, std::memory_order_relaxed); }
 bool interrupt_requested() noexcept { return g_interrupt.load(std::memory_order_relaxed); }
-void clear_interrupt() noexcept { g_interrupt.store(false, std::memory_order_relaxed); }
+void clear_interrupt() noexcept {
+  g_interrupt.store(false, std::memory_order_relaxed);
+  g_signal.store(0, std::memory_order_relaxed);
+}
+int interrupt_signal() noexcept { return g_signal.load(std::memory_order_relaxed); }
+const char* interrupt_signal_name() noexcept {
+  switch (interrupt_signal()) {
+    case SIGINT: return "SIGINT";
+    case SIGTERM: return "SIGTERM";
+    default: return "";
+  }
+}
 
 void install_sigint_handler() {
   struct sigaction sa {};
-  sa.sa_handler = on_sigint;
+  sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = SA_RESETHAND | SA_RESTART;
-  if (sigaction(SIGINT, &sa, nullptr) != 0)
-    throw std::runtime_error(std::string("install_sigint_handler: sigaction failed: ") +
-                             std::strerror(errno));
+  for (int s : {SIGINT, SIGTERM})
+    if (sigaction(s, &sa, nullptr) != 0)
+      throw std::runtime_error(std::string("install_sigint_handler: sigaction failed: ") +
+                               std::strerror(errno));
 }
 
 }  // namespace tlm::trace

@@ -129,9 +129,14 @@ class FileSink {
 void request_interrupt() noexcept;
 bool interrupt_requested() noexcept;
 void clear_interrupt() noexcept;
-// Installs a SIGINT handler that only calls request_interrupt(). It is one-shot
-// (SA_RESETHAND): a second Ctrl-C gets the default action and kills a run that does not
-// poll the flag. Throws std::runtime_error if sigaction fails.
+// The signal that requested the interrupt (SIGINT, SIGTERM), or 0 (none, or a request from
+// code), and its name ("SIGINT", "SIGTERM", "" for none).
+int interrupt_signal() noexcept;
+const char* interrupt_signal_name() noexcept;
+// Installs a SIGINT and a SIGTERM handler (Ctrl-C; what batch schedulers, `timeout` and Dask
+// send) that only record the request. Each is one-shot (SA_RESETHAND): a second signal gets
+// the default action and kills a run that does not poll the flag. Throws std::runtime_error
+// if sigaction fails.
 void install_sigint_handler();
 
 }  // namespace tlm::trace

@@ -236,3 +236,57 @@ TEST(HostileCli, OptionMistakesGetPlainMessages) {
   EXPECT_THAT(r.err, HasSubstr("not in range 1 to 2147483647"));
   EXPECT_THAT(r.err, ::testing::Not(HasSubstr("1797")));  // not the 309-digit double maximum
 }
+
+TEST(HostileCli, SigtermEndsTheRunLikeCtrlC) {
+  // What batch schedulers, `timeout` and Dask send: a partial report naming the signal, valid
+  // traces, exit 1. The signal goes once trace.vcd exists (rtlm's handlers are in place by then).
+  const fs::path d = scratch("sigterm");
+  const std::string run = std::string(RTLM_BINARY_DIR) + "/rtlm run example --frames 1000000 --trace vcd,perfetto " +
+                          "--trace-window :50us --quiet --out " + d.string() + " 2>" + (d / "stderr.txt").string() +
+                          " >/dev/null";
+  const std::string vcd = (d / "trace.vcd").string();
+  const std::string cmd = "sh -c '" + run + " & p=$!; i=0; while [ ! -e " + vcd +
+                          " ] && [ $i -lt 1200 ]; do sleep 0.05; i=$((i+1)); done; sleep 0.2; kill -TERM $p; wait $p'";
+  const int code = rtlm::testing::exit_code(std::system(cmd.c_str()));
+  const std::string err = rtlm::testing::slurp(d / "stderr.txt");
+  EXPECT_EQ(code, 1) << err;
+  EXPECT_THAT(err, HasSubstr("interrupted (SIGTERM)"));
+  const auto rep = rtlm::testing::read_json(d / "report.json");
+  ASSERT_TRUE(rep.contains("interrupted")) << err;
+  EXPECT_TRUE(rep["interrupted"].get<bool>());
+  EXPECT_EQ(rep.value("interrupted_by", ""), "SIGTERM");
+  EXPECT_LT(rep["frames"].get<int>(), 1000000);
+  EXPECT_TRUE(nlohmann::json::accept(rtlm::testing::slurp(d / "trace.json")));
+  EXPECT_TRUE(nlohmann::json::accept(rtlm::testing::slurp(d / "stats.json")));
+}
+
+TEST(HostileCli, OneRunPerOutputDirectoryAndNoStaleFrames) {
+  const fs::path d = scratch("outlock");
+  const fs::path out = d / "out";
+  fs::create_directories(out);
+  // Frames from an earlier, longer run are removed (and said), other files are left alone.
+  for (const char* f : {"frame_0007.png", "frame_0123.png"}) std::ofstream(out / f) << "old";
+  std::ofstream(out / "notes.txt") << "mine";
+  auto r = run_rtlm("run example --frames 1 --quiet --out " + out.string(), d, "timeout 60");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("removed 2 frame_*.png left in"));
+  EXPECT_FALSE(fs::exists(out / "frame_0007.png"));
+  EXPECT_TRUE(fs::exists(out / "notes.txt"));
+  EXPECT_FALSE(fs::exists(out / "report.json.tmp"));  // written aside and renamed
+  EXPECT_TRUE(nlohmann::json::accept(rtlm::testing::slurp(out / "report.json")));
+  // While a run holds the directory, a second one is refused, naming the holder's pid.
+  const std::string run = std::string(RTLM_BINARY_DIR) + "/rtlm run example --frames 1000000 --quiet --out " +
+                          out.string() + " 2>/dev/null >/dev/null";
+  const std::string second = std::string(RTLM_BINARY_DIR) + "/rtlm run example --frames 1 --quiet --out " +
+                             out.string() + " 2>" + (d / "second.txt").string();
+  const std::string cmd = "sh -c '" + run + " & p=$!; i=0; while ! grep -qs . " + (out / ".rtlm.lock").string() +
+                          " || [ \"$(cat " + (out / ".rtlm.lock").string() + ")\" != \"$p\" ]; do sleep 0.05; i=$((i+1)); " +
+                          "[ $i -gt 1200 ] && break; done; " + second + "; rc=$?; kill -INT $p; wait $p; exit $rc'";
+  const int code = rtlm::testing::exit_code(std::system(cmd.c_str()));
+  const std::string err = rtlm::testing::slurp(d / "second.txt");
+  EXPECT_EQ(code, 2) << err;
+  EXPECT_THAT(err, AllOf(HasSubstr("is in use by another rtlm run"), HasSubstr(".rtlm.lock")));
+  // After the holder has gone, the directory is free again.
+  r = run_rtlm("run example --frames 1 --quiet --out " + out.string(), d, "timeout 60");
+  EXPECT_EQ(r.code, 0) << r.err;
+}
