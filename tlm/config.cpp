@@ -268,6 +268,22 @@ void Config::load_json_file(const std::string& path) {
   load_json_text(read_text_file(path, "config file"), path);
 }
 
+std::string clip_long_runs(std::string_view message, std::size_t max_run) {
+  std::string out;
+  std::size_t i = 0;
+  while (i < message.size()) {
+    std::size_t j = i;
+    while (j < message.size() && !std::isspace(static_cast<unsigned char>(message[j]))) ++j;
+    if (j - i > max_run)
+      out += fmt::format("{}...({} chars)", message.substr(i, 40), j - i);
+    else
+      out += message.substr(i, j - i);
+    while (j < message.size() && std::isspace(static_cast<unsigned char>(message[j]))) out += message[j++];
+    i = j;
+  }
+  return out;
+}
+
 void Config::load_json_text(std::string_view text, const std::string& origin) {
   json doc;
   try {
@@ -275,6 +291,24 @@ void Config::load_json_text(std::string_view text, const std::string& origin) {
                       /*ignore_comments=*/true);
   } catch (const json::parse_error& e) {
     throw ConfigError(fmt::format("{}: invalid JSON: {}", origin, e.what()));
+  } catch (const json::exception& e) {
+    // e.g. out_of_range 406 "number overflow parsing '1e400'": no position from the parser,
+    // so the line of the quoted token is looked up.
+    std::string msg = e.what();
+    if (const auto close = msg.find("] "); msg.rfind("[json.exception", 0) == 0 && close != std::string::npos)
+      msg = msg.substr(close + 2);
+    std::string where = origin;
+    const auto q0 = msg.find('\''), q1 = q0 == std::string::npos ? q0 : msg.find('\'', q0 + 1);
+    if (q1 != std::string::npos && q1 > q0 + 1) {
+      const std::string token = msg.substr(q0 + 1, q1 - q0 - 1);
+      if (const auto at = text.find(token); at != std::string_view::npos) {
+        const auto line = 1 + std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(at), '\n');
+        const auto nl = text.rfind('\n', at);
+        const auto col = at - (nl == std::string_view::npos ? 0 : nl + 1) + 1;
+        where = fmt::format("{}:{}:{}", origin, line, col);
+      }
+    }
+    throw ConfigError(fmt::format("{}: invalid JSON value: {}", where, msg));
   }
   if (!doc.is_object())
     throw ConfigError(
@@ -318,7 +352,7 @@ void Config::set_override(const std::string& assignment) {
   std::string key = trim(std::string_view(assignment).substr(0, eq));
   if (eq == std::string::npos || key.empty())
     throw ConfigError(fmt::format(
-        "malformed --set '{}': expected key=value, e.g. --set cell.spe.count=4", assignment));
+        "malformed --set '{}': expected key=value, e.g. --set cell.spes=4", assignment));
   if (!is_valid_param_name(key))
     throw ConfigError(fmt::format("invalid parameter name '{}' in --set '{}': expected {}", key,
                                   assignment, kNameRule));

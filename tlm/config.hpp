@@ -37,6 +37,10 @@ class ConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The message with every whitespace-free run longer than `max_run` characters (longer than any sane path) cut to its
+// first 40 and a count: a 10 MB value or key is not echoed back whole.
+std::string clip_long_runs(std::string_view message, std::size_t max_run = 400);
+
 // Where one user value came from: a JSON key's position, or a command-line --set.
 struct SourcePos {
   std::string origin;  // file name / origin name, or "command line --set a.b=v"

@@ -1,5 +1,6 @@
 #include "tlm/time.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <stdexcept>
 
@@ -32,9 +33,11 @@ std::string Time::str() const {
 }
 
 Time parse_time(const std::string& text) {
+  // The text in messages is clipped: a 10 MB value is not echoed back whole.
   auto fail = [&](const char* why) {
-    throw std::invalid_argument("invalid time '" + text + "': " + why +
-                                " (expected e.g. '10 ns', '2.5 us'; units fs ps ns us ms s)");
+    const std::string shown = text.size() > 60 ? text.substr(0, 40) + "...(" + std::to_string(text.size()) + " chars)" : text;
+    throw std::invalid_argument("invalid time '" + shown + "': " + why +
+                                " (expected e.g. '10 ns', '2.5 us', '1e3 ns'; units fs ps ns us ms s)");
   };
   std::size_t i = 0;
   while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
@@ -45,6 +48,19 @@ Time parse_time(const std::string& text) {
     while (i < text.size() && std::isdigit(static_cast<unsigned char>(text[i]))) frac += text[i++];
   }
   if (whole.empty() && frac.empty()) fail("no number");
+  // An optional decimal exponent: 1e3 ns, 2.5E-1 us.
+  long exponent = 0;
+  if (i < text.size() && (text[i] == 'e' || text[i] == 'E')) {
+    std::size_t j = i + 1;
+    bool neg = false;
+    if (j < text.size() && (text[j] == '+' || text[j] == '-')) neg = text[j++] == '-';
+    std::string ed;
+    while (j < text.size() && std::isdigit(static_cast<unsigned char>(text[j]))) ed += text[j++];
+    if (ed.empty()) fail("exponent without digits");
+    if (ed.size() > 4) fail(neg ? "finer than 1 fs" : "too large");
+    exponent = std::stol(ed) * (neg ? -1 : 1);
+    i = j;
+  }
   while (i < text.size() && std::isspace(static_cast<unsigned char>(text[i]))) ++i;
   std::string unit = text.substr(i);
   while (!unit.empty() && std::isspace(static_cast<unsigned char>(unit.back()))) unit.pop_back();
@@ -56,14 +72,25 @@ Time parse_time(const std::string& text) {
   else if (unit == "ms") exp10 = 12;
   else if (unit == "s") exp10 = 15;
   else { fail("unknown unit"); return {}; }
-  if (static_cast<int>(frac.size()) > exp10) {
-    // Allow trailing zeros beyond tick resolution, reject real sub-femtosecond parts.
-    for (std::size_t k = static_cast<std::size_t>(exp10); k < frac.size(); ++k)
-      if (frac[k] != '0') fail("finer than 1 fs");
-    frac.resize(static_cast<std::size_t>(exp10));
-  }
-  frac.append(static_cast<std::size_t>(exp10) - frac.size(), '0');
+  // The value is digits x 10^shift ticks.
   std::string digits = (whole.empty() ? "0" : whole) + frac;
+  long shift = exp10 + exponent - static_cast<long>(frac.size());
+  if (shift < 0) {
+    // Allow trailing zeros beyond tick resolution, reject real sub-femtosecond parts.
+    const auto drop = static_cast<std::size_t>(-shift);
+    if (drop >= digits.size()) {
+      if (digits.find_first_not_of('0') != std::string::npos) fail("finer than 1 fs");
+      digits = "0";
+    } else {
+      for (std::size_t k = digits.size() - drop; k < digits.size(); ++k)
+        if (digits[k] != '0') fail("finer than 1 fs");
+      digits.resize(digits.size() - drop);
+    }
+    shift = 0;
+  }
+  const std::size_t first = std::min(digits.find_first_not_of('0'), digits.size());
+  if (first < digits.size() && digits.size() - first + static_cast<std::size_t>(shift) > 20) fail("too large");
+  digits.append(static_cast<std::size_t>(shift), '0');
   u128 v = 0;
   for (char c : digits) {
     v = v * 10 + static_cast<unsigned>(c - '0');

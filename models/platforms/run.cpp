@@ -139,7 +139,7 @@ int run_scene(const RunOptions& opt) {
       check_tolerance(*opt.tolerance);
     }
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: " << e.what() << "\n";
+    std::cerr << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   }
 
@@ -158,7 +158,7 @@ int run_scene(const RunOptions& opt) {
     for (const char* f : {"report.json", "stats.json", "stats.txt", "trace.vcd", "trace.json"})
       tlm::check_output_file(out / f, "--out");
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: " << e.what() << "\n";
+    std::cerr << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   }
   if (const int stale = remove_stale_frames(out); stale > 0)
@@ -180,10 +180,10 @@ int run_scene(const RunOptions& opt) {
     platform = plat->build(ctx, FidelityRequest(opt.fidelity, opt.tolerance));
     params.check_unused();
   } catch (const tlm::ConfigError& e) {
-    std::cerr << "rtlm: configuration error: " << e.what() << "\n";
+    std::cerr << "rtlm: configuration error: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: cannot build scene '" << scene->name << "': " << e.what() << "\n";
+    std::cerr << "rtlm: cannot build scene '" << scene->name << "': " << tlm::clip_long_runs(e.what()) << "\n";
     return kRunError;
   }
   register_kernel_stats(sim, stats);
@@ -205,10 +205,10 @@ int run_scene(const RunOptions& opt) {
     if (opt.verify) platform->enable_verification();
     platform->prepare(frames, out);
   } catch (const tlm::ConfigError& e) {
-    std::cerr << "rtlm: configuration error: " << e.what() << "\n";
+    std::cerr << "rtlm: configuration error: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: cannot prepare scene '" << scene->name << "': " << e.what() << "\n";
+    std::cerr << "rtlm: cannot prepare scene '" << scene->name << "': " << tlm::clip_long_runs(e.what()) << "\n";
     return kRunError;
   }
   sim.spawn("rtlm.frames", [&]() -> tlm::Co<void> {
@@ -233,6 +233,15 @@ int run_scene(const RunOptions& opt) {
   const double host_run_s = std::chrono::duration<double>(host_end - run_start).count();
   if (vcd) vcd->close(sim.now());
   if (perfetto) perfetto->close();
+  // A trace that matched nothing is almost always a mistyped filter or window: said, not silent.
+  const std::string narrowing = (opt.trace_filter.empty() ? "" : " --trace-filter '" + opt.trace_filter + "'") +
+                                (opt.trace_window.empty() ? "" : " --trace-window '" + opt.trace_window + "'");
+  if (vcd && vcd->declared_count() > 0 && vcd->enabled_count() == 0)
+    std::cerr << "rtlm: warning: trace.vcd has no signals:" << narrowing << " matches none of the "
+              << vcd->declared_count() << " signals (try a broader glob, e.g. '*')\n";
+  if (perfetto && perfetto->events_written() == 0)
+    std::cerr << "rtlm: warning: trace.json has no events:" << (narrowing.empty() ? " the run produced none" : narrowing + " matched none")
+              << "\n";
 
   nlohmann::json report;
   const tlm::Time total = sim.now();
@@ -281,7 +290,7 @@ int run_scene(const RunOptions& opt) {
       std::ofstream(out / "stats.txt") << stats.format_text();
     }
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: " << e.what() << "\n";
+    std::cerr << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
     return kRunError;
   }
   if (!error.empty()) {
@@ -301,7 +310,7 @@ int run_scene(const RunOptions& opt) {
       v = platform->verify(out);
       write_json(out / "verify.json", v);
     } catch (const std::exception& e) {
-      std::cerr << "rtlm: verification of '" << scene->name << "' failed to run: " << e.what() << "\n";
+      std::cerr << "rtlm: verification of '" << scene->name << "' failed to run: " << tlm::clip_long_runs(e.what()) << "\n";
       return kRunError;
     }
     const bool pass = v.value("pass", false);
@@ -350,7 +359,7 @@ int list(bool with_params, const std::string& scene_name) {
     }
     return kOk;
   } catch (const tlm::ConfigError& e) {
-    std::cerr << "rtlm: " << e.what() << "\n";
+    std::cerr << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   }
 }

@@ -121,6 +121,7 @@ void PerfettoWriter::announce(Track& t) {
 void PerfettoWriter::begin_event(char ph, const Track* t, std::string_view name, Time ts) {
   sink_.write(first_event_ ? "{\"ph\":\"" : ",\n{\"ph\":\"");
   first_event_ = false;
+  ++events_written_;
   sink_.put(ph);
   sink_.write("\",\"pid\":1,\"tid\":");
   sink_.write(t != nullptr ? std::string_view(t->tid) : std::string_view("0"));

@@ -49,6 +49,9 @@ class PerfettoWriter {
   int track(std::string name);
   const std::string& track_name(int track) const;
   std::size_t track_count() const { return tracks_.size(); }
+  // Events written so far (slices, instants, counters, flows; not track metadata): 0 at the
+  // end of a run means the filter and window matched nothing.
+  std::uint64_t events_written() const { return events_written_; }
 
   // "X": a slice [begin, end) on a track (std::invalid_argument if end < begin). args
   // must be a JSON object (std::invalid_argument otherwise); raw text is not checked.
@@ -147,6 +150,7 @@ class PerfettoWriter {
   std::string scratch_;  // reused for "track.event" when the filter needs it
   bool first_event_ = true;
   bool closed_ = false;
+  std::uint64_t events_written_ = 0;
 };
 
 }  // namespace tlm::trace

@@ -290,3 +290,39 @@ TEST(HostileCli, OneRunPerOutputDirectoryAndNoStaleFrames) {
   r = run_rtlm("run example --frames 1 --quiet --out " + out.string(), d, "timeout 60");
   EXPECT_EQ(r.code, 0) << r.err;
 }
+
+TEST(HostileCli, MessagesNameTheFileAndLineAndDoNotEchoHugeValues) {
+  const fs::path d = scratch("climsg");
+  std::ofstream(d / "overflow.json") << "{\n  \"example\": {\"generators\": 1e400}\n}\n";
+  auto r = run_rtlm("run example --quiet --config " + (d / "overflow.json").string() + " --out " + (d / "o").string(),
+                    d, "timeout 60");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, AllOf(HasSubstr("overflow.json:2:"), HasSubstr("number overflow parsing '1e400'")));
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("[json.exception")));
+  // A 1 MB value and a 1 MB key: the message stays short.
+  const std::string huge(1'000'000, 'x');
+  std::ofstream(d / "value.json") << "{\"example\": {\"memory\": {\"latency\": \"" << huge << "\"}}}";
+  std::ofstream(d / "key.json") << "{\"" << huge << "\": 1}";
+  for (const char* f : {"value.json", "key.json"}) {
+    r = run_rtlm("run example --quiet --config " + (d / f).string() + " --out " + (d / "o").string(), d, "timeout 60");
+    EXPECT_EQ(r.code, 2) << f;
+    EXPECT_LT(r.err.size(), 1000u) << f;
+    EXPECT_THAT(r.err, AllOf(HasSubstr(f), HasSubstr("xxx...(100000"), HasSubstr(" chars)"))) << r.err.substr(0, 300);
+  }
+  // Scientific notation is a number with a unit like any other.
+  r = run_rtlm("run example --quiet --set 'example.memory.latency=1e1 ns' --out " + (d / "o").string(), d, "timeout 60");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(rtlm::testing::read_json(d / "o" / "report.json")["params"].value("example.memory.latency", ""), "10 ns");
+}
+
+TEST(HostileCli, TracesThatMatchNothingAreSaid) {
+  const fs::path d = scratch("clitrace");
+  auto r = run_rtlm("run example --quiet --trace vcd,perfetto --trace-filter 'nomatch*' --out " + (d / "o").string(), d,
+                    "timeout 60");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, AllOf(HasSubstr("warning: trace.vcd has no signals"), HasSubstr("warning: trace.json has no events"),
+                           HasSubstr("'nomatch*'")));
+  r = run_rtlm("run example --quiet --trace vcd,perfetto --out " + (d / "o").string(), d, "timeout 60");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, ::testing::Not(HasSubstr("warning")));
+}

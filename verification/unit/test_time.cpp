@@ -26,6 +26,25 @@ TEST(Time, Parse) {
   EXPECT_THROW(parse_time("99999999999 s"), std::invalid_argument);
 }
 
+TEST(Time, ParseScientificNotation) {
+  EXPECT_EQ(parse_time("1e3 ns"), Time::us(1));
+  EXPECT_EQ(parse_time("2.5E-1 us"), Time::ns(250));
+  EXPECT_EQ(parse_time("1e+2 ps"), Time::ps(100));
+  EXPECT_EQ(parse_time("1e-6 ns"), Time::fs(1));
+  EXPECT_EQ(parse_time("0e99 s"), Time::fs(0));
+  EXPECT_THROW(parse_time("1e-7 ns"), std::invalid_argument);   // finer than 1 fs
+  EXPECT_THROW(parse_time("1e30 s"), std::invalid_argument);    // too large
+  EXPECT_THROW(parse_time("1e99999 s"), std::invalid_argument);
+  EXPECT_THROW(parse_time("1e ns"), std::invalid_argument);
+  // A long value is not echoed whole.
+  try {
+    parse_time(std::string(100000, '7') + " parsecs");
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_LT(std::string(e.what()).size(), 300u) << e.what();
+  }
+}
+
 TEST(Clock, ExactPeriodsForProjectClocks) {
   EXPECT_EQ(Clock(3'200'000'000).cycles(1), Time::fs(312'500));
   EXPECT_EQ(Clock(200'000'000).cycles(1), Time::ns(5));
