@@ -24,6 +24,7 @@
 #include "scenes/image_io.hpp"
 #include "scenes/terrain/heightmap.hpp"
 #include "tlm/input_file.hpp"
+#include "tlm/trace/filter.hpp"
 #include "verification/golden/embree_device.hpp"
 #include "verification/golden/tre_embree.hpp"
 #include "verification/golden/tre_reference.hpp"
@@ -245,6 +246,7 @@ class TrePlatform final : public Platform {
       };
     // Check every frame's view before any simulated time passes (a clear error up front).
     for (int f = 0; f < frames; ++f) {
+      if (tlm::trace::interrupt_requested()) break;  // Ctrl-C / SIGTERM: the run ends at its first step
       const tre::View v(pose(f), sc_.render.width, sc_.render.height, sc_.render.fov_y_deg * kDeg);
       try {
         (void)tre::plan_frame(v, sc_.render, map_, 1, f, sc_.prep);
