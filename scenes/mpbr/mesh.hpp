@@ -62,21 +62,40 @@ struct ObjOptions {
   bool strict_materials = false;
 };
 
-// Wavefront OBJ: `v x y z [w]`, `f` with `i`, `i/t`, `i//n`, `i/t/n` vertex forms, negative
-// (relative) indices, polygons fan-triangulated from their first vertex, `usemtl` / `mtllib`
-// (several files per line, relative to the OBJ's folder). Other statements (vt, vn, o, g, s,
-// l, p, ...) are accepted and not used; vt/vn indices are range-checked. .mtl statements read:
-// newmtl, Kd, Ks, Ns, Ni, d, Tr, illum (others ignored). Throws std::runtime_error naming the
-// file and line: unreadable file, malformed number, too few vertices in a face, an index of 0
-// or out of range, more than 65536 materials.
+// Both loaders take user files as hostile: a path that is missing or not a regular file
+// (directory, FIFO, socket, device) is refused by tlm::check_input_file before anything is
+// opened (tlm::ConfigError); an .obj, .gltf or .glb above 1 GiB is refused before it is read; a
+// file that yields no triangles, or only zero-area ones, is an error naming the file; tokens
+// quoted in messages are clipped to 40 characters. At most 100 million vertices and triangles.
+
+// Wavefront OBJ: `v x y z [w]` (or `v x y z r g b`, colours ignored), `f` with `i`, `i/t`,
+// `i//n`, `i/t/n` vertex forms, negative (relative) indices, polygons fan-triangulated from
+// their first vertex, `usemtl` / `mtllib` (several files per line, relative to the OBJ's folder
+// and confined to it). Lines end at LF, CRLF or CR. Other statements of the OBJ specification
+// (vt, vn, o, g, s, l, p, curves, ...) are accepted and not used; vt/vn indices are
+// range-checked. .mtl statements read: newmtl, Kd, Ks, Ns, Ni, d, Tr, illum (others ignored).
+// Throws std::runtime_error naming the file and line: malformed or non-finite number, too few
+// vertices in a face, an index of 0 or out of range, more than 65536 materials; naming the file:
+// no triangles (with the counts of vertex, face and not-understood lines). Tolerated, one
+// warning each in Mesh::warnings: an mtllib that is missing, not a regular file, above 64 MiB
+// or outside the OBJ's folder (an error with strict_materials); unknown usemtl names; lines
+// not understood (the count and the first); degenerate triangles (counted, kept).
 Mesh load_obj(const std::filesystem::path& path, const ObjOptions& opt = {});
 
 // glTF 2.0 (.gltf with external or data-URI buffers, or .glb) through tinygltf: every
 // triangle primitive (mode TRIANGLES, strips and fans converted) of every node of the default
 // scene (or scene 0, or all root meshes when there is no scene), positions transformed by the
-// node hierarchy's matrices. Throws std::runtime_error naming the file and the problem
-// (tinygltf's error, a primitive without POSITION, an index out of range, a non-float
-// position accessor).
+// node hierarchy's matrices. Before tinygltf runs, the JSON's indices, offsets, lengths and
+// counts are checked (negative, fractional or absurd values refused, not wrapped; nesting
+// deeper than 64 refused), the GLB chunks checked against the file, and every buffer and image
+// URI resolved: it must stay inside the glTF's folder (no absolute paths, URLs or '..' or
+// links leading out) and name a regular file; a buffer file is read only up to 2 GiB (4 GiB
+// for all), images are never read or decoded. After it: every bufferView within its buffer,
+// every accessor within its bufferView. Throws std::runtime_error naming the file and the
+// object (buffer / bufferView / accessor / mesh and primitive / node index) and the problem:
+// tinygltf's error, a primitive without POSITION, an index out of range, a non-float or
+// non-finite position, a node cycle or a hierarchy expanding beyond a million node instances,
+// no triangle primitives.
 Mesh load_gltf(const std::filesystem::path& path);
 
 // By extension (case-insensitive): .obj -> load_obj, .gltf/.glb -> load_gltf; anything else is

@@ -9,12 +9,20 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <future>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -25,6 +33,7 @@
 
 #include "scenes/mpbr/background.hpp"
 #include "scenes/mpbr/placement.hpp"
+#include "tlm/config.hpp"
 #include "verification/support/expect_error.hpp"
 
 namespace {
@@ -165,7 +174,7 @@ TEST(MpbrObj, ErrorsNameFileAndLine) {
   write_text(d / "bad2.mtl", "Kd 1 1 1\n");
   write_text(d / "m2.obj", "mtllib bad2.mtl\n");
   expect_error<std::runtime_error>([&] { load_obj(d / "m2.obj"); }, {"bad2.mtl:1", "newmtl"});
-  expect_error<std::runtime_error>([&] { load_obj(d / "none.obj"); }, {"none.obj", "cannot open"});
+  expect_error<std::runtime_error>([&] { load_obj(d / "none.obj"); }, {"none.obj", "no such file"});
 }
 
 // ---- glTF ----------------------------------------------------------------------------------
@@ -500,6 +509,633 @@ TEST(MpbrPlacement, ByPixelsTheSilhouetteCoversTheShare) {
     EXPECT_EQ(covered_pixels(pl.mesh, glm::dmat4(1.0), s.maps.camera, 640, 480),
               static_cast<std::size_t>(std::lround(pl.pixel_share * 640 * 480)));
   }
+}
+
+// ---- hostile inputs ------------------------------------------------------------------------
+// Every class of broken or malicious file a user can hand the loaders: each must come back at
+// once as an exception naming the file (and line or glTF object) and the fault.
+
+// Runs `load` (returns a description of the outcome) in the background; it must finish within
+// 5 s. If it blocks (an open() of the FIFO waiting for a writer), a writer is opened to release
+// it, so the test fails instead of hanging.
+template <class F>
+std::string within_5s(const fs::path& fifo, F load) {
+  auto fut = std::async(std::launch::async, [load]() -> std::string {
+    try {
+      return load();
+    } catch (const std::exception& e) {
+      return std::string("error: ") + e.what();
+    }
+  });
+  if (fut.wait_for(std::chrono::seconds(5)) != std::future_status::ready) {
+    ADD_FAILURE() << "the load blocked on the FIFO " << fifo;
+    const int fd = ::open(fifo.c_str(), O_WRONLY | O_NONBLOCK);
+    if (fd >= 0) ::close(fd);
+  }
+  return fut.get();
+}
+
+void make_fifo(const fs::path& p) { ASSERT_EQ(::mkfifo(p.c_str(), 0600), 0) << p; }
+
+bool has(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+// The one warning of `m` containing `part` ("" when none).
+std::string warning_with(const Mesh& m, const std::string& part) {
+  for (const auto& w : m.warnings)
+    if (has(w, part)) return w;
+  return {};
+}
+
+const char* kTri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+
+TEST(MpbrObjHostile, FifoAndDirectoryRefusedBeforeOpening) {
+  const fs::path d = out_dir("obj_fifo");
+  make_fifo(d / "pipe.obj");
+  const std::string r = within_5s(d / "pipe.obj", [&] {
+    load_obj(d / "pipe.obj");
+    return std::string("loaded");
+  });
+  EXPECT_TRUE(has(r, "error: ")) << r;
+  EXPECT_TRUE(has(r, "pipe.obj")) << r;
+  EXPECT_TRUE(has(r, "FIFO")) << r;
+  // Through load_mesh too, and as the platform's ConfigError (exit code 2).
+  const std::string r2 = within_5s(d / "pipe.obj", [&] {
+    try {
+      load_mesh(d / "pipe.obj");
+    } catch (const tlm::ConfigError& e) {
+      return std::string("ConfigError: ") + e.what();
+    }
+    return std::string("loaded");
+  });
+  EXPECT_TRUE(has(r2, "ConfigError: ") && has(r2, "pipe.obj") && has(r2, "FIFO")) << r2;
+  fs::create_directories(d / "folder.obj");
+  expect_error<tlm::ConfigError>([&] { load_obj(d / "folder.obj"); },
+                                 {"folder.obj", "a directory"});
+  fs::create_symlink("/dev/null", d / "null.obj");
+  expect_error<tlm::ConfigError>([&] { load_mesh(d / "null.obj"); },
+                                 {"null.obj", "a character device"});
+}
+
+TEST(MpbrObjHostile, NoTrianglesIsAnErrorNamingTheFile) {
+  const fs::path d = out_dir("obj_empty");
+  write_text(d / "empty.obj", "");
+  expect_error<std::runtime_error>(
+      [&] { load_obj(d / "empty.obj"); },
+      {"empty.obj", "no triangles", "0 vertex lines", "0 face lines", "0 lines not understood"});
+  write_text(d / "comments.obj", "# only\n\n   \n# comments\n");
+  expect_error<std::runtime_error>([&] { load_obj(d / "comments.obj"); },
+                                   {"comments.obj", "no triangles"});
+  write_text(d / "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\np 1 2 3\nl 1 2\n");
+  expect_error<std::runtime_error>([&] { load_obj(d / "points.obj"); },
+                                   {"points.obj", "no triangles", "3 vertex lines",
+                                    "0 face lines"});
+  // A binary file (bytes outside ASCII, NULs, a few newlines): never a keyword.
+  std::string bin;
+  std::uint32_t x = 12345;
+  for (int i = 0; i < 4096; ++i) {
+    x = x * 1664525u + 1013904223u;
+    const auto b = static_cast<unsigned char>(x >> 24);
+    bin += i % 97 == 0 ? '\n' : static_cast<char>(b < 0x80 ? (b == 0 ? 0 : b | 0x80) : b);
+  }
+  write_text(d / "binary.obj", bin);
+  expect_error<std::runtime_error>([&] { load_obj(d / "binary.obj"); },
+                                   {"binary.obj", "no triangles", "0 vertex lines",
+                                    "lines not understood", "the first at line 2"});
+  try {
+    load_obj(d / "binary.obj");
+  } catch (const std::exception& e) {
+    EXPECT_LT(std::strlen(e.what()), 400u) << "a binary file's bytes are not echoed whole";
+  }
+}
+
+TEST(MpbrObjHostile, FaceIndicesOutOfRangeNameTheLine) {
+  const fs::path d = out_dir("obj_index");
+  const std::string v3 = "v 0 0 0\nv 1 0 0\nv 1 1 0\n";
+  struct Case {
+    std::string text, line, what;
+  };
+  const std::vector<Case> cases{
+      {v3 + "f 1 2 0\n", ":4", "index 0"},
+      {v3 + "f 1 2 4\n", ":4", "index 4 out of range (1..3"},
+      {v3 + "f 1 2 -4\n", ":4", "index -4 out of range"},
+      {v3 + "f 1 2 -9223372036854775808\n", ":4", "out of range"},
+      {v3 + "f 1 2 99999999999999999999999999\n", ":4", "out of range"},
+      {"f 1 2 3\n" + v3, ":1", "no vertex defined before this line"},
+      {v3 + "vt 0 0\nf 1/1 2/2 3/1\n", ":5", "texture coordinate index 2 out of range"},
+      {v3 + "vn 0 0 1\nf 1//1 2//-2 3//1\n", ":5", "normal index -2 out of range"},
+      {v3 + "f 1 2 3/\n", ":4", "empty texture coordinate index"},
+      {v3 + "vt 0 0\nf 1/1/ 2/1 3/1\n", ":5", "empty normal index"},
+      {v3 + "f 1 2 3/x\n", ":4", "'x' is not an integer"},
+      {v3 + "f 1 2 /3\n", ":4", "no position index"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const fs::path f = d / ("i" + std::to_string(i) + ".obj");
+    write_text(f, cases[i].text);
+    expect_error<std::runtime_error>([&] { load_obj(f); },
+                                     {f.filename().string() + cases[i].line, cases[i].what});
+  }
+}
+
+TEST(MpbrObjHostile, NonFiniteCoordinatesNameTheLine) {
+  const fs::path d = out_dir("obj_nan");
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"v nan 0 0\n", ":1"},
+      {"v 0 1 0\nv 0 inf 0\n", ":2"},
+      {"v 0 0 -infinity\n", ":1"},
+      {"v 0 0 1e39\n", ":1"},            // beyond float
+      {"v 0 0 0\nv 0 0 0 NaN\n", ":2"},  // w
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const fs::path f = d / ("n" + std::to_string(i) + ".obj");
+    write_text(f, cases[i].first + kTri);
+    expect_error<std::runtime_error>([&] { load_obj(f); },
+                                     {f.filename().string() + cases[i].second, "not a finite"});
+  }
+  write_text(d / "w.obj", "v 3e38 0 0 1e-10\n");  // finite, but not after dividing by w
+  expect_error<std::runtime_error>([&] { load_obj(d / "w.obj"); },
+                                   {"w.obj:1", "w = ", "not finite"});
+  // Finite but so far apart that the extent overflows.
+  write_text(d / "far.obj", "v -3e38 0 0\nv 3e38 0 0\nv 0 1 0\nf 1 2 3\n");
+  expect_error<std::runtime_error>([&] { load_obj(d / "far.obj"); },
+                                   {"far.obj", "extent", "not finite"});
+  // Underflow is zero, not an error.
+  write_text(d / "tiny.obj", "v 1e-400 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  EXPECT_EQ(load_obj(d / "tiny.obj").positions[0], glm::vec3(0.0f));
+}
+
+TEST(MpbrObjHostile, LinesNotUnderstoodGiveOneWarning) {
+  const fs::path d = out_dir("obj_unknown");
+  write_text(d / "a.obj",
+             "o thing\nv 0 0 0\nfoo 1 2\nv 1 0 0\ng grp\ns off\nv 0 1 0\nbar\nf 1 2 3\nbaz\n");
+  const Mesh m = load_obj(d / "a.obj");
+  EXPECT_EQ(m.triangle_count(), 1u);
+  ASSERT_EQ(m.warnings.size(), 1u);
+  EXPECT_TRUE(has(m.warnings[0], "a.obj")) << m.warnings[0];
+  EXPECT_TRUE(has(m.warnings[0], "3 lines not understood")) << m.warnings[0];
+  EXPECT_TRUE(has(m.warnings[0], "line 3")) << m.warnings[0];
+  EXPECT_TRUE(has(m.warnings[0], "'foo'")) << m.warnings[0];
+  EXPECT_TRUE(has(m.warnings[0], "ignored")) << m.warnings[0];
+}
+
+TEST(MpbrObjHostile, DegenerateTrianglesCountedIntoOneWarning) {
+  const fs::path d = out_dir("obj_degenerate");
+  write_text(d / "a.obj",
+             "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\n"
+             "f 1 2 3\n"
+             "f 1 1 2\n"   // repeated vertex
+             "f 1 2 4\n"   // collinear
+             "f 3 2 1\n");
+  const Mesh m = load_obj(d / "a.obj");
+  EXPECT_EQ(m.triangle_count(), 4u);  // kept
+  ASSERT_EQ(m.warnings.size(), 1u);
+  EXPECT_TRUE(has(m.warnings[0], "a.obj")) << m.warnings[0];
+  EXPECT_TRUE(has(m.warnings[0], "2 degenerate")) << m.warnings[0];
+  EXPECT_TRUE(has(m.warnings[0], "line 6")) << m.warnings[0];
+  EXPECT_TRUE(has(m.warnings[0], "kept")) << m.warnings[0];
+  write_text(d / "all.obj", "v 0 0 0\nv 1 1 1\nv 2 2 2\nf 1 2 3\nf 1 1 1\n");
+  expect_error<std::runtime_error>([&] { load_obj(d / "all.obj"); },
+                                   {"all.obj", "all 2 triangles are degenerate"});
+}
+
+TEST(MpbrObjHostile, LongTokensAreClippedInMessages) {
+  const fs::path d = out_dir("obj_long");
+  const std::string huge(200000, 'x');
+  auto expect_short = [&](const std::string& file, const std::string& text,
+                          std::initializer_list<std::string> parts) {
+    write_text(d / file, text);
+    try {
+      load_obj(d / file);
+      ADD_FAILURE() << file << ": no exception";
+    } catch (const std::runtime_error& e) {
+      const std::string msg = e.what();
+      EXPECT_LT(msg.size(), 400u) << file;
+      EXPECT_TRUE(has(msg, "...")) << msg.substr(0, 400);
+      for (const auto& p : parts) EXPECT_TRUE(has(msg, p)) << msg.substr(0, 400) << " / " << p;
+    }
+  };
+  expect_short("v.obj", "v 0 0 " + huge + "\n", {"v.obj:1", "not a finite number"});
+  expect_short("f.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 " + std::string(5000, '7') + "\n",
+               {"f.obj:4", "out of range"});
+  expect_short("i.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3/" + huge + "\n", {"i.obj:4"});
+  expect_short("e.obj", huge + "\n", {"e.obj", "no triangles", "1 lines not understood"});
+  // Warnings are clipped too: a long unknown keyword, a long usemtl name, a long mtllib name.
+  write_text(d / "w.obj", huge + "\nusemtl " + huge + "\nmtllib " + huge + "\n" + kTri);
+  const Mesh m = load_obj(d / "w.obj");
+  ASSERT_EQ(m.warnings.size(), 3u);
+  for (const auto& w : m.warnings) {
+    EXPECT_LT(w.size(), 400u) << w.substr(0, 400);
+    EXPECT_TRUE(has(w, "...")) << w.substr(0, 400);
+  }
+}
+
+TEST(MpbrObjHostile, MtllibThatCannotBeReadIsAWarning) {
+  const fs::path root = out_dir("obj_mtllib");
+  const fs::path d = root / "asset";
+  fs::create_directories(d / "sub.mtl");
+  make_fifo(d / "pipe.mtl");
+  write_text(root / "outside.mtl", "newmtl evil\nKd 1 0 0\n");
+  write_text(d / "ok.mtl", "newmtl good\nKd 0 1 0\n");
+  fs::create_symlink(root / "outside.mtl", d / "link.mtl");
+  write_text(d / "a.obj",
+             "mtllib missing.mtl\n"                           // 1
+             "mtllib sub.mtl\n"                               // 2
+             "mtllib pipe.mtl\n"                              // 3
+             "mtllib ../outside.mtl\n"                        // 4
+             "mtllib " + (root / "outside.mtl").string() + "\n"  // 5
+             "mtllib link.mtl\n"                              // 6
+             "mtllib ok.mtl ok.mtl\n" +                        // 7: read once
+             std::string(kTri) + "usemtl good\nf 1 2 3\n");
+  const std::string r = within_5s(d / "pipe.mtl", [&] {
+    const Mesh m = load_obj(d / "a.obj");
+    std::string s = "materials " + std::to_string(m.materials.size());
+    for (const auto& w : m.warnings) s += "\n" + w;
+    return s;
+  });
+  EXPECT_TRUE(has(r, "materials 2")) << r;  // default + good; evil never read
+  EXPECT_TRUE(has(r, "a.obj:1: mtllib 'missing.mtl'")) << r;
+  EXPECT_TRUE(has(r, "no such file")) << r;
+  EXPECT_TRUE(has(r, "a.obj:2: mtllib 'sub.mtl'")) << r;
+  EXPECT_TRUE(has(r, "a directory")) << r;
+  EXPECT_TRUE(has(r, "a.obj:3: mtllib 'pipe.mtl'")) << r;
+  EXPECT_TRUE(has(r, "FIFO")) << r;
+  EXPECT_TRUE(has(r, "a.obj:4: mtllib '../outside.mtl'")) << r;
+  EXPECT_TRUE(has(r, "outside the OBJ's folder")) << r;
+  EXPECT_TRUE(has(r, "a.obj:5")) << r;
+  EXPECT_TRUE(has(r, "an absolute path")) << r;
+  EXPECT_TRUE(has(r, "a.obj:6: mtllib 'link.mtl'")) << r;
+  EXPECT_FALSE(has(r, "a.obj:7")) << r;
+  ObjOptions strict;
+  strict.strict_materials = true;
+  write_text(d / "b.obj", "mtllib sub.mtl\n" + std::string(kTri));
+  expect_error<std::runtime_error>([&] { load_obj(d / "b.obj", strict); },
+                                   {"b.obj:1", "sub.mtl", "a directory"});
+}
+
+TEST(MpbrObjHostile, LineEndingsBomAndVertexForms) {
+  const fs::path d = out_dir("obj_forms");
+  write_text(d / "cr.obj", "v 0 0 0\rv 1 0 0\rv 0 1 0\rf 1 2 3\r");  // classic Mac line ends
+  EXPECT_EQ(load_obj(d / "cr.obj").triangle_count(), 1u);
+  write_text(d / "bom.obj", "\xEF\xBB\xBFv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const Mesh b = load_obj(d / "bom.obj");
+  EXPECT_EQ(b.triangle_count(), 1u);
+  EXPECT_TRUE(b.warnings.empty());
+  write_text(d / "rgb.obj", "v 0 0 0 1 0 0\nv 2 0 0 0 1 0\nv 0 2 0 0 0 1\nf 1 2 3\n");
+  EXPECT_EQ(load_obj(d / "rgb.obj").positions[1], glm::vec3(2, 0, 0));  // colour, not w
+  write_text(d / "five.obj", "v 0 0 0 1 1\n" + std::string(kTri));
+  expect_error<std::runtime_error>([&] { load_obj(d / "five.obj"); }, {"five.obj:1", "5 values"});
+  write_text(d / "crlf_lines.obj", "v 0 0 0\r\nv 1 0 0\r\n\r\nv 0 1 0\r\nf 1 2 x\r\n");
+  expect_error<std::runtime_error>([&] { load_obj(d / "crlf_lines.obj"); }, {"crlf_lines.obj:5"});
+}
+
+// ---- glTF hostile ---------------------------------------------------------------------------
+
+void write_scene(const fs::path& dir, const nlohmann::json& j,
+                 const std::string& bin = gltf_bin(false),
+                 const std::string& name = "scene.gltf") {
+  write_text(dir / "tri.bin", bin);
+  write_text(dir / name, j.dump());
+}
+
+std::string make_glb(const std::string& json_in, const std::string& bin_in) {
+  std::string json = json_in, bin = bin_in;
+  while (json.size() % 4) json += ' ';
+  while (bin.size() % 4) bin += '\0';
+  auto u32 = [](std::string& o, std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) o += static_cast<char>((v >> (8 * i)) & 0xff);
+  };
+  std::string glb;
+  u32(glb, 0x46546C67);
+  u32(glb, 2);
+  u32(glb, static_cast<std::uint32_t>(12 + 8 + json.size() + 8 + bin.size()));
+  u32(glb, static_cast<std::uint32_t>(json.size()));
+  u32(glb, 0x4E4F534A);
+  glb += json;
+  u32(glb, static_cast<std::uint32_t>(bin.size()));
+  u32(glb, 0x004E4942);
+  glb += bin;
+  return glb;
+}
+
+TEST(MpbrGltfHostile, FifoDirectoryAndOversizeRefusedBeforeReading) {
+  const fs::path d = out_dir("gltf_fifo");
+  make_fifo(d / "pipe.gltf");
+  std::string r = within_5s(d / "pipe.gltf", [&] {
+    load_gltf(d / "pipe.gltf");
+    return std::string("loaded");
+  });
+  EXPECT_TRUE(has(r, "error: ") && has(r, "pipe.gltf") && has(r, "FIFO")) << r;
+  make_fifo(d / "pipe.glb");
+  r = within_5s(d / "pipe.glb", [&] {
+    load_mesh(d / "pipe.glb");
+    return std::string("loaded");
+  });
+  EXPECT_TRUE(has(r, "error: ") && has(r, "pipe.glb") && has(r, "FIFO")) << r;
+  fs::create_directories(d / "folder.gltf");
+  expect_error<tlm::ConfigError>([&] { load_gltf(d / "folder.gltf"); },
+                                 {"folder.gltf", "a directory"});
+  // 1 GiB + 1 byte (sparse: nothing is written): refused from its size, before it is read.
+  { std::ofstream(d / "big.gltf") << "{"; }
+  fs::resize_file(d / "big.gltf", (std::uintmax_t{1} << 30) + 1);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "big.gltf"); },
+                                   {"big.gltf", "1073741825 bytes", "above the limit"});
+  fs::remove(d / "big.gltf");
+  // A FIFO as the external buffer.
+  nlohmann::json j = gltf_json(true);
+  j["buffers"][0]["uri"] = "buf.pipe";
+  write_scene(d, j);
+  make_fifo(d / "buf.pipe");
+  r = within_5s(d / "buf.pipe", [&] {
+    load_gltf(d / "scene.gltf");
+    return std::string("loaded");
+  });
+  EXPECT_TRUE(has(r, "error: ") && has(r, "scene.gltf") && has(r, "buffer 0 uri 'buf.pipe'") &&
+              has(r, "FIFO"))
+      << r;
+}
+
+TEST(MpbrGltfHostile, BufferViewPastItsBuffer) {
+  const fs::path d = out_dir("gltf_view");
+  nlohmann::json j = gltf_json(true);
+  j["bufferViews"][1]["byteLength"] = 100;  // 48 + 100 > 60
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "bufferView 1", "48..148", "buffer 0",
+                                    "60 bytes"});
+  j = gltf_json(true);
+  j["bufferViews"][0]["byteOffset"] = 18446744073709551000ull;  // would wrap an offset + length
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "bufferView 0", "byteOffset", "out of range"});
+  j = gltf_json(true);
+  j["bufferViews"][0]["byteLength"] = 0;
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "bufferView 0", "byteLength is 0"});
+  // The same fault in a .glb, whose buffer is the BIN chunk.
+  j = gltf_json(false);
+  j["bufferViews"][1]["byteOffset"] = 56;
+  write_text(d / "s.glb", make_glb(j.dump(), gltf_bin(false)));
+  expect_error<std::runtime_error>([&] { load_gltf(d / "s.glb"); },
+                                   {"s.glb", "bufferView 1", "56..68", "60 bytes"});
+}
+
+TEST(MpbrGltfHostile, NegativeFractionalAndAbsurdJsonValuesRefused) {
+  const fs::path d = out_dir("gltf_values");
+  struct Case {
+    std::function<void(nlohmann::json&)> edit;
+    std::vector<std::string> parts;
+  };
+  const std::vector<Case> cases{
+      {[](auto& j) { j["accessors"][0]["byteOffset"] = -4; },
+       {"accessor 0", "byteOffset = -4", "negative"}},
+      {[](auto& j) { j["accessors"][1]["count"] = 1.5; },
+       {"accessor 1", "count", "not an integer"}},
+      {[](auto& j) { j["accessors"][1]["count"] = 1e20; },
+       {"accessor 1", "count", "not an integer"}},
+      {[](auto& j) { j["accessors"][0]["bufferView"] = 4294967296ll; },  // int: would wrap to 0
+       {"accessor 0", "bufferView = 4294967296", "out of range"}},
+      {[](auto& j) { j["nodes"][1]["mesh"] = 4294967297ll; }, {"node 1", "mesh", "out of range"}},
+      {[](auto& j) { j["nodes"][0]["children"] = {-1}; }, {"node 0", "children[0]", "negative"}},
+      {[](auto& j) { j["scenes"][0]["nodes"] = {0, "two"}; },
+       {"scene 0", "nodes[1]", "not a number"}},
+      {[](auto& j) { j["scene"] = -1; }, {"scene = -1", "negative"}},
+      {[](auto& j) { j["meshes"][0]["primitives"][0]["indices"] = -1; },
+       {"mesh 0 primitive 0", "indices = -1", "negative"}},
+      {[](auto& j) { j["meshes"][0]["primitives"][0]["mode"] = 7; },
+       {"mesh 0 primitive 0", "mode = 7", "out of range"}},
+      {[](auto& j) { j["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = -2; },
+       {"mesh 0 primitive 0 attribute", "POSITION = -2"}},
+      {[](auto& j) { j["buffers"][0]["byteLength"] = -60; },
+       {"buffer 0", "byteLength", "negative"}},
+      {[](auto& j) { j["bufferViews"][0]["byteStride"] = 1000; },
+       {"bufferView 0", "byteStride = 1000", "out of range"}},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    nlohmann::json j = gltf_json(true);
+    cases[i].edit(j);
+    const std::string name = "v" + std::to_string(i) + ".gltf";
+    write_scene(d, j, gltf_bin(false), name);
+    try {
+      load_gltf(d / name);
+      ADD_FAILURE() << name << ": no exception";
+    } catch (const std::runtime_error& e) {
+      EXPECT_TRUE(has(e.what(), name)) << e.what();
+      for (const auto& p : cases[i].parts) EXPECT_TRUE(has(e.what(), p)) << e.what() << " / " << p;
+    }
+  }
+}
+
+TEST(MpbrGltfHostile, AccessorPastItsView) {
+  const fs::path d = out_dir("gltf_accessor");
+  // Within the 60-byte buffer but past the 48-byte view: 12 + 4 x 12 = 60.
+  nlohmann::json j = gltf_json(true);
+  j["accessors"][0]["byteOffset"] = 12;
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "accessor 0", "needs bytes 0..60",
+                                    "bufferView 0", "48 bytes"});
+  // A stride that runs the last element out of the view: 16 x 3 + 12 = 60.
+  j = gltf_json(true);
+  j["bufferViews"][0]["byteStride"] = 16;
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "accessor 0", "stride 16", "48 bytes"});
+  // A stride below the element size (elements would overlap).
+  j = gltf_json(true);
+  j["bufferViews"][0]["byteStride"] = 8;
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "accessor 0", "byteStride 8", "12-byte"});
+  // An accessor no primitive uses is checked too.
+  j = gltf_json(true);
+  j["accessors"].push_back({{"bufferView", 1}, {"componentType", 5126}, {"count", 2},
+                            {"type", "VEC3"}});
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "accessor 2", "bufferView 1", "12 bytes"});
+  // Huge count: no overflow, no allocation.
+  j = gltf_json(true);
+  j["accessors"][1]["count"] = std::uint64_t{1} << 52;
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "accessor 1", "bufferView 1"});
+}
+
+TEST(MpbrGltfHostile, IndicesZeroCountsAndNonFinitePositions) {
+  const fs::path d = out_dir("gltf_counts");
+  nlohmann::json j = gltf_json(true);
+  j["accessors"][0]["count"] = 0;  // POSITION of both meshes: nothing left
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "no triangles"});
+  // An empty index accessor on one mesh: the other still loads.
+  j = gltf_json(true);
+  j["accessors"][1]["count"] = 0;
+  write_scene(d, j);
+  EXPECT_EQ(load_gltf(d / "scene.gltf").triangle_count(), 2u);
+  // Indices past the vertices.
+  write_scene(d, gltf_json(true), gltf_bin(true));
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "mesh 0 primitive 0", "= 9 out of range (0..3)"});
+  // A NaN position in the buffer.
+  std::string bin = gltf_bin(false);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(bin.data() + 16, &nan, 4);
+  write_scene(d, gltf_json(true), bin);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "vertex 1", "not finite"});
+}
+
+TEST(MpbrGltfHostile, NoTrianglePrimitivesIsAnError) {
+  const fs::path d = out_dir("gltf_points");
+  nlohmann::json j = gltf_json(true);
+  j["meshes"][0]["primitives"][0]["mode"] = 0;  // POINTS
+  j["meshes"][1]["primitives"][0]["mode"] = 1;  // LINES
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "no triangles", "2 of them skipped"});
+  j = gltf_json(true);
+  j["scenes"][0]["nodes"] = nlohmann::json::array();
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "no triangles"});
+  write_text(d / "empty.gltf", "");
+  expect_error<std::runtime_error>([&] { load_gltf(d / "empty.gltf"); },
+                                   {"empty.gltf", "not valid JSON"});
+}
+
+TEST(MpbrGltfHostile, UrisConfinedToTheFolder) {
+  const fs::path root = out_dir("gltf_uri");
+  const fs::path d = root / "a" / "b";
+  fs::create_directories(d);
+  write_text(root / "secret.bin", gltf_bin(false));
+  fs::create_symlink(root / "secret.bin", d / "link.bin");
+  fs::create_directories(d / "dir.bin");
+  struct Case {
+    std::string uri, why;
+  };
+  const std::vector<Case> buffers{
+      {"../../../../etc/passwd", "outside the glTF's folder"},
+      {"../../secret.bin", "outside the glTF's folder"},
+      {"%2E%2E/%2E%2E/secret.bin", "outside the glTF's folder"},
+      {"sub/../../../secret.bin", "outside the glTF's folder"},
+      {"link.bin", "outside the glTF's folder"},
+      {"/etc/passwd", "an absolute path"},
+      {(root / "secret.bin").string(), "an absolute path"},
+      {"file:///etc/passwd", "a URL"},
+      {"dir.bin", "a directory"},
+      {"nothere.bin", "no such file"},
+      {"data:application/json;base64,AAAA", "data URI"},
+      {"a%00b.bin", "control characters"},
+  };
+  for (const auto& c : buffers) {
+    nlohmann::json j = gltf_json(true);
+    j["buffers"][0]["uri"] = c.uri;
+    write_scene(d, j);
+    expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                     {"scene.gltf", "buffer 0 uri '" + c.uri.substr(0, 40), c.why});
+  }
+  // Inside the folder through '..': fine.
+  fs::create_directories(d / "sub");
+  nlohmann::json j = gltf_json(true);
+  j["buffers"][0]["uri"] = "sub/../tri.bin";
+  write_scene(d, j);
+  EXPECT_EQ(load_gltf(d / "scene.gltf").triangle_count(), 4u);
+  // Images are held to the same confinement ...
+  for (const auto& c : std::vector<Case>{{"../../../../etc/passwd", "outside the glTF's folder"},
+                                         {"/etc/passwd", "an absolute path"},
+                                         {"dir.bin", "a directory"}}) {
+    j = gltf_json(true);
+    j["images"] = {{{"uri", c.uri}}};
+    write_scene(d, j);
+    expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                     {"scene.gltf", "image 0 uri '" + c.uri, c.why});
+  }
+  // ... but never read or decoded: a 3 GiB sparse "image" (over every read limit) and one that
+  // is not an image at all load without a word; a missing one is a warning.
+  { std::ofstream(d / "huge.png") << "x"; }
+  fs::resize_file(d / "huge.png", std::uintmax_t{3} << 30);
+  write_text(d / "junk.png", "not a png");
+  j = gltf_json(true);
+  j["images"] = {{{"uri", "huge.png"}}, {{"uri", "junk.png"}}};
+  j["textures"] = {{{"source", 0}}, {{"source", 1}}};
+  write_scene(d, j);
+  Mesh m = load_gltf(d / "scene.gltf");
+  EXPECT_EQ(m.triangle_count(), 4u);
+  EXPECT_TRUE(m.warnings.empty()) << m.warnings[0];
+  fs::remove(d / "huge.png");
+  j["images"] = {{{"uri", "missing.png"}}};
+  j["textures"] = {{{"source", 0}}};
+  write_scene(d, j);
+  m = load_gltf(d / "scene.gltf");
+  EXPECT_EQ(m.triangle_count(), 4u);
+  EXPECT_FALSE(warning_with(m, "missing.png").empty());
+}
+
+TEST(MpbrGltfHostile, GlbContainerChecked) {
+  const fs::path d = out_dir("gltf_glb");
+  const std::string good = make_glb(gltf_json(false).dump(), gltf_bin(false));
+  write_text(d / "good.glb", good);
+  EXPECT_EQ(load_gltf(d / "good.glb").triangle_count(), 4u);
+  auto put32 = [](std::string& s, std::size_t at, std::uint32_t v) {
+    for (std::size_t i = 0; i < 4; ++i) s[at + i] = static_cast<char>((v >> (8 * i)) & 0xff);
+  };
+  std::uint32_t json_len = 0;
+  for (std::size_t i = 4; i-- > 0;)
+    json_len = (json_len << 8) | static_cast<unsigned char>(good[12 + i]);
+  const std::size_t bin_at = 20 + json_len;
+  // The BIN chunk claims 8 bytes more than there are (tinygltf 2.7 would read past the file).
+  std::string bad = good;
+  put32(bad, bin_at, 68);
+  write_text(d / "bin.glb", bad);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "bin.glb"); },
+                                   {"bin.glb", "BIN chunk of 68 bytes", "runs past"});
+  bad = good;
+  put32(bad, 12, 0x7ffffff0);
+  write_text(d / "json.glb", bad);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "json.glb"); },
+                                   {"json.glb", "JSON chunk", "does not fit"});
+  bad = good;
+  put32(bad, 8, static_cast<std::uint32_t>(good.size() + 100));
+  write_text(d / "len.glb", bad);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "len.glb"); },
+                                   {"len.glb", "does not fit the file"});
+  write_text(d / "short.glb", good.substr(0, 10));
+  expect_error<std::runtime_error>([&] { load_gltf(d / "short.glb"); },
+                                   {"short.glb", "too short"});
+  write_text(d / "magic.glb", "GLTF" + good.substr(4));
+  expect_error<std::runtime_error>([&] { load_gltf(d / "magic.glb"); }, {"magic.glb", "magic"});
+}
+
+TEST(MpbrGltfHostile, DeepJsonCyclesAndSharedChildren) {
+  const fs::path d = out_dir("gltf_graph");
+  // Extras nested 100000 deep (tinygltf converts extras recursively).
+  std::string deep = gltf_json(true).dump();
+  deep.pop_back();
+  deep += ",\"extras\":" + std::string(100000, '[') + std::string(100000, ']') + "}";
+  write_scene(d, nlohmann::json::object());
+  write_text(d / "deep.gltf", deep);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "deep.gltf"); },
+                                   {"deep.gltf", "nested deeper than 64"});
+  // A cycle.
+  nlohmann::json j = gltf_json(true);
+  j["nodes"][1]["children"] = {0};
+  write_scene(d, j);
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "node 0", "cycle"});
+  // 41 nodes, each with the next one twice as children: 2^40 instances.
+  j = gltf_json(true);
+  j["nodes"] = nlohmann::json::array();
+  for (int n = 0; n < 40; ++n) j["nodes"].push_back({{"children", {n + 1, n + 1}}});
+  j["nodes"].push_back({{"mesh", 0}});
+  j["scenes"][0]["nodes"] = {0};
+  write_scene(d, j);
+  const auto t0 = std::chrono::steady_clock::now();
+  expect_error<std::runtime_error>([&] { load_gltf(d / "scene.gltf"); },
+                                   {"scene.gltf", "more than 1000000 node instances"});
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(20));
 }
 
 }  // namespace
