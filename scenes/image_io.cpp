@@ -1,16 +1,15 @@
 // scenes/image_io.hpp: PNG output and image input through OpenImageIO.
 #include "scenes/image_io.hpp"
 
-#include <string_view>
-
-#include "tlm/input_file.hpp"
-
 #include <cmath>
 #include <stdexcept>
+#include <string_view>
 #include <vector>
 
 #include <OpenImageIO/imageio.h>
 #include <fmt/format.h>
+
+#include "tlm/input_file.hpp"
 
 namespace rtlm::scenes {
 

@@ -4,8 +4,6 @@
 
 #include <cerrno>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
 #include <fmt/format.h>
 
@@ -59,14 +57,9 @@ std::string read_text_file(const std::filesystem::path& path, const std::string&
   if (size > max_bytes)
     throw ConfigError(fmt::format("{}'{}' is {} bytes; the limit for this file is {} bytes", label(what),
                                   path.string(), size, max_bytes));
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(fmt::format("{}cannot open '{}': {}", label(what), path.string(), std::strerror(errno)));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw ConfigError(fmt::format("{}cannot read '{}'", label(what), path.string()));
-  std::string s = ss.str();
-  if (s.size() > max_bytes)  // grew while read
-    throw ConfigError(fmt::format("{}'{}' is over the limit of {} bytes", label(what), path.string(), max_bytes));
+  std::string s, why;
+  if (!read_regular_file(path, max_bytes, s, why))
+    throw ConfigError(fmt::format("{}cannot read '{}': {}", label(what), path.string(), why));
   return s;
 }
 

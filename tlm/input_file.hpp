@@ -13,7 +13,13 @@
 //                                  max_bytes (the message gives the size and the limit).
 //
 // No state; safe from any thread.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdint>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <new>
@@ -31,6 +37,50 @@ std::uint64_t check_input_file(const std::filesystem::path& path, const std::str
 void check_output_file(const std::filesystem::path& path, const std::string& what);
 std::string read_text_file(const std::filesystem::path& path, const std::string& what,
                            std::uint64_t max_bytes = kMaxTextFileBytes);
+
+// Reads a regular file whole into `out` (std::string or std::vector<unsigned char>): opened
+// non-blocking (a FIFO swapped in after a stat() check cannot block the read), checked again
+// with fstat(), refused above `limit` bytes. False with `why` on any problem; no exception.
+template <typename Bytes>
+bool read_regular_file(const std::filesystem::path& path, std::uint64_t limit, Bytes& out, std::string& why) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0) {
+    why = std::strerror(errno);
+    return false;
+  }
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    why = std::strerror(errno);
+    return false;
+  }
+  if (!S_ISREG(st.st_mode)) {
+    why = "not a regular file";
+    return false;
+  }
+  const auto size = static_cast<std::uint64_t>(st.st_size);
+  if (size > limit) {
+    why = std::to_string(size) + " bytes, above the limit of " + std::to_string(limit) + " bytes";
+    return false;
+  }
+  out.resize(static_cast<std::size_t>(size));
+  std::size_t got = 0;
+  while (got < out.size()) {
+    const ssize_t r = ::read(fd, reinterpret_cast<char*>(out.data()) + got, out.size() - got);
+    if (r < 0) {
+      if (errno == EINTR) continue;
+      why = std::strerror(errno);
+      return false;
+    }
+    if (r == 0) break;  // shrank while read
+    got += static_cast<std::size_t>(r);
+  }
+  out.resize(got);
+  return true;
+}
 
 // Runs `load` for the file the parameter `key` names. Whatever goes wrong (a bad file, or the
 // memory a hostile header made the loader ask for) becomes a ConfigError (exit 2) that names

@@ -86,49 +86,6 @@ std::string clip(std::string_view s, std::size_t n = kClip) {
   return out;
 }
 
-// Reads a regular file whole. The descriptor is opened non-blocking (a FIFO swapped in after the
-// stat() check cannot block) and checked again with fstat(); false with `why` on any problem.
-template <typename Bytes>
-bool read_regular(const fs::path& path, std::uint64_t limit, Bytes& out, std::string& why) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
-  if (fd < 0) {
-    why = std::strerror(errno);
-    return false;
-  }
-  struct Closer {
-    int fd;
-    ~Closer() { ::close(fd); }
-  } closer{fd};
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) {
-    why = std::strerror(errno);
-    return false;
-  }
-  if (!S_ISREG(st.st_mode)) {
-    why = "not a regular file";
-    return false;
-  }
-  const auto size = static_cast<std::uint64_t>(st.st_size);
-  if (size > limit) {
-    why = fmt::format("{} bytes, above the limit of {} bytes", size, limit);
-    return false;
-  }
-  out.resize(static_cast<std::size_t>(size));
-  std::size_t got = 0;
-  while (got < out.size()) {
-    const ssize_t r = ::read(fd, reinterpret_cast<char*>(out.data()) + got, out.size() - got);
-    if (r < 0) {
-      if (errno == EINTR) continue;
-      why = std::strerror(errno);
-      return false;
-    }
-    if (r == 0) break;  // shrank while read
-    got += static_cast<std::size_t>(r);
-  }
-  out.resize(got);
-  return true;
-}
-
 // A user-named file, whole: tlm::check_input_file first (missing, directory, FIFO, device:
 // ConfigError naming `what` and the path, before anything is opened), then the size limit.
 std::string slurp(const fs::path& path, const char* what, std::uint64_t limit) {
@@ -137,7 +94,7 @@ std::string slurp(const fs::path& path, const char* what, std::uint64_t limit) {
     throw std::runtime_error(fmt::format("{} '{}': {} bytes, above the limit of {} bytes", what,
                                          path.string(), size, limit));
   std::string text, why;
-  if (!read_regular(path, limit, text, why))
+  if (!tlm::read_regular_file(path, limit, text, why))
     throw std::runtime_error(fmt::format("{} '{}': cannot read: {}", what, path.string(), why));
   return text;
 }
@@ -494,7 +451,7 @@ Mesh load_obj(const fs::path& path, const ObjOptions& opt) {
           std::error_code ec;
           const fs::path canon = fs::weakly_canonical(mp, ec);
           if (!mtl_read.insert(ec ? mp : canon).second) continue;  // read already
-          if (!read_regular(mp, kMaxMtlBytes, mtl_text, why)) why = "cannot read: " + why;
+          if (!tlm::read_regular_file(mp, kMaxMtlBytes, mtl_text, why)) why = "cannot read: " + why;
         }
         if (!why.empty()) {
           material_problem(
@@ -934,7 +891,7 @@ bool fs_read(std::vector<unsigned char>* out, std::string* err, const std::strin
   }
   std::string why;
   const std::uint64_t left = kMaxExternalTotalBytes - std::min(f.read, kMaxExternalTotalBytes);
-  if (!read_regular(c, std::min(kMaxExternalFileBytes, left), *out, why)) {
+  if (!tlm::read_regular_file(c, std::min(kMaxExternalFileBytes, left), *out, why)) {
     if (err) *err += why;
     return false;
   }

@@ -11,22 +11,14 @@
 #include "models/mpbr/array_sim.hpp"
 #include "models/mpbr/lt_schedule.hpp"
 #include "scenes/mpbr/procedural.hpp"
+#include "verification/support/mpbr_small_scene.hpp"
 
 namespace {
 
 using namespace rtlm::mpbr;
 namespace sm = rtlm::scenes::mpbr;
 
-struct Small {
-  RtScene scene;
-  Small(const sm::Mesh& obj, double share) {
-    sm::SyntheticScene sc = sm::synthetic_indoor({});
-    sm::PlacementParams pp;
-    pp.view_share = share;
-    scene = make_rt_scene(std::move(sc.maps), std::move(sc.camera_image), sc.floor, obj, pp, {},
-                          PartitionParams{});
-  }
-};
+using Small = rtlm::testing::SmallRtScene;
 
 const Small& knot() {
   static const Small s(sm::builtin_object("builtin:torus-knot"), 0.06);

@@ -14,6 +14,7 @@
 #include "models/mpbr/array_sim.hpp"
 #include "models/mpbr/lt_schedule.hpp"
 #include "scenes/mpbr/procedural.hpp"
+#include "verification/support/mpbr_small_scene.hpp"
 
 namespace {
 
@@ -59,17 +60,7 @@ TEST(MpbrProcedural, ClosedOutwardMeshesRestingOnTheFloor) {
   EXPECT_FALSE(sm::is_builtin_object("teapot.obj"));
 }
 
-// A small scene: the synthetic room, the object filling `share` of the view.
-struct Small {
-  RtScene scene;
-  explicit Small(const sm::Mesh& obj, double share = 0.12) {
-    sm::SyntheticScene sc = sm::synthetic_indoor({});
-    sm::PlacementParams pp;
-    pp.view_share = share;
-    scene = make_rt_scene(std::move(sc.maps), std::move(sc.camera_image), sc.floor, obj, pp, {},
-                          PartitionParams{});
-  }
-};
+using Small = rtlm::testing::SmallRtScene;
 
 const Small& knot() {
   static const Small s(sm::builtin_object("builtin:torus-knot"));
