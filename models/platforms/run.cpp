@@ -107,9 +107,10 @@ void register_kernel_stats(tlm::Simulation& sim, tlm::StatGroup& stats) {
 
 int run_scene(const RunOptions& opt) {
   const auto host_start = std::chrono::steady_clock::now();
+  std::ostream& err = opt.log ? *opt.log : std::cerr;  // errors, warnings and the summary line
   // Ctrl-C from the start: one during configuration, building or setup stops the run at its
   // first time step with a partial report; a second one kills (SA_RESETHAND).
-  tlm::trace::install_sigint_handler();
+  if (opt.install_signal_handlers) tlm::trace::install_sigint_handler();
   // Phase 1: configuration. Any error here is a usage/config error (exit 2).
   const SceneInfo* scene = nullptr;
   const PlatformInfo* plat = nullptr;
@@ -139,7 +140,7 @@ int run_scene(const RunOptions& opt) {
       check_tolerance(*opt.tolerance);
     }
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
+    err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   }
 
@@ -147,7 +148,7 @@ int run_scene(const RunOptions& opt) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) {
-    std::cerr << "rtlm: cannot create output directory " << out << ": " << ec.message() << "\n";
+    err << "rtlm: cannot create output directory " << out << ": " << ec.message() << "\n";
     return kUsageError;
   }
   // One run per output directory; a FIFO or device where an output goes would block the run
@@ -158,11 +159,11 @@ int run_scene(const RunOptions& opt) {
     for (const char* f : {"report.json", "stats.json", "stats.txt", "trace.vcd", "trace.json"})
       tlm::check_output_file(out / f, "--out");
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
+    err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   }
   if (const int stale = remove_stale_frames(out); stale > 0)
-    std::cerr << "rtlm: removed " << stale << " frame_*.png left in " << out.string() << " by an earlier run\n";
+    err << "rtlm: removed " << stale << " frame_*.png left in " << out.string() << " by an earlier run\n";
 
   tlm::Simulation sim(scene->name);
   tlm::ParamRegistry params(config);
@@ -180,10 +181,10 @@ int run_scene(const RunOptions& opt) {
     platform = plat->build(ctx, FidelityRequest(opt.fidelity, opt.tolerance));
     params.check_unused();
   } catch (const tlm::ConfigError& e) {
-    std::cerr << "rtlm: configuration error: " << tlm::clip_long_runs(e.what()) << "\n";
+    err << "rtlm: configuration error: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: cannot build scene '" << scene->name << "': " << tlm::clip_long_runs(e.what()) << "\n";
+    err << "rtlm: cannot build scene '" << scene->name << "': " << tlm::clip_long_runs(e.what()) << "\n";
     return kRunError;
   }
   register_kernel_stats(sim, stats);
@@ -199,16 +200,16 @@ int run_scene(const RunOptions& opt) {
   sim.set_interrupt_poll([&] {
     if (opt.progress && (++polls & 0xfff) == 0)
       progress.update(fmt::format("{}: frame {}/{}  sim {}", scene->name, current_frame + 1, frames, sim.now().str()));
-    return tlm::trace::interrupt_requested();
+    return tlm::trace::interrupt_requested() || (opt.stop_requested && opt.stop_requested());
   });
   try {
     if (opt.verify) platform->enable_verification();
     platform->prepare(frames, out);
   } catch (const tlm::ConfigError& e) {
-    std::cerr << "rtlm: configuration error: " << tlm::clip_long_runs(e.what()) << "\n";
+    err << "rtlm: configuration error: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: cannot prepare scene '" << scene->name << "': " << tlm::clip_long_runs(e.what()) << "\n";
+    err << "rtlm: cannot prepare scene '" << scene->name << "': " << tlm::clip_long_runs(e.what()) << "\n";
     return kRunError;
   }
   sim.spawn("rtlm.frames", [&]() -> tlm::Co<void> {
@@ -237,10 +238,10 @@ int run_scene(const RunOptions& opt) {
   const std::string narrowing = (opt.trace_filter.empty() ? "" : " --trace-filter '" + opt.trace_filter + "'") +
                                 (opt.trace_window.empty() ? "" : " --trace-window '" + opt.trace_window + "'");
   if (vcd && vcd->declared_count() > 0 && vcd->enabled_count() == 0)
-    std::cerr << "rtlm: warning: trace.vcd has no signals:" << narrowing << " matches none of the "
+    err << "rtlm: warning: trace.vcd has no signals:" << narrowing << " matches none of the "
               << vcd->declared_count() << " signals (try a broader glob, e.g. '*')\n";
   if (perfetto && perfetto->events_written() == 0)
-    std::cerr << "rtlm: warning: trace.json has no events:" << (narrowing.empty() ? " the run produced none" : narrowing + " matched none")
+    err << "rtlm: warning: trace.json has no events:" << (narrowing.empty() ? " the run produced none" : narrowing + " matched none")
               << "\n";
 
   nlohmann::json report;
@@ -290,16 +291,16 @@ int run_scene(const RunOptions& opt) {
       std::ofstream(out / "stats.txt") << stats.format_text();
     }
   } catch (const std::exception& e) {
-    std::cerr << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
+    err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
     return kRunError;
   }
   if (!error.empty()) {
-    std::cerr << "rtlm: run error in scene '" << scene->name << "' at " << sim.now().str() << ": " << error << "\n";
+    err << "rtlm: run error in scene '" << scene->name << "' at " << sim.now().str() << ": " << error << "\n";
     return kRunError;
   }
   if (sim.interrupted()) {
     const std::string by = tlm::trace::interrupt_signal_name();
-    std::cerr << "rtlm: interrupted" << (by.empty() ? "" : " (" + by + ")") << " at " << sim.now().str() << " after "
+    err << "rtlm: interrupted" << (by.empty() ? "" : " (" + by + ")") << " at " << sim.now().str() << " after "
               << done << " of " << frames
               << " frames; partial results in " << out.string() << "\n";
     return kRunError;
@@ -310,16 +311,16 @@ int run_scene(const RunOptions& opt) {
       v = platform->verify(out);
       write_json(out / "verify.json", v);
     } catch (const std::exception& e) {
-      std::cerr << "rtlm: verification of '" << scene->name << "' failed to run: " << tlm::clip_long_runs(e.what()) << "\n";
+      err << "rtlm: verification of '" << scene->name << "' failed to run: " << tlm::clip_long_runs(e.what()) << "\n";
       return kRunError;
     }
     const bool pass = v.value("pass", false);
-    std::cerr << fmt::format("rtlm: verify '{}': {} of {} samples agree with Embree ({:.4f} %), {}; {}\n", scene->name,
+    err << fmt::format("rtlm: verify '{}': {} of {} samples agree with Embree ({:.4f} %), {}; {}\n", scene->name,
                              v.value("agree", 0), v.value("rays", 0), 100.0 * v.value("agreement", 0.0),
                              pass ? "PASS" : "FAIL", (out / "verify.json").string());
     return pass ? kOk : kRunError;
   }
-  std::cerr << fmt::format("rtlm: {} frames of '{}' at {} in {:.3f} s host: {:.6g} s simulated per frame "
+  err << fmt::format("rtlm: {} frames of '{}' at {} in {:.3f} s host: {:.6g} s simulated per frame "
                            "({:.4g} fps); outputs in {}\n",
                            done, scene->name, to_string(platform->fidelity()), host_s, per_frame,
                            per_frame > 0 ? 1.0 / per_frame : 0.0, out.string());

@@ -1,7 +1,9 @@
 #pragma once
 // The rtlm runner: builds a scene's platform from its configuration, runs its frames, and
 // writes report.json, stats.json and the traces asked for.
+#include <functional>
 #include <optional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -23,6 +25,15 @@ struct RunOptions {
   std::vector<std::string> assets;  // --assets DIR (repeatable): where scenes find meshes and maps
   std::string calibration;  // "" = built-in fitted defaults, "none" = uncalibrated, else a file
   bool verify = false;  // `rtlm verify`: record, run, then the platform's golden check
+  // Where errors, warnings and the closing summary line go (nullptr: std::cerr). Embedders
+  // (the Python module) pass their own stream to turn messages into exceptions.
+  std::ostream* log = nullptr;
+  // SIGINT/SIGTERM stop the run with a partial report (the CLI). An embedder that keeps its
+  // own handlers sets this false and requests a stop with tlm::trace::request_interrupt().
+  bool install_signal_handlers = true;
+  // Polled between time steps with the signal flag: true stops this run as Ctrl-C would
+  // (a per-run stop for embedders running several simulations in one process).
+  std::function<bool()> stop_requested;
 };
 
 // Exit codes of the rtlm command.
