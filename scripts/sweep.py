@@ -782,6 +782,10 @@ def run_sweep(args, name, points):
                 continue
             task = by_key[res["key"]]
             store.add(make_row(task, res, args.stats))
+            # The row is committed: let the scheduler forget the result. A result the client
+            # still holds lives in its worker's memory, and when that worker dies the scheduler
+            # recomputes it (the point would run a second time into its folder).
+            fut.release()
             counts[res["status"]] += 1
             if res["status"] != "ok":
                 lines = [l for l in res["stderr_tail"].splitlines() if l.strip()]

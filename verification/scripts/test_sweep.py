@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """Tests of scripts/sweep.py and scripts/plot_sweep.py against the real rtlm binary (CTest
-sweep_run, sweep_kill, sweep_errors, sweep_plot; docs/sweeps.md).
+sweep_run, sweep_kill, sweep_cluster, sweep_errors, sweep_plot; docs/sweeps.md).
 
     python verification/scripts/test_sweep.py --rtlm build/release/rtlm --scratch DIR GROUP
 GROUP is run (a tiny sweep on a 2-worker LocalCluster: rows, metrics, CSV, rerun skips,
 --retry-failed), kill (a sweep killed midway keeps its finished rows and the rerun completes
-the rest), errors (sweep-file errors name file, key and problem; generators; the seeded random
+the rest), cluster (`dask scheduler` and two `dask worker` processes on loopback, one worker
+killed mid-sweep: every point lands exactly once, with a LocalCluster run's results), errors (sweep-file errors name file, key and problem; generators; the seeded random
 sample), or plot (line chart and heat map from a database).
 """
 import argparse
@@ -226,6 +227,215 @@ grid:
         self.assertTrue(all(x["status"] == "ok" for x in final))
         self.assertEqual(final[:3], kept)  # the finished rows were not rerun
         self.assertEqual([x["summary.generators"] for x in final], [1, 2, 3, 4, 5, 6])
+
+
+# Real-cluster sweeps: `dask scheduler` and two `dask worker` processes on loopback, one killed
+# mid-sweep. Each process runs in its own session (its own process group), so the test can
+# kill a worker with everything it started (nanny, worker, rtlm) and clean up whatever fails.
+CLUSTER_POINTS = 8
+CLUSTER_SWEEP = f"""\
+name: t-cluster
+scenes: example
+fidelity: lt
+frames: 1
+set: {{example.generator.transactions: 100}}
+grid:
+  example.generators: {{range: [1, {CLUSTER_POINTS}]}}
+"""
+# Each point sleeps this long before rtlm runs (a wrapper given as --rtlm), so a worker is
+# almost always busy with a point when the test kills it.
+CLUSTER_POINT_DELAY_S = 0.5
+
+
+def process_groups():
+    """{pgid: [(pid, cmdline)]} of every live process in /proc (zombies left out: a killed
+    group's orphans wait for init to reap them)."""
+    groups = {}
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit():
+            continue
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                cmd = f.read().split(b"\0")
+        except OSError:
+            continue  # it ended meanwhile
+        if fields[0] in ("Z", "X"):
+            continue
+        groups.setdefault(int(fields[2]), []).append(
+            (int(pid), [c.decode(errors="replace") for c in cmd if c]))
+    return groups
+
+
+class Cluster(unittest.TestCase):
+    def setUp(self):
+        self.procs = []  # Popen objects, each the leader of its own process group
+        self.addCleanup(self.stop_all)
+
+    def start(self, name, cmd, **kw):
+        log = open(os.path.join(self.dir, name + ".log"), "w")
+        self.addCleanup(log.close)
+        # its own session, and SIGKILL should this test die first (a CTest timeout)
+        p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                             preexec_fn=sweep._die_with_parent, cwd=self.dir, **kw)
+        self.procs.append(p)
+        return p
+
+    def stop_all(self):
+        # SIGKILL every group the test started (a worker's nanny and worker, rtlm children)
+        for p in self.procs:
+            try:
+                os.killpg(p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        for p in self.procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                pass
+        ours = {p.pid for p in self.procs}
+        deadline = time.monotonic() + 10
+        while True:  # SIGKILL is delivered at once, but a process takes a moment to exit
+            left = {g: ps for g, ps in process_groups().items() if g in ours}
+            if not left or time.monotonic() > deadline:
+                break
+            time.sleep(0.1)
+        self.assertEqual(left, {}, "processes left behind")
+
+    def log_text(self, name):
+        with open(os.path.join(self.dir, name + ".log"), errors="replace") as f:
+            return f.read()
+
+    def test_worker_killed_mid_sweep(self):
+        t_start = time.monotonic()
+        self.dir = d = os.path.join(SCRATCH, "cluster")
+        shutil.rmtree(d, ignore_errors=True)
+        os.makedirs(d)
+        f = write(os.path.join(d, "c.yaml"), CLUSTER_SWEEP)
+        starts = os.path.join(d, "starts.log")
+        slow = write(os.path.join(d, "slow-rtlm"),
+                     f"#!/bin/sh\n# rtlm, with a pause before each point (`run`)\n"
+                     f"if [ \"$1\" = run ]; then echo \"$4\" >> '{starts}'; "
+                     f"sleep {CLUSTER_POINT_DELAY_S}; fi\nexec '{RTLM}' \"$@\"\n")
+        os.chmod(slow, 0o755)
+        # the scheduler picks a free port and writes it to the scheduler file; the idle and
+        # death timeouts end the processes by themselves should the cleanup ever miss one
+        sched_file = os.path.join(d, "scheduler.json")
+        dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+        self.start("scheduler", dask + ["--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                        "--scheduler-file", sched_file, "--idle-timeout", "120"])
+        workers = {}
+        for name in ("worker-a", "worker-b"):
+            workers[name] = self.start(name, [
+                sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file", sched_file,
+                "--host", "127.0.0.1", "--nthreads", "1", "--name", name, "--no-dashboard",
+                "--death-timeout", "60", "--local-directory", os.path.join(d, name)])
+        deadline = time.monotonic() + 60
+        while not os.path.exists(sched_file):
+            self.assertLess(time.monotonic(), deadline, "no scheduler file:\n" +
+                            self.log_text("scheduler"))
+            time.sleep(0.1)
+        time.sleep(0.2)  # the file is written whole, but give it a moment
+        with open(sched_file) as fh:
+            address = json.load(fh)["address"]
+        self.assertTrue(address.startswith("tcp://127.0.0.1:"), address)
+        # both workers registered (the sweep would start with one otherwise)
+        while not all("Registered to" in self.log_text(n) for n in workers):
+            self.assertLess(time.monotonic(), deadline, "the workers did not register:\n" +
+                            "\n".join(self.log_text(n) for n in workers))
+            for n, p in workers.items():
+                self.assertIsNone(p.poll(), n + " ended:\n" + self.log_text(n))
+            time.sleep(0.1)
+        t_cluster = time.monotonic() - t_start
+
+        out = os.path.join(d, "out")
+        db = os.path.join(out, "results.sqlite")
+        env = dict(os.environ)
+        env.pop(sweep.HANG_ENV, None)
+        sw = self.start("sweep", [sys.executable, SWEEP, f, "--rtlm", slow, "--scheduler", address,
+                                  "--out", out], env=env)
+        # once rows land, kill the worker that is running a point, with all its processes
+        victim, running, before = None, None, []
+        deadline = time.monotonic() + 60
+        while victim is None:
+            self.assertLess(time.monotonic(), deadline, "no rows landed:\n" + self.log_text("sweep"))
+            self.assertIsNone(sw.poll(), "the sweep ended before a worker was killed:\n" +
+                              self.log_text("sweep"))
+            try:
+                before = rows(db) if os.path.exists(db) else []
+            except sqlite3.OperationalError:
+                before = []  # the table is being created
+            if len(before) >= 2:
+                groups = process_groups()
+                for name in ("worker-b", "worker-a"):
+                    # the wrapper (sh slow-rtlm run SCENE --out DIR ...) or the rtlm it became
+                    point = [c[c.index("--out") + 1] for _, c in groups.get(workers[name].pid, [])
+                             if "run" in c[:3] and "--out" in c[:5] and (slow in c or RTLM in c)]
+                    if point:
+                        victim, running = name, point[0]  # the point's folder
+                        os.killpg(workers[name].pid, signal.SIGKILL)
+                        break
+            time.sleep(0.05)
+        workers[victim].wait(timeout=10)
+        before = rows(db)  # what had landed when the worker died
+        self.assertLess(len(before), CLUSTER_POINTS, "the kill came after the sweep's end")
+        try:
+            rc = sw.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            self.fail("the sweep did not finish after a worker died:\n" + self.log_text("sweep"))
+        text = self.log_text("sweep")
+        self.assertEqual(rc, 0, text)
+        self.assertIn(f"{CLUSTER_POINTS} ok, 0 failed, 0 skipped", text)
+        self.assertNotIn("point lost", text)
+        t_sweep = time.monotonic() - t_start - t_cluster
+        # every point exactly once: one row per key, the keys those of the sweep's points
+        after = rows(db)
+        con = sqlite3.connect(db)
+        counts = dict(con.execute("SELECT key, COUNT(*) FROM points GROUP BY key"))
+        con.close()
+        _, points, _ = sweep.build_points(f, sweep.load_file(f))
+        keys = [sweep.point_key(sweep.point_inputs(p)) for p in points]
+        self.assertEqual(counts, {k: 1 for k in keys})
+        self.assertEqual([x["key"] for x in after], keys)
+        self.assertEqual([x["idx"] for x in after], list(range(CLUSTER_POINTS)))
+        self.assertTrue(all(x["status"] == "ok" for x in after), [x["stderr_tail"] for x in after])
+        # the rows that had landed before the kill were not written again
+        by_key = {x["key"]: x for x in after}
+        for x in before:
+            self.assertEqual(by_key[x["key"]], x)
+        # the point the dead worker was running ran again on the other worker, and has one row
+        with open(starts) as fh:
+            started = fh.read().split()
+        self.assertEqual(started.count(running), 2, (running, started))
+        # and nothing else ran twice: a finished point whose result the client still held on
+        # the dead worker would be recomputed (sweep.py releases each result once stored)
+        self.assertEqual(len(started), CLUSTER_POINTS + 1, started)
+        killed_key = os.path.basename(running)
+        self.assertIn(killed_key, by_key)
+        self.assertEqual(by_key[killed_key]["out_dir"], running)
+        # the dead worker's processes are gone; the other worker is still up
+        self.assertNotIn(workers[victim].pid, process_groups())
+        survivor = "worker-a" if victim == "worker-b" else "worker-b"
+        self.assertIsNone(workers[survivor].poll())
+
+        # the same results as a LocalCluster run of the same sweep with the plain rtlm
+        out2 = os.path.join(d, "local")
+        r = run_sweep([f, "--workers", "2", "--out", out2])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        local = {x["key"]: x for x in rows(os.path.join(out2, "results.sqlite"))}
+        self.assertEqual(set(local), set(by_key))
+        host_dependent = set(sweep.META_COLUMNS) - {"key", "sweep", "idx", "status", "exit_code",
+                                                    "inputs"}
+        for k, x in by_key.items():
+            same = {c: v for c, v in x.items() if c not in host_dependent and
+                    not c.startswith(("host_", "report.host_"))}
+            theirs = {c: local[k].get(c) for c in same}
+            self.assertEqual(same, theirs, k)
+            self.assertEqual(x["summary.generators"], local[k]["summary.generators"])
+        print(f"cluster: up in {t_cluster:.1f} s, sweep with the kill {t_sweep:.1f} s, killed "
+              f"{victim} running {killed_key} after {len(before)} rows; all "
+              f"{time.monotonic() - t_start:.1f} s", file=sys.stderr)
 
 
 class Errors(unittest.TestCase):
@@ -475,10 +685,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rtlm", required=True)
     ap.add_argument("--scratch", required=True)
-    ap.add_argument("group", choices=["run", "kill", "errors", "plot"])
+    ap.add_argument("group", choices=["run", "kill", "cluster", "errors", "plot"])
     a, rest = ap.parse_known_args()
     RTLM, SCRATCH = os.path.abspath(a.rtlm), os.path.abspath(a.scratch)
-    cls = {"run": Run, "kill": Kill, "errors": Errors, "plot": Plot}[a.group]
+    cls = {"run": Run, "kill": Kill, "cluster": Cluster, "errors": Errors, "plot": Plot}[a.group]
     suite = unittest.defaultTestLoader.loadTestsFromTestCase(cls)
     res = unittest.TextTestRunner(verbosity=2).run(suite)
     sys.exit(0 if res.wasSuccessful() else 1)
