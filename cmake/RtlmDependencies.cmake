@@ -47,3 +47,6 @@ if(TARGET OpenImageIO::OpenImageIO)
   endif()
 endif()
 rtlm_require(TinyGLTF libtinygltf-dev)
+
+# GTKWave's FST writer, built from the verilator package's sources (rtlm_fst).
+include(RtlmFst)

@@ -1,9 +1,12 @@
 #include "tlm/trace/vcd.hpp"
 
+#include "tlm/trace/fst.hpp"
+
 #include <algorithm>
 #include <bit>
 #include <charconv>
 #include <cstring>
+#include <exception>
 #include <map>
 #include <stdexcept>
 
@@ -15,8 +18,8 @@ constexpr char kDate[] = "$date RenderTLM simulation (fixed text: no wall-clock 
                          "so identical runs give identical files) $end\n";
 constexpr char kVersion[] = "$version RenderTLM tlm::trace::VcdWriter $end\n";
 
-// "1 fs", "10 ps", "100 s" ... for 10^k femtoseconds.
-std::string timescale_text(Time ts) {
+// k for a timescale of 10^k femtoseconds (0..17).
+unsigned timescale_power(Time ts) {
   std::uint64_t v = ts.value();
   unsigned k = 0;
   while (v != 0 && v % 10 == 0) {
@@ -26,6 +29,11 @@ std::string timescale_text(Time ts) {
   if (v != 1 || k > 17)
     throw std::invalid_argument("VCD timescale " + ts.str() +
                                 " is not 1, 10 or 100 of fs/ps/ns/us/ms/s");
+  return k;
+}
+
+// "1 fs", "10 ps", "100 s" ... for 10^k femtoseconds.
+std::string timescale_text(unsigned k) {
   static constexpr const char* kUnits[] = {"fs", "ps", "ns", "us", "ms", "s"};
   static constexpr const char* kMult[] = {"1", "10", "100"};
   return std::string(kMult[k % 3]) + " " + kUnits[k / 3];
@@ -57,8 +65,18 @@ void validate_name(std::string_view name) {
 }  // namespace
 
 VcdWriter::VcdWriter(const std::string& path, TraceFilter filter, Time timescale)
+    : VcdWriter(Files{.vcd = path, .fst = {}}, std::move(filter), timescale) {}
+
+VcdWriter::VcdWriter(const Files& files, TraceFilter filter, Time timescale)
     : filter_(std::move(filter)), scale_(timescale.value()),
-      timescale_text_(timescale_text(timescale)), sink_(path) {}
+      timescale_text_(timescale_text(timescale_power(timescale))),
+      timescale_exponent_(static_cast<int>(timescale_power(timescale)) - 15),
+      name_(files.vcd.empty() ? files.fst : files.vcd) {
+  if (files.vcd.empty() && files.fst.empty())
+    throw std::invalid_argument("VcdWriter: neither a VCD nor an FST path given");
+  if (!files.vcd.empty()) text_.emplace(files.vcd);
+  if (!files.fst.empty()) fst_ = std::make_unique<FstFile>(files.fst, timescale_exponent_);
+}
 
 VcdWriter::~VcdWriter() {
   try {
@@ -137,7 +155,7 @@ void VcdWriter::start() {
 }
 
 void VcdWriter::backwards(Time t) const {
-  throw std::logic_error("VcdWriter '" + sink_.name() + "': time went backwards (change at " +
+  throw std::logic_error("VcdWriter '" + name_ + "': time went backwards (change at " +
                          t.str() + " after one at " + Time::fs(now_).str() + ")");
 }
 
@@ -252,36 +270,50 @@ void VcdWriter::flush_step() {
   }
   dirty_.clear();
   step_pending_ = false;
-  if (flush_each_step_) sink_.flush();
+  if (flush_each_step_ && text_) text_->flush();
 }
 
 void VcdWriter::write_stamp(std::uint64_t tick) {
   if (have_stamp_ && tick == last_stamp_) return;
-  char* const begin = sink_.reserve(32);
-  char* p = begin;
-  *p++ = '#';
-  p = std::to_chars(p, begin + 31, tick).ptr;
-  *p++ = '\n';
-  sink_.commit(static_cast<std::size_t>(p - begin));
+  if (text_) {
+    char* const begin = text_->reserve(32);
+    char* p = begin;
+    *p++ = '#';
+    p = std::to_chars(p, begin + 31, tick).ptr;
+    *p++ = '\n';
+    text_->commit(static_cast<std::size_t>(p - begin));
+  }
+  if (fst_) fst_->time(tick);
   last_stamp_ = tick;
   have_stamp_ = true;
 }
 
 void VcdWriter::write_dump(std::uint64_t tick) {
   write_stamp(tick);
-  sink_.write("$dumpvars\n");
+  // FST has no $dumpvars: the values at its first time stamp are the initial ones.
+  if (text_) text_->write("$dumpvars\n");
   for (Signal& s : signals_) {
     write_value(s);
     s.written = s.value;
     s.written_known = s.known;
     s.dirty = false;
   }
-  sink_.write("$end\n");
+  if (text_) text_->write("$end\n");
 }
 
-void VcdWriter::write_value(const Signal& s) {
+void VcdWriter::write_fst(const Signal& s) {
+  if (s.kind == Kind::Real)
+    fst_->real(s.fst, std::bit_cast<double>(s.value));
+  else if (!s.known)
+    fst_->unknown(s.fst, s.width);
+  else
+    fst_->bits(s.fst, s.width, s.value);
+}
+
+void VcdWriter::write_text(const Signal& s) {
+  FileSink& sink = *text_;
   // Longest line: 'b' + 64 digits + ' ' + 6-char id + '\n'.
-  char* const begin = sink_.reserve(80);
+  char* const begin = sink.reserve(80);
   char* p = begin;
   switch (s.kind) {
     case Kind::Bit:
@@ -311,25 +343,28 @@ void VcdWriter::write_value(const Signal& s) {
       *p++ = ' ';
       break;
     case Kind::Real:
-      sink_.put('r');
-      sink_.write_double(std::bit_cast<double>(s.value));
-      sink_.put(' ');
-      sink_.write(std::string_view(s.id, s.id_len));
-      sink_.put('\n');
+      sink.put('r');
+      sink.write_double(std::bit_cast<double>(s.value));
+      sink.put(' ');
+      sink.write(std::string_view(s.id, s.id_len));
+      sink.put('\n');
       return;
   }
   std::memcpy(p, s.id, sizeof s.id);  // fixed size: cheaper than id_len bytes
   p += s.id_len;
   *p++ = '\n';
-  sink_.commit(static_cast<std::size_t>(p - begin));
+  sink.commit(static_cast<std::size_t>(p - begin));
 }
 
 void VcdWriter::write_header() {
-  sink_.write(kDate);
-  sink_.write(kVersion);
-  sink_.write("$timescale ");
-  sink_.write(timescale_text_);
-  sink_.write(" $end\n");
+  FileSink* const text = text_ ? &*text_ : nullptr;
+  if (text) {
+    text->write(kDate);
+    text->write(kVersion);
+    text->write("$timescale ");
+    text->write(timescale_text_);
+    text->write(" $end\n");
+  }
 
   // Scope tree from the dotted names; children keep first-declaration order so the
   // viewer lists signals as the model declared them.
@@ -363,57 +398,71 @@ void VcdWriter::write_header() {
   }
 
   auto write_var = [&](std::size_t i) {
-    const Signal& s = signals_[i];
-    switch (decls_[i].kind) {
-      case Kind::Bit: sink_.write("$var wire 1 "); break;
-      case Kind::Vector:
-        sink_.write("$var wire ");
-        sink_.write_uint(s.width);
-        sink_.put(' ');
-        break;
-      case Kind::Integer:
-        sink_.write("$var integer ");
-        sink_.write_uint(s.width);
-        sink_.put(' ');
-        break;
-      case Kind::Real: sink_.write("$var real 64 "); break;
+    Signal& s = signals_[i];
+    const Kind kind = decls_[i].kind;
+    // The range is part of the name in both formats ("depth [5:0]"), as VCD writers and
+    // Verilator's FST tracer spell vectors.
+    std::string name(leaf[i]);
+    if (kind == Kind::Vector) name += " [" + std::to_string(s.width - 1u) + ":0]";
+    if (text) {
+      switch (kind) {
+        case Kind::Bit: text->write("$var wire 1 "); break;
+        case Kind::Vector:
+          text->write("$var wire ");
+          text->write_uint(s.width);
+          text->put(' ');
+          break;
+        case Kind::Integer:
+          text->write("$var integer ");
+          text->write_uint(s.width);
+          text->put(' ');
+          break;
+        case Kind::Real: text->write("$var real 64 "); break;
+      }
+      text->write(std::string_view(s.id, s.id_len));
+      text->put(' ');
+      text->write(name);
+      text->write(" $end\n");
     }
-    sink_.write(std::string_view(s.id, s.id_len));
-    sink_.put(' ');
-    sink_.write(leaf[i]);
-    if (decls_[i].kind == Kind::Vector) {
-      sink_.write(" [");
-      sink_.write_uint(s.width - 1u);
-      sink_.write(":0]");
+    if (fst_) {
+      const FstFile::Var type = kind == Kind::Real      ? FstFile::Var::Real
+                                : kind == Kind::Integer ? FstFile::Var::Integer
+                                                        : FstFile::Var::Wire;
+      s.fst = fst_->var(type, s.width, name);
     }
-    sink_.write(" $end\n");
   };
   // Depth-first walk with an explicit stack (names may nest deeply).
   std::vector<std::pair<std::size_t, std::size_t>> stack{{0, 0}};  // {node, next entry}
   while (!stack.empty()) {
     auto& [node, next] = stack.back();
     if (next == nodes[node].entries.size()) {
-      if (node != 0) sink_.write("$upscope $end\n");
+      if (node != 0) {
+        if (text) text->write("$upscope $end\n");
+        if (fst_) fst_->upscope();
+      }
       stack.pop_back();
       continue;
     }
     const auto [is_scope, idx] = nodes[node].entries[next++];
     if (is_scope) {
-      sink_.write("$scope module ");
-      sink_.write(nodes[idx].name);
-      sink_.write(" $end\n");
+      if (text) {
+        text->write("$scope module ");
+        text->write(nodes[idx].name);
+        text->write(" $end\n");
+      }
+      if (fst_) fst_->scope(nodes[idx].name);
       stack.emplace_back(idx, 0);  // invalidates node/next, which are not used again
     } else {
       write_var(idx);
     }
   }
-  sink_.write("$enddefinitions $end\n");
+  if (text) text->write("$enddefinitions $end\n");
 }
 
 void VcdWriter::flush() {
   if (closed_) return;
   if (step_pending_) flush_step();
-  sink_.flush();
+  if (text_) text_->flush();
 }
 
 void VcdWriter::close() { close(Time::zero()); }
@@ -421,20 +470,37 @@ void VcdWriter::close() { close(Time::zero()); }
 void VcdWriter::close(Time end) {
   if (closed_) return;
   closed_ = true;  // first: a failing write below must not make the destructor retry
-  if (!started_) {
-    write_header();
-    started_ = true;
-  }
-  if (step_pending_) flush_step();
-  Time last = std::max(Time::fs(now_), end);
-  if (!filter_.unbounded_end() && last > filter_.end()) last = filter_.end();
-  // A run that reached the window but changed nothing inside it still gets its values.
-  if (!dumped_ && last >= filter_.begin()) {
-    write_dump(tick_of(filter_.begin()));
-    dumped_ = true;
-  }
-  if (dumped_) write_stamp(tick_of(last));
-  sink_.close();
+  // Every output is closed even if one fails; the first error is rethrown.
+  std::exception_ptr error;
+  auto attempt = [&error](auto&& step) {
+    try {
+      step();
+    } catch (...) {
+      if (!error) error = std::current_exception();
+    }
+  };
+  attempt([&] {
+    if (!started_) {
+      write_header();
+      started_ = true;
+    }
+    if (step_pending_) flush_step();
+    Time last = std::max(Time::fs(now_), end);
+    if (!filter_.unbounded_end() && last > filter_.end()) last = filter_.end();
+    // A run that reached the window but changed nothing inside it still gets its values.
+    if (!dumped_ && last >= filter_.begin()) {
+      write_dump(tick_of(filter_.begin()));
+      dumped_ = true;
+    }
+    if (dumped_) write_stamp(tick_of(last));
+  });
+  attempt([&] {
+    if (text_) text_->close();
+  });
+  attempt([&] {
+    if (fst_) fst_->close();
+  });
+  if (error) std::rethrow_exception(error);
 }
 
 }  // namespace tlm::trace

@@ -1,10 +1,13 @@
 #pragma once
-// Value Change Dump (IEEE 1364 §18) writer for kernel and model signals, viewable in
-// GTKWave (or convertible with vcd2fst). Output is deterministic: the same declarations
-// and changes always give a byte-identical file (no wall-clock date).
+// Waveform writer for kernel and model signals: Value Change Dump text (IEEE 1364 §18), FST
+// (GTKWave's compressed format, fst.hpp), or both at once, viewable in GTKWave. Output is
+// deterministic: the same declarations and changes always give byte-identical files (no
+// wall-clock date).
 #include <concepts>
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <optional>
 #include <set>
 #include <string>
 #include <string_view>
@@ -13,6 +16,10 @@
 
 #include "tlm/time.hpp"
 #include "tlm/trace/filter.hpp"
+
+namespace tlm::trace {
+class FstFile;
+}
 
 namespace tlm::trace {
 
@@ -24,8 +31,10 @@ struct VcdHandle {
   bool enabled() const { return index != kDisabled; }
 };
 
-// Streams one VCD file: declare signals by dotted hierarchical name, then record
-// changes in non-decreasing time.
+// Streams one waveform: declare signals by dotted hierarchical name, then record changes in
+// non-decreasing time. The writer owns everything about *what* is recorded (declarations,
+// filter, window, compression); the file formats are outputs it feeds in step, a text VCD
+// and/or an FST file, which therefore hold the same signals and the same changes.
 //
 // Semantics worth knowing:
 //  - Changes are collected per output time step and written when time moves on, so
@@ -41,10 +50,17 @@ class VcdWriter {
  public:
   enum class Kind : std::uint8_t { Bit, Vector, Integer, Real };
 
-  // Throws std::runtime_error if the file cannot be created, std::invalid_argument for
-  // a timescale that is not 10^k fs (k = 0..17).
+  // The files to write; an empty path means that format is not written.
+  struct Files {
+    std::string vcd;  // text VCD
+    std::string fst;  // FST (GTKWave's writer; see fst.hpp for what it needs and leaves)
+  };
+
+  // Throws std::runtime_error if a file cannot be created, std::invalid_argument for
+  // a timescale that is not 10^k fs (k = 0..17) or if both paths are empty.
   explicit VcdWriter(const std::string& path, TraceFilter filter = {},
-                     Time timescale = Time::fs(1));
+                     Time timescale = Time::fs(1));  // text VCD only
+  explicit VcdWriter(const Files& files, TraceFilter filter = {}, Time timescale = Time::fs(1));
   VcdWriter(const VcdWriter&) = delete;
   VcdWriter& operator=(const VcdWriter&) = delete;
   // Calls close(); errors are swallowed, so a writer destroyed while an exception
@@ -75,15 +91,16 @@ class VcdWriter {
   // Sets a bit/vector/integer to x (unknown); not available for reals.
   void change_x(VcdHandle h, Time t);
 
-  // Writes the pending time step and hands everything to the OS. The next change at
-  // the same time then starts a new block under the same time stamp.
+  // Writes the pending time step and hands the text VCD to the OS. The next change at
+  // the same time then starts a new block under the same time stamp. An FST file is
+  // readable only once closed (fst.hpp), so flushing does not apply to it.
   void flush();
-  // Also flush to the OS after every written time step (slower; useful to watch a long
-  // run live or to survive a kill -9 with all but the last step on disk).
+  // Also flush the VCD to the OS after every written time step (slower; useful to watch a
+  // long run live or to survive a kill -9 with all but the last step on disk).
   void set_flush_each_step(bool on) { flush_each_step_ = on; }
 
   // Writes the pending step, the final time stamp (the latest time seen or `end`,
-  // whichever is later, clipped to the window end) and closes the file. Idempotent;
+  // whichever is later, clipped to the window end) and closes the files. Idempotent;
   // changes after close throw std::logic_error.
   void close();
   void close(Time end);
@@ -91,6 +108,8 @@ class VcdWriter {
   const TraceFilter& filter() const { return filter_; }
   std::size_t declared_count() const { return names_.size(); }
   std::size_t enabled_count() const { return signals_.size(); }
+  bool writes_vcd() const { return text_.has_value(); }
+  bool writes_fst() const { return fst_ != nullptr; }
 
  private:
   // Hot per-signal state, kept apart from names so a change touches one small record.
@@ -105,6 +124,7 @@ class VcdWriter {
     bool dirty = false;          // on the pending step's list
     std::uint8_t id_len = 0;
     char id[6] = {};             // base-94 printable identifier code
+    std::uint32_t fst = 0;       // the FST file's handle (0 without one)
   };
   // Cold per-signal data, only needed for the header.
   struct Decl {
@@ -124,16 +144,24 @@ class VcdWriter {
   void flush_step();
   void write_header();
   void write_dump(std::uint64_t tick);
-  void write_value(const Signal& s);
+  void write_value(const Signal& s) {
+    if (text_) write_text(s);
+    if (fst_) write_fst(s);
+  }
+  void write_text(const Signal& s);
+  void write_fst(const Signal& s);
   void write_stamp(std::uint64_t tick);
   std::uint64_t tick_of(Time t) const { return scale_ == 1 ? t.value() : t.value() / scale_; }
   [[noreturn]] void backwards(Time t) const;
 
-  // Before sink_: a bad timescale must throw before the file is created.
+  // Before the outputs: a bad timescale must throw before a file is created.
   TraceFilter filter_;
   std::uint64_t scale_ = 1;  // femtoseconds per output tick
   std::string timescale_text_;
-  FileSink sink_;
+  int timescale_exponent_ = -15;  // the tick is 10^this seconds
+  std::string name_;              // the first output's path, for messages
+  std::optional<FileSink> text_;  // the text VCD
+  std::unique_ptr<FstFile> fst_;
 
   std::vector<Signal> signals_;      // enabled signals, indexed by VcdHandle::index
   std::vector<Decl> decls_;          // parallel to signals_
