@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Benchmark 1 of the Cell DMA microbenchmarks as a chart (docs/cell.md).
 
-Reads the rows `bench_cell --json FILE` writes and plots the bandwidth of one SPE's DMA gets
+Reads the results `scripts/bench-cell --json FILE` writes (the bench schema, docs/performance.md)
+and plots the bandwidth of one SPE's DMA gets
 from memory against the transfer size, one curve per number of commands in flight, at `at`
 (solid) and `lt` (dots), with the published 25.6 GB/s point-to-point figure (Kistler et al.
 2006) as a line.
@@ -10,7 +11,7 @@ from memory against the transfer size, one curve per number of commands in fligh
     .venv/bin/python scripts/plot_cell_bandwidth.py out/bench-cell.json docs/img/cell-bandwidth.png
 """
 import argparse
-import json
+import os
 import sys
 
 import matplotlib
@@ -19,16 +20,20 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "verification", "bench"))
+import benchlib  # noqa: E402
+
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("json", help="rows written by bench_cell --json")
+    ap.add_argument("json", help="results written by scripts/bench-cell --json")
     ap.add_argument("png", help="chart to write")
     args = ap.parse_args()
 
-    with open(args.json, encoding="utf-8") as f:
-        rows = pd.DataFrame(json.load(f))
-    bw = rows[(rows["benchmark"] == "1.bandwidth") & rows["size_bytes"].notna()].copy()
+    rows = pd.DataFrame(benchlib.load(args.json)["rows"])
+    if "size_bytes" not in rows:
+        rows["size_bytes"] = None
+    bw = rows[(rows["name"] == "1.bandwidth") & rows["size_bytes"].notna()].copy()
     if bw.empty:
         print(f"{args.json}: no benchmark-1 rows (run bench_cell without --only, or with --only 1)",
               file=sys.stderr)
@@ -47,7 +52,7 @@ def main() -> int:
             d = bw[(bw["in_flight"] == depth) & (bw["fidelity"] == level)].sort_values("size_bytes")
             if d.empty:
                 continue
-            ax.plot(d["size_bytes"], d["model"], color=colour,
+            ax.plot(d["size_bytes"], d["value"], color=colour,
                     label=f"{depth} in flight" if level == "at" else None, **style)
     ax.axhline(pub, color="crimson", linestyle="--", linewidth=1.2)
     ax.text(bw["size_bytes"].min(), pub + 0.4,

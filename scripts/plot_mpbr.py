@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """The Mobile-PBR scheduling microbenchmarks as charts (docs/mpbr.md).
 
-Reads the rows `bench_mpbr --json FILE` writes ({benchmark, metric, value, published, unit,
-host_s}) and draws, into OUTDIR:
+Reads the results `scripts/bench-mpbr --json FILE` writes (the bench schema, docs/performance.md:
+rows {name, metric, value, published, unit, host_s}) and draws, into OUTDIR:
   mpbr-speedups.png    GRTS (makespan) and GMAC (memory access time) speedups per workload,
                        beside the paper's 42.8x and 16x
   mpbr-rttc-speed.png  event-skipping vs cycle-stepped RTTC: host-time and visited-cycle
@@ -14,7 +14,6 @@ host_s}) and draws, into OUTDIR:
     .venv/bin/python scripts/plot_mpbr.py out/bench-mpbr.json docs/img
 """
 import argparse
-import json
 import os
 import sys
 
@@ -23,12 +22,15 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "verification", "bench"))
+import benchlib  # noqa: E402
+
 
 def rows_of(rows, prefix):
-    """{benchmark suffix: {metric: value}} for benchmarks starting with prefix."""
+    """{name suffix: {metric: value}} for the rows whose name starts with prefix."""
     out = {}
     for r in rows:
-        b = r["benchmark"]
+        b = r["name"]
         if b.startswith(prefix):
             out.setdefault(b[len(prefix):], {})[r["metric"]] = r["value"]
     return out
@@ -129,12 +131,11 @@ def array_size(rows, path):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("json", help="rows written by bench_mpbr --json")
+    ap.add_argument("json", help="results written by scripts/bench-mpbr --json")
     ap.add_argument("outdir", help="directory for the PNG files (docs/img)")
     args = ap.parse_args()
-    with open(args.json, encoding="utf-8") as f:
-        rows = json.load(f)
-    if not any(r["benchmark"].startswith("sweep/") for r in rows):
+    rows = benchlib.load(args.json)["rows"]
+    if not any(r["name"].startswith("sweep/") for r in rows):
         print(f"{args.json}: no sweep rows (run bench_mpbr without --quick?)", file=sys.stderr)
         return 1
     os.makedirs(args.outdir, exist_ok=True)

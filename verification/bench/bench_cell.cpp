@@ -585,9 +585,9 @@ int main(int argc, char** argv) {
     for (const std::string& b : bad) std::printf("  [%s]", b.c_str());
     std::printf("\n");
     failures += static_cast<int>(bad.size());
-    nlohmann::json j = {{"benchmark", r.benchmark},
+    nlohmann::json j = {{"name", r.benchmark},
                         {"metric", r.metric},
-                        {"model", r.model},
+                        {"value", r.model},
                         {"published", r.published > 0 ? nlohmann::json(r.published) : nlohmann::json(nullptr)},
                         {"unit", r.unit},
                         {"fidelity", r.fidelity},
@@ -616,7 +616,16 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "bench_cell: cannot write %s\n", json_file.c_str());
       return 1;
     }
-    std::fputs(out.dump(1).c_str(), f);
+    // The bench schema (docs/performance.md); scripts/bench-cell adds machine, commit, date.
+    const nlohmann::json doc = {{"schema", "rtlm-bench/1"},
+                                {"bench", "cell"},
+                                {"command", nullptr},
+                                {"date", nullptr},
+                                {"commit", nullptr},
+                                {"machine", nlohmann::json::object()},
+                                {"params", {{"fidelity", fid}, {"quick", quick}, {"only", only}, {"set", g_overrides}}},
+                                {"rows", out}};
+    std::fputs(doc.dump(1).c_str(), f);
     std::fputs("\n", f);
     std::fclose(f);
   }

@@ -312,13 +312,22 @@ int main(int argc, char** argv) {
   if (!json_path.empty()) {
     nlohmann::json out = nlohmann::json::array();
     for (const Row& r : rows)
-      out.push_back({{"benchmark", r.benchmark},
+      out.push_back({{"name", r.benchmark},
                      {"metric", r.metric},
                      {"value", r.value},
                      {"published", r.published ? nlohmann::json(*r.published) : nlohmann::json()},
                      {"unit", r.unit},
                      {"host_s", r.host_s}});
-    std::ofstream(json_path) << out.dump(1) << "\n";
+    // The bench schema (docs/performance.md); scripts/bench-mpbr adds machine, commit, date.
+    const nlohmann::json doc = {{"schema", "rtlm-bench/1"},
+                                {"bench", "mpbr"},
+                                {"command", nullptr},
+                                {"date", nullptr},
+                                {"commit", nullptr},
+                                {"machine", nlohmann::json::object()},
+                                {"params", {{"quick", quick}}},
+                                {"rows", out}};
+    std::ofstream(json_path) << doc.dump(1) << "\n";
   }
   return equal ? 0 : 1;
 }

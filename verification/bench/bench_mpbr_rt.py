@@ -8,8 +8,10 @@ kernel's arithmetic and the schedule it runs in), the simulated frame cycles and
 at each level with its error against cycle (the most detailed level), and lt/functional (goal
 <= 1.5). Each configuration runs --repeat times; medians are quoted, levels interleaved.
 
-usage: verification/bench/bench_mpbr_rt.py [--rtlm PATH] [--assets DIR] [--repeat N] [--quick] [--json FILE]
+usage: verification/bench/bench_mpbr_rt.py [--build DIR] [--rtlm PATH] [--assets DIR] [--repeat N] [--quick]
+         [--json FILE]
   --quick  the object at 10 % of the view (a smoke run)
+  --json   the bench schema (docs/performance.md): a row per scene, level and metric
 """
 import argparse
 import json
@@ -19,7 +21,13 @@ import subprocess
 import sys
 import tempfile
 
+import benchlib
+
 LEVELS = ["functional", "lt", "at", "cycle"]
+# The per-level results and their units (rows of the --json file).
+UNITS = {"host_s_per_frame": "s", "host_run_s_per_frame": "s", "host_build_s": "s", "frame_cycles": "cycles",
+         "fps": "fps", "frame_error_vs_cycle": "ratio", "tasks": "tasks", "vs_functional": "x"}
+LT_GOAL = 1.5  # lt host time within 1.5x functional (issue 6)
 
 
 def run(rtlm, scene, level, sets, assets, out):
@@ -36,24 +44,18 @@ def run(rtlm, scene, level, sets, assets, out):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     here = os.path.dirname(os.path.abspath(__file__))
-    ap.add_argument("--rtlm", default=os.path.join(here, "..", "..", "build", "release", "rtlm"))
+    benchlib.add_build_args(ap)
     ap.add_argument("--assets", default=os.path.normpath(os.path.join(here, "..", "..", "..", "shared", "data", "models")))
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json")
     a = ap.parse_args()
+    a.rtlm = benchlib.rtlm_of(a)
     sets = ["mpbr.object.view_share=0.1"] if a.quick else []
     tmp = tempfile.mkdtemp(prefix="bench-mpbr-rt-")
-    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
-    root = os.path.normpath(os.path.join(here, "..", ".."))
-    commit = subprocess.run(["git", "-C", root, "rev-parse", "--short=12", "HEAD"], capture_output=True,
-                            text=True).stdout.strip() or "?"
-    dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True).stdout.strip() != ""
-    out = {"repeat": a.repeat, "quick": a.quick, "machine": cpu, "cores": os.cpu_count(),
-           "load_average_start": os.getloadavg()[0], "commit": commit + ("+dirty" if dirty else ""),
-           "scenes": {}}
-    print(f"machine: {cpu}, {os.cpu_count()} cores, load {out['load_average_start']:.2f}; commit {out['commit']}")
+    doc = benchlib.start("mpbr-rt", {"repeat": a.repeat, "quick": a.quick})
+    m = doc["machine"]
+    print(f"machine: {m['cpu']}, {m['cores']} cores, load {m['load_average_start']:.2f}; commit {doc['commit']}")
     for scene in ["mpbr-default", "mpbr-stanford-bunny"]:
         samples = {lv: [] for lv in LEVELS}
         for rep in range(a.repeat):
@@ -74,7 +76,10 @@ def main():
         f = res["functional"]["host_s_per_frame"]
         for lv in LEVELS:
             res[lv]["vs_functional"] = res[lv]["host_s_per_frame"] / f
-        out["scenes"][scene] = res
+        for lv in LEVELS:
+            for k, unit in UNITS.items():
+                extra = {"goal": LT_GOAL} if (lv, k) == ("lt", "vs_functional") else {}
+                benchlib.row(doc, scene, k, res[lv][k], unit, fidelity=lv, **extra)
         print(f"{scene} ({res['at']['tasks']} tasks per frame)")
         print(f"  {'level':<11} {'host s/frame':>12} {'vs functional':>14} {'frame s':>13} "
               f"{'frame cycles':>13} {'fps':>8} {'error vs cycle':>15}")
@@ -82,12 +87,10 @@ def main():
             x = res[lv]
             print(f"  {lv:<11} {x['host_s_per_frame']:12.3f} {x['vs_functional']:13.2f}x {x['host_run_s_per_frame']:13.3f} "
                   f"{x['frame_cycles']:13.0f} {x['fps']:8.2f} {100 * x['frame_error_vs_cycle']:14.2f}%")
-        ok = res["lt"]["vs_functional"] <= 1.5
-        print(f"  goal lt <= 1.5x functional: {'met' if ok else 'MISSED'} ({res['lt']['vs_functional']:.2f}x)")
-    out["load_average_end"] = os.getloadavg()[0]
+        ok = res["lt"]["vs_functional"] <= LT_GOAL
+        print(f"  goal lt <= {LT_GOAL}x functional: {'met' if ok else 'MISSED'} ({res['lt']['vs_functional']:.2f}x)")
     if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(out, fh, indent=1)
+        benchlib.write(doc, a.json)
 
 
 if __name__ == "__main__":

@@ -9,8 +9,9 @@ Runs `rtlm run tre-benchmark` (1280x720, 7455x8005 map, 2048 map steps) and repo
     2.4 GHz 2-way SMP (published: 36 and 50 for the uniprocessors; the SMP figure is withheld).
 Each configuration runs --repeat times; medians are quoted.
 
-usage: verification/bench/bench_tre.py [--rtlm PATH] [--frames N] [--repeat N] [--quick] [--json FILE]
+usage: verification/bench/bench_tre.py [--build DIR] [--rtlm PATH] [--frames N] [--repeat N] [--quick] [--json FILE]
   --quick  tre-default at a small size instead of tre-benchmark (a smoke run)
+  --json   the bench schema (docs/performance.md): name host_speed, memory or relative_rate
 """
 import argparse
 import json
@@ -19,6 +20,8 @@ import statistics
 import subprocess
 import sys
 import tempfile
+
+import benchlib
 
 
 def run(rtlm, scene, fidelity, frames, sets, out):
@@ -38,19 +41,21 @@ def run(rtlm, scene, fidelity, frames, sets, out):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     here = os.path.dirname(os.path.abspath(__file__))
-    ap.add_argument("--rtlm", default=os.path.join(here, "..", "..", "build", "release", "rtlm"))
+    benchlib.add_build_args(ap)
     ap.add_argument("--frames", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json")
     a = ap.parse_args()
+    a.rtlm = benchlib.rtlm_of(a)
     scene = "tre-benchmark"
     base = []
     if a.quick:
         scene = "tre-default"
         base = ["tre.render.width=160", "tre.render.height=90", "tre.map.width=384", "tre.map.height=384",
                 "tre.path.speed=5"]
-    rows = []
+    doc = benchlib.start("tre", {"scene": scene, "frames": a.frames, "repeat": a.repeat, "quick": a.quick})
+    rows = doc["rows"]
     tmp = tempfile.mkdtemp(prefix="bench-tre-")
     # The process's resident size before any scene: the shared libraries (OpenImageIO pulls in
     # OpenCV, GL, DICOM, ...: ~130 MB on Debian 12). Memory is quoted with and without it.
@@ -71,14 +76,14 @@ def main():
         host, (rep, rss) = median_of(fid, ["tre.g5.enable=false"], lambda rep, rss: rep["host_run_s_per_frame"])
         speed[fid] = host
         map_bytes = rep["summary"]["map"]["bytes"]
-        rows.append({"benchmark": "host_speed", "metric": f"host_s_per_frame_{fid}", "value": host, "unit": "s",
+        rows.append({"name": "host_speed", "metric": f"host_s_per_frame_{fid}", "value": host, "unit": "s",
                      "published": None, "build_s": rep["host_build_s"]})
-        rows.append({"benchmark": "memory", "metric": f"rss_above_baseline_over_map_{fid}",
+        rows.append({"name": "memory", "metric": f"rss_above_baseline_over_map_{fid}",
                      "value": (rss - base_kb) * 1024 / map_bytes, "unit": "x raw map", "published": None,
                      "peak_rss_mb": rss / 1024, "baseline_rss_mb": base_kb / 1024, "map_mb": map_bytes / 2**20})
-    rows.append({"benchmark": "host_speed", "metric": "lt_over_functional", "value": speed["lt"] / speed["functional"],
+    rows.append({"name": "host_speed", "metric": "lt_over_functional", "value": speed["lt"] / speed["functional"],
                  "unit": "ratio", "published": None, "goal": 1.5})
-    rows.append({"benchmark": "host_speed", "metric": "at_over_functional", "value": speed["at"] / speed["functional"],
+    rows.append({"name": "host_speed", "metric": "at_over_functional", "value": speed["at"] / speed["functional"],
                  "unit": "ratio", "published": None, "goal": 5.0})
 
     # Simulated rates on the paper's configurations.
@@ -88,22 +93,20 @@ def main():
     for name, sets, published in configs:
         rep, _ = run(a.rtlm, scene, "lt", max(a.frames, 3), base + sets, os.path.join(tmp, name))
         s = rep["summary"]
-        rows.append({"benchmark": "relative_rate", "metric": name, "value": s["relative_rate_vs_g5"],
+        rows.append({"name": "relative_rate", "metric": name, "value": s["relative_rate_vs_g5"],
                      "unit": "x G5", "published": published,
                      "fps": s["pipeline"]["throughput_fps"], "latency_s": s["pipeline"]["latency_s_median"],
                      "g5_fps": s["g5"]["fps"], "ray_spes": s["ray_spes"], "cpi": s["ray_kernel"]["cpi"],
                      "spe_utilisation_mean": statistics.mean(x["utilisation"] for x in s["spe"]),
                      "xdr_utilisation": s["xdr"]["utilisation"], "eib_ring_utilisation": s["eib"]["ring_utilisation_mean"]})
 
-    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
-    print(f"machine: {cpu}, {os.cpu_count()} cores; scene {scene}, {a.frames} frames, {a.repeat} repeat(s), medians")
+    print(f"machine: {doc['machine']['cpu']}, {os.cpu_count()} cores; scene {scene}, {a.frames} frames, {a.repeat} repeat(s), medians")
     for r in rows:
-        extra = {k: v for k, v in r.items() if k not in ("benchmark", "metric", "value", "unit", "published")}
+        extra = {k: v for k, v in r.items() if k not in ("name", "metric", "value", "unit", "published")}
         pub = "" if r["published"] is None else f"  (published {r['published']})"
-        print(f"  {r['benchmark']:<14} {r['metric']:<30} {r['value']:10.4g} {r['unit']}{pub}  {json.dumps(extra)}")
+        print(f"  {r['name']:<14} {r['metric']:<30} {r['value']:10.4g} {r['unit']}{pub}  {json.dumps(extra)}")
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"machine": cpu, "scene": scene, "rows": rows}, f, indent=1)
+        benchlib.write(doc, a.json)
 
 
 if __name__ == "__main__":

@@ -17,8 +17,10 @@ and the same three speedups measured by leaving each mechanism out of `all` (all
 is where GRTS meets uneven task lengths (with partitioning) and GMAC the writes of short tasks.
   fps (all)             at the RT clock, against Table II where it lists the object.
 
-usage: verification/bench/mpbr_ablations.py [--rtlm PATH] [--assets DIR] [--objects a,b,...]
+usage: verification/bench/mpbr_ablations.py [--build DIR] [--rtlm PATH] [--assets DIR] [--objects a,b,...]
          [--view-share S] [--fidelity at|lt] [--json FILE] [--markdown FILE]
+  --json  the bench schema (docs/performance.md): per object a row per configuration and metric
+          (`config`), a row per speedup (name the object; `median` for the medians)
 """
 import argparse
 import json
@@ -28,6 +30,8 @@ import subprocess
 import sys
 import tempfile
 import time
+
+import benchlib
 
 CONFIGS = {
     "baseline": {"mpbr.sched.grts": "false", "mpbr.sched.gmac": "false", "mpbr.rt.partitioning": "false"},
@@ -41,6 +45,10 @@ CONFIGS = {
     "all-partitioning": {"mpbr.sched.grts": "true", "mpbr.sched.gmac": "true", "mpbr.rt.partitioning": "false"},
 }
 TABLE_II = ["beetle", "teapot", "fandisk", "stanford-bunny", "horse", "woody"]
+# The units of metrics() (rows of the --json file), and the speedups in each row's order.
+UNITS = {"frame_cycles": "cycles", "mem_cycles": "cycles", "isect_cycles": "cycles", "fps": "fps", "util": "share",
+         "conflicts": "conflicts", "tasks": "tasks", "energy_j": "J", "fpj": "frames/J"}
+SPEEDUPS = ("grts", "gmac", "partitioning", "overall", "grts_loo", "gmac_loo", "partitioning_loo")
 ALL_MESHES = ["beetle", "cheburashka", "cow", "fandisk", "homer", "horse", "rocker-arm", "spot",
               "stanford-bunny", "teapot", "woody"]
 
@@ -80,7 +88,7 @@ def metrics(rep):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     here = os.path.dirname(os.path.abspath(__file__))
-    ap.add_argument("--rtlm", default=os.path.join(here, "..", "..", "build", "release", "rtlm"))
+    benchlib.add_build_args(ap)
     ap.add_argument("--assets", default=os.path.normpath(os.path.join(here, "..", "..", "..", "shared", "data", "models")))
     ap.add_argument("--objects", default=",".join(ALL_MESHES),
                     help="comma-separated mesh names (scene mpbr-NAME), or 'builtin' objects torus-knot/spheres")
@@ -89,9 +97,11 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--markdown")
     a = ap.parse_args()
+    a.rtlm = benchlib.rtlm_of(a)
     if not os.path.isdir(a.assets):
         sys.exit(f"mpbr_ablations: --assets {a.assets} is not a folder")
     pub_fps, pub = published()
+    doc = benchlib.start("mpbr-ablations", {"fidelity": a.fidelity, "view_share": a.view_share})
     tmp = tempfile.mkdtemp(prefix="mpbr-abl-")
     rows = []
     t0 = time.time()
@@ -135,9 +145,16 @@ def main():
     table = "\n".join(lines)
     print(table)
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"fidelity": a.fidelity, "view_share": a.view_share, "rows": rows, "median": med,
-                       "published": pub}, f, indent=1)
+        for r in rows:
+            for cfg, ms in r["configs"].items():
+                for k, unit in UNITS.items():
+                    extra = {"published": r["fps_published"]} if (cfg, k) == ("all", "fps") else {}
+                    benchlib.row(doc, r["object"], k, ms[k], unit, config=cfg, **extra)
+            for k in SPEEDUPS:
+                benchlib.row(doc, r["object"], k, r[k], "x", published=pub.get(k))
+        for k in SPEEDUPS:
+            benchlib.row(doc, "median", k, med[k], "x", published=pub.get(k))
+        benchlib.write(doc, a.json)
     if a.markdown:
         with open(a.markdown, "w") as f:
             f.write(table + "\n")

@@ -14,6 +14,10 @@ linearly (a linear surrogate in rtlm calibrate was off by 92 % on the bunny).
     scripts/mpbr-conventions                          # the default grid (view_share x max_lights)
     scripts/mpbr-conventions --shares 0.2,0.4 --lights 1,4 --markdown out/c.md --json out/c.json
 
+--json writes the bench schema (docs/performance.md): a row per grid point and mesh (metric fps,
+with view_share and max_lights), the fitted point (name `fitted`) and each mesh's leave-one-out
+error (metric leave_one_out_error, at the point fitted without it).
+
 Exit codes: 0 ok, 1 a run failed, 2 bad arguments (missing rtlm or assets).
 """
 import argparse
@@ -27,6 +31,8 @@ import subprocess
 import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
+
+import benchlib
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 TABLE_II = ["woody", "beetle", "teapot", "fandisk", "stanford-bunny", "horse"]
@@ -57,7 +63,7 @@ def run(rtlm, assets, mesh, sets, tmp):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--rtlm", default=os.path.join(ROOT, "build", "release", "rtlm"))
+    benchlib.add_build_args(ap)
     ap.add_argument("--assets", default=os.path.join(ROOT, "..", "shared", "data", "models"))
     ap.add_argument("--shares", default="0.1,0.15,0.2,0.25,0.3,0.4",
                     help="mpbr.object.view_share values (comma-separated, each in [0.05, 1])")
@@ -66,6 +72,7 @@ def main():
     ap.add_argument("--markdown", default=os.path.join(ROOT, "docs", "mpbr-conventions.md"))
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
+    a.rtlm = benchlib.rtlm_of(a)
     if not os.access(a.rtlm, os.X_OK):
         print(f"mpbr-conventions: no rtlm at {a.rtlm} (build it: cmake --build --preset release --target rtlm)",
               file=sys.stderr)
@@ -84,6 +91,7 @@ def main():
         print("mpbr-conventions: --shares must be in [0.05, 1], --lights in [1, 64]", file=sys.stderr)
         return 2
     pub = published()
+    doc = benchlib.start("mpbr-conventions", {"shares": shares, "lights": lights})
     grid = list(itertools.product(shares, lights))
     fps = {}
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(max_workers=max(1, a.jobs)) as ex:
@@ -167,13 +175,15 @@ def main():
     with open(a.markdown, "w") as f:
         f.write("\n".join(L))
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"grid": [{"view_share": g[0], "max_lights": g[1],
-                                 "fps": {m: fps[(g, m)] for m in TABLE_II}} for g in grid],
-                       "fitted": {"view_share": best[0], "max_lights": best[1]},
-                       "leave_one_out": {m: {"view_share": g[0], "max_lights": g[1], "rel_error": e}
-                                         for m, (g, e) in loo.items()},
-                       "published": {m: pub[m][0] for m in TABLE_II}}, f, indent=1)
+        for g in grid:
+            for m in TABLE_II:
+                benchlib.row(doc, m, "fps", fps[(g, m)], "fps", view_share=g[0], max_lights=g[1],
+                             published=pub[m][0])
+        benchlib.row(doc, "fitted", "view_share", best[0], "share")
+        benchlib.row(doc, "fitted", "max_lights", best[1], "lights")
+        for m, (g, e) in loo.items():
+            benchlib.row(doc, m, "leave_one_out_error", e, "ratio", view_share=g[0], max_lights=g[1])
+        benchlib.write(doc, a.json)
     print(f"wrote {a.markdown}", file=sys.stderr)
     return 0
 

@@ -7,8 +7,10 @@ against the 64-bit image: PSNR and SSIM (8-bit luminance, 7x7 Gaussian window si
 K1 = 0.01, K2 = 0.03 - the usual constants; written here with numpy). Charts width against
 (1 - agreement) and against PSNR / SSIM into --chart.
 
-usage: verification/bench/mpbr_widths.py [--rtlm PATH] [--scene S] [--widths 24,32,...] [--assets DIR]
-         [--set k=v]... [--json FILE] [--chart PNG]
+usage: verification/bench/mpbr_widths.py [--build DIR] [--rtlm PATH] [--scene S] [--widths 24,32,...]
+         [--assets DIR] [--set k=v]... [--json FILE] [--chart PNG]
+  --json  the bench schema (docs/performance.md): a row per width (`width`) and metric: agreement,
+          rays, agreement.KIND per ray kind, disagreements.CLASS per class, psnr_db, ssim
 """
 import argparse
 import json
@@ -18,6 +20,8 @@ import sys
 import tempfile
 
 import numpy as np
+
+import benchlib
 
 
 def luminance(path):
@@ -52,7 +56,7 @@ def psnr(a, b):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     here = os.path.dirname(os.path.abspath(__file__))
-    ap.add_argument("--rtlm", default=os.path.join(here, "..", "..", "build", "release", "rtlm"))
+    benchlib.add_build_args(ap)
     ap.add_argument("--scene", default="mpbr-default")
     ap.add_argument("--widths", default="24,28,32,40,48,56,64")
     ap.add_argument("--assets", default=os.path.normpath(os.path.join(here, "..", "..", "..", "shared", "data", "models")))
@@ -60,6 +64,8 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--chart")
     a = ap.parse_args()
+    a.rtlm = benchlib.rtlm_of(a)
+    doc = benchlib.start("mpbr-widths", {"scene": a.scene, "sets": a.set})
     widths = sorted({int(w) for w in a.widths.split(",")} | {64})
     tmp = tempfile.mkdtemp(prefix="mpbr-widths-")
     rows = {}
@@ -89,10 +95,17 @@ def main():
         ps = "inf" if r["psnr_db"] == float("inf") else f"{r['psnr_db']:.1f}"
         print(f"{w:5d} {100 * r['agreement']:12.4f} {1 - r['agreement']:12.2e} {ps:>8} {r['ssim']:7.4f}  {d}")
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"scene": a.scene, "sets": a.set, "widths": {str(w): {k: v for k, v in r.items() if k != "image"}
-                                                                     for w, r in rows.items()}}, f, indent=1,
-                      default=lambda x: None)
+        for w in widths:
+            r = rows[w]
+            benchlib.row(doc, a.scene, "agreement", r["agreement"], "share", width=w)
+            benchlib.row(doc, a.scene, "rays", r["rays"], "rays", width=w)
+            for k, n in r["disagreements"].items():
+                benchlib.row(doc, a.scene, f"disagreements.{k}", n, "rays", width=w)
+            for k, x in r["by_kind"].items():
+                benchlib.row(doc, a.scene, f"agreement.{k}", x, "share", width=w)
+            benchlib.row(doc, a.scene, "psnr_db", r["psnr_db"], "dB", width=w)
+            benchlib.row(doc, a.scene, "ssim", r["ssim"], "", width=w)
+        benchlib.write(doc, a.json)
     if a.chart:
         import matplotlib
         matplotlib.use("Agg")

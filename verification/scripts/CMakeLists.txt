@@ -14,3 +14,9 @@ endforeach()
 # ~30 s on a loaded 2-core machine; the bound is for a hung scheduler or worker (the test kills
 # every process it started, also when it fails)
 set_tests_properties(sweep_cluster PROPERTIES TIMEOUT 120)
+# The bench results' JSON schema (verification/bench/benchlib.py, docs/performance.md): the
+# committed results in docs/data are valid, write/load/stamp round trips, validation messages.
+add_test(NAME bench_schema
+         COMMAND ${RTLM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_benchlib.py
+                 --scratch ${PROJECT_BINARY_DIR}/test-scratch/bench_schema)
+set_tests_properties(bench_schema PROPERTIES LABELS unit TIMEOUT 60)
