@@ -1,5 +1,5 @@
-// rtlm: the RenderTLM command line (run, verify, list, sweep). Exit codes: 0 ok, 1 run error,
-// 2 usage or configuration error.
+// rtlm: the RenderTLM command line (run, verify, compare, list, sweep). Exit codes: 0 ok, 1 run
+// error (compare: a difference), 2 usage or configuration error.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "models/platforms/compare.hpp"
 #include "models/platforms/run.hpp"
 #include "verification/calibration/calibrate.hpp"
 
@@ -75,12 +76,15 @@ int main(int argc, char** argv) {
   run->add_option("--config,-c", opt.config_file, "JSON parameter file (nested objects or dotted keys)")
       ->check(CLI::ExistingFile);
   run->add_option("--set", opt.sets, "override a parameter: --set example.generators=4 (repeatable)");
-  run->add_option("--trace", traces, "traces to write: vcd, perfetto (comma-separated)");
+  run->add_option("--trace", traces, "traces to write: vcd, fst, perfetto (comma-separated; vcd,fst writes both waveforms)");
   run->add_option("--trace-window", opt.trace_window, "trace only [T0, T1): e.g. '10 us:2 ms', '5 us:'");
   run->add_option("--trace-filter", opt.trace_filter, "trace only names matching these globs (comma-separated)");
   run->add_option("--assets", opt.assets, "folder where scenes find meshes and maps (repeatable, searched in order)")
       ->check(CLI::ExistingDirectory);
   run->add_flag("--stats-text", opt.stats_text, "also write stats.txt, a readable table");
+  run->add_option("--stats-interval", opt.stats_interval,
+                  "also write stats_intervals.csv: every statistic per interval T of simulated time (counters as "
+                  "deltas, gauges as values; e.g. '10 us'), plus Perfetto counter tracks with --trace perfetto");
   bool quiet = false;
   run->add_flag("--quiet,-q", quiet, "no progress line");
   run->add_option("--calibration", opt.calibration, "parameter layer under the scene: a fitted file, or 'none' "
@@ -104,6 +108,20 @@ int main(int argc, char** argv) {
   ver->add_option("--assets", vopt.assets, "folder where scenes find meshes and maps (repeatable)")
       ->check(CLI::ExistingDirectory);
   ver->add_option("--calibration", vopt.calibration, "fitted parameter file, or 'none' (as for run)");
+  ver->add_option("--junit", vopt.junit, "also write the result as JUnit XML to FILE (a testcase per scene)");
+
+  rtlm::compare::Options copt;
+  auto* cmp = app.add_subcommand("compare", "compare two runs' report.json/stats.json/verify.json (files, run directories "
+                                            "or directories of runs) under per-statistic tolerances; exits 1 on a "
+                                            "difference (docs/compare.md)");
+  cmp->add_option("ref", copt.ref, "the reference: a JSON file, a run directory or a directory of runs")->required();
+  cmp->add_option("new", copt.now, "the run to check, of the same kind")->required();
+  cmp->add_option("--tolerances,-t", copt.tolerances, "tolerance file (JSON: default, rules; docs/compare.md); default: "
+                                                      "exact, ignoring host_* times and stat descriptions");
+  cmp->add_flag("--ref-keys-only", copt.ref_keys_only, "compare only the values REF holds (REF is a selection)");
+  cmp->add_flag("--all", copt.all, "also list the changes within tolerance");
+  cmp->add_option("--max-lines", copt.max_lines, "changes listed per compared pair (default 40; 0: all)");
+  cmp->add_option("--junit", copt.junit, "also write the result as JUnit XML to FILE (a testcase per pair)");
   auto* cal = rtlm::calibration::add_subcommand(app);
 
   bool params = false;
@@ -140,6 +158,7 @@ int main(int argc, char** argv) {
     vopt.progress = isatty(2);
     return rtlm::run_scene(vopt);
   }
+  if (*cmp) return rtlm::compare::run(copt, std::cout, std::cerr);
   if (*lst) return rtlm::list(params, list_scene);
   if (*swp) return exec_sweep_script(swp->remaining());
   if (*cal) return rtlm::calibration::run_subcommand();

@@ -16,9 +16,12 @@
 
 #include <fmt/format.h>
 
+#include "models/platforms/junit.hpp"
 #include "models/platforms/platform.hpp"
 #include "models/platforms/progress.hpp"
+#include "scenes/mpbr/mesh.hpp"
 #include "tlm/input_file.hpp"
+#include "tlm/stats_sampler.hpp"
 #include "tlm/trace/filter.hpp"
 #include "verification/calibration/fitted_defaults.hpp"
 
@@ -92,6 +95,9 @@ int remove_stale_frames(const fs::path& dir) {
   return n;
 }
 
+// --stats-interval rows at most: a 1 fs interval on a 1 s run would otherwise write 10^15.
+constexpr std::uint64_t kMaxIntervalRows = 1'000'000;
+
 // Kernel-level statistics every run reports.
 void register_kernel_stats(tlm::Simulation& sim, tlm::StatGroup& stats) {
   auto& k = stats.child("kernel");
@@ -105,7 +111,9 @@ void register_kernel_stats(tlm::Simulation& sim, tlm::StatGroup& stats) {
 
 }  // namespace
 
-int run_scene(const RunOptions& opt) {
+namespace {
+// run_scene's body; with verify, the verification's result goes to *verify_result (if given).
+int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   const auto host_start = std::chrono::steady_clock::now();
   std::ostream& err = opt.log ? *opt.log : std::cerr;  // errors, warnings and the summary line
   // Ctrl-C from the start: one during configuration, building or setup stops the run at its
@@ -116,7 +124,8 @@ int run_scene(const RunOptions& opt) {
   const PlatformInfo* plat = nullptr;
   tlm::Config config;
   tlm::trace::TraceFilter filter;
-  bool want_vcd = false, want_perfetto = false;
+  bool want_vcd = false, want_fst = false, want_perfetto = false;
+  tlm::Time stats_interval = tlm::Time::zero();  // --stats-interval: 0 = off
   nlohmann::json calib_info;
   try {
     scene = &find_scene(opt.scene);
@@ -128,10 +137,20 @@ int run_scene(const RunOptions& opt) {
     for (const auto& s : opt.sets) config.set_override(s);
     for (const auto& t : opt.traces) {
       if (t == "vcd") want_vcd = true;
+      else if (t == "fst") want_fst = true;
       else if (t == "perfetto") want_perfetto = true;
-      else throw tlm::ConfigError("--trace: unknown trace kind '" + t + "'; valid: vcd, perfetto");
+      else throw tlm::ConfigError("--trace: unknown trace kind '" + t + "'; valid: vcd, fst, perfetto");
     }
     filter = tlm::trace::TraceFilter::parse(opt.trace_window, opt.trace_filter);
+    if (!opt.stats_interval.empty()) {
+      try {
+        stats_interval = tlm::parse_time(opt.stats_interval);
+      } catch (const std::exception& e) {
+        throw tlm::ConfigError("--stats-interval: " + std::string(e.what()));
+      }
+      if (stats_interval == tlm::Time::zero())
+        throw tlm::ConfigError("--stats-interval '" + opt.stats_interval + "': must be > 0 (e.g. '10 us')");
+    }
     if (opt.frames < 0) throw tlm::ConfigError("--frames must be >= 1");
     if (opt.tolerance) {
       if (opt.fidelity != "auto")
@@ -156,7 +175,8 @@ int run_scene(const RunOptions& opt) {
   std::unique_ptr<OutputLock> lock;
   try {
     lock = std::make_unique<OutputLock>(out);
-    for (const char* f : {"report.json", "stats.json", "stats.txt", "trace.vcd", "trace.json"})
+    for (const char* f : {"report.json", "stats.json", "stats.txt", "trace.vcd", "trace.fst", "trace.json",
+                          "stats_intervals.csv"})
       tlm::check_output_file(out / f, "--out");
   } catch (const std::exception& e) {
     err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
@@ -172,9 +192,14 @@ int run_scene(const RunOptions& opt) {
   std::unique_ptr<tlm::trace::PerfettoWriter> perfetto;
   ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};  // outlives the platform, which keeps it
   for (const auto& a : opt.assets) ctx.assets.emplace_back(a);
+  ctx.assets.push_back(scenes::mpbr::builtin_models_dir());  // after the user's folders
   std::unique_ptr<Platform> platform;
   try {
-    if (want_vcd) vcd = std::make_unique<tlm::trace::VcdWriter>((out / "trace.vcd").string(), filter);
+    if (want_vcd || want_fst)  // one writer for both: the same signals and changes in each file
+      vcd = std::make_unique<tlm::trace::VcdWriter>(
+          tlm::trace::VcdWriter::Files{.vcd = want_vcd ? (out / "trace.vcd").string() : "",
+                                       .fst = want_fst ? (out / "trace.fst").string() : ""},
+          filter);
     if (want_perfetto) perfetto = std::make_unique<tlm::trace::PerfettoWriter>((out / "trace.json").string(), filter);
     ctx.vcd = vcd.get();
     ctx.perfetto = perfetto.get();
@@ -188,6 +213,18 @@ int run_scene(const RunOptions& opt) {
     return kRunError;
   }
   register_kernel_stats(sim, stats);
+  // --stats-interval: every statistic per interval of simulated time (tlm/stats_sampler.hpp),
+  // sampled between time steps from the poll below, so the model's events are untouched.
+  std::unique_ptr<tlm::IntervalSampler> sampler;
+  if (stats_interval != tlm::Time::zero()) {
+    try {
+      sampler = std::make_unique<tlm::IntervalSampler>(stats, stats_interval, (out / "stats_intervals.csv").string(),
+                                                       perfetto.get(), kMaxIntervalRows);
+    } catch (const std::exception& e) {
+      err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
+      return kRunError;
+    }
+  }
 
   // Phase 2: the run. Errors here (faults, deadlocks) are run errors (exit 1).
   const int frames = opt.frames > 0 ? opt.frames : scene->default_frames;
@@ -198,6 +235,7 @@ int run_scene(const RunOptions& opt) {
   // Polled between time steps, outside simulated time: the progress line costs the model
   // nothing and cannot change its results.
   sim.set_interrupt_poll([&] {
+    if (sampler) sampler->advance(sim.now(), sim.next_event_time());
     if (opt.progress && (++polls & 0xfff) == 0)
       progress.update(fmt::format("{}: frame {}/{}  sim {}", scene->name, current_frame + 1, frames, sim.now().str()));
     return tlm::trace::interrupt_requested() || (opt.stop_requested && opt.stop_requested());
@@ -233,12 +271,22 @@ int run_scene(const RunOptions& opt) {
   const double host_s = std::chrono::duration<double>(host_end - host_start).count();
   const double host_run_s = std::chrono::duration<double>(host_end - run_start).count();
   if (vcd) vcd->close(sim.now());
+  if (sampler) {
+    try {
+      sampler->finish(sim.now());
+    } catch (const std::exception& e) {
+      if (error.empty()) error = std::string("writing stats_intervals.csv: ") + e.what();
+    }
+    if (sampler->truncated())
+      err << "rtlm: warning: stats_intervals.csv stopped after " << sampler->rows() << " rows (at most "
+          << kMaxIntervalRows << "): --stats-interval " << opt.stats_interval << " is too fine for this run\n";
+  }
   if (perfetto) perfetto->close();
   // A trace that matched nothing is almost always a mistyped filter or window: said, not silent.
   const std::string narrowing = (opt.trace_filter.empty() ? "" : " --trace-filter '" + opt.trace_filter + "'") +
                                 (opt.trace_window.empty() ? "" : " --trace-window '" + opt.trace_window + "'");
   if (vcd && vcd->declared_count() > 0 && vcd->enabled_count() == 0)
-    err << "rtlm: warning: trace.vcd has no signals:" << narrowing << " matches none of the "
+    err << "rtlm: warning: " << (want_vcd ? "trace.vcd" : "trace.fst") << " has no signals:" << narrowing << " matches none of the "
               << vcd->declared_count() << " signals (try a broader glob, e.g. '*')\n";
   if (perfetto && perfetto->events_written() == 0)
     err << "rtlm: warning: trace.json has no events:" << (narrowing.empty() ? " the run produced none" : narrowing + " matched none")
@@ -281,8 +329,17 @@ int run_scene(const RunOptions& opt) {
   } catch (const std::exception& e) {
     if (error.empty()) error = std::string("writing outputs: ") + e.what();
   }
-  if (vcd) outputs.push_back("trace.vcd");
+  if (want_vcd) outputs.push_back("trace.vcd");
+  if (want_fst) outputs.push_back("trace.fst");
   if (perfetto) outputs.push_back("trace.json");
+  if (sampler) {
+    outputs.push_back("stats_intervals.csv");
+    report["stats_interval"] = {{"interval_s", stats_interval.to_seconds()},
+                                {"file", "stats_intervals.csv"},
+                                {"rows", sampler->rows()},
+                                {"columns", sampler->columns()},
+                                {"truncated", sampler->truncated()}};
+  }
   report["outputs"] = outputs;
   try {
     write_json(out / "report.json", report);
@@ -310,6 +367,7 @@ int run_scene(const RunOptions& opt) {
     try {
       v = platform->verify(out);
       write_json(out / "verify.json", v);
+      if (verify_result) *verify_result = v;
     } catch (const std::exception& e) {
       err << "rtlm: verification of '" << scene->name << "' failed to run: " << tlm::clip_long_runs(e.what()) << "\n";
       return kRunError;
@@ -325,6 +383,82 @@ int run_scene(const RunOptions& opt) {
                            done, scene->name, to_string(platform->fidelity()), host_s, per_frame,
                            per_frame > 0 ? 1.0 / per_frame : 0.0, out.string());
   return kOk;
+}
+
+// Copies what is written to it into `text` and on to another stream.
+class TeeBuf : public std::streambuf {
+ public:
+  explicit TeeBuf(std::ostream& to) : to_(to) {}
+  std::string text;
+
+ protected:
+  int overflow(int c) override {
+    if (c != traits_type::eof()) {
+      text.push_back(static_cast<char>(c));
+      to_.put(static_cast<char>(c));
+    }
+    return c;
+  }
+  std::streamsize xsputn(const char* s, std::streamsize n) override {
+    text.append(s, static_cast<std::size_t>(n));
+    to_.write(s, n);
+    return n;
+  }
+
+ private:
+  std::ostream& to_;
+};
+
+// `rtlm verify --junit FILE`: the run, then one testcase for the scene with the agreement
+// numbers; a failure below the goal, an error when the run or the check did not complete.
+int run_verify_junit(const RunOptions& opt) {
+  std::ostream& err = opt.log ? *opt.log : std::cerr;
+  try {
+    junit::check_output(opt.junit, "--junit");
+  } catch (const std::exception& e) {
+    err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
+    return kUsageError;
+  }
+  TeeBuf tee(err);
+  std::ostream log(&tee);
+  RunOptions o = opt;
+  o.log = &log;
+  nlohmann::json v;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int rc = run_scene_once(o, &v);
+  junit::TestCase c;
+  c.name = opt.scene;
+  c.classname = "verify." + opt.scene;
+  c.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  c.system_out = tee.text;
+  if (v.is_object()) {
+    for (const char* k : {"agree", "rays", "agreement", "goal_agreement", "pass"})
+      if (v.contains(k)) c.properties.emplace_back(k, v[k].dump());
+    if (rc != kOk)
+      c.failure = junit::Problem{fmt::format("{} of {} samples agree with Embree ({:.4f} %), below the goal",
+                                             v.value("agree", 0), v.value("rays", 0), 100.0 * v.value("agreement", 0.0)),
+                                 "verify", tee.text};
+  } else if (rc != kOk) {
+    const std::string first = tee.text.substr(0, tee.text.find('\n'));
+    c.error = junit::Problem{first.empty() ? fmt::format("exit code {}", rc) : first,
+                             rc == kUsageError ? "usage-error" : "run-error", tee.text};
+  }
+  junit::TestSuite s;
+  s.name = "rtlm verify";
+  s.time_s = c.time_s;
+  s.cases.push_back(std::move(c));
+  try {
+    junit::write(opt.junit, {s}, "rtlm verify");
+  } catch (const std::exception& e) {
+    err << "rtlm: --junit: " << e.what() << "\n";
+    return rc == kOk ? kRunError : rc;
+  }
+  return rc;
+}
+}  // namespace
+
+int run_scene(const RunOptions& opt) {
+  return opt.verify && !opt.junit.empty() ? run_verify_junit(opt) : run_scene_once(opt, nullptr);
 }
 
 int list(bool with_params, const std::string& scene_name) {
