@@ -216,7 +216,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rtlm", default=str(ROOT / "build/release/rtlm"), help="the rtlm binary")
     ap.add_argument("--assets", action="append", default=None,
-                    help="folder with the Table II meshes (default /work/shared/data/models if present)")
+                    help="folder with the Table II meshes (default scenes/data/models, the repository's)")
     ap.add_argument("--quick", action="store_true", help="a subset of scenes, one repeat, two tolerances")
     ap.add_argument("--scenes", help="comma-separated scenes or probe labels instead of the default set")
     ap.add_argument("--repeat", type=int, help="runs per point; the host time is their minimum (load only adds time; "
@@ -242,8 +242,7 @@ def main() -> int:
     if not rtlm.exists():
         print(f"speed_accuracy: {rtlm} not found (build it: cmake --build build/release --target rtlm)", file=sys.stderr)
         return 2
-    assets = a.assets if a.assets is not None else (["/work/shared/data/models"]
-                                                     if Path("/work/shared/data/models").is_dir() else [])
+    assets = a.assets if a.assets is not None else [str(ROOT / "scenes/data/models")]
     repeat = a.repeat or (1 if a.quick else 3)
     quanta = [q.strip() for q in a.quanta.split(",")] if a.quanta else QUANTA
     tolerances = [float(t) for t in a.tolerances.split(",")] if a.tolerances else (

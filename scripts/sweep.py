@@ -13,7 +13,7 @@ A sweep file (YAML or JSON) holds:
     scenes: [tre-default]          # required: one scene or a list (a grid axis)
     fidelity: lt                   # optional: fixed --fidelity
     frames: 3                      # optional: fixed --frames
-    assets: [../shared/data/models]  # optional: --assets folders
+    assets: [my/meshes]            # optional: --assets folders (scenes/data/models is always searched)
     set: {tre.g5.enable: false}    # optional: fixed --set parameters
     grid:                          # optional: the Cartesian product of these axes
       cell.chips: [1, 2]
@@ -415,21 +415,40 @@ def check_range(where, name, value, rng):
     return None
 
 
-def validate(points, extra, rtlm):
-    """Every scene exists, every parameter belongs to its scene's platform and lies in range."""
-    # the `rtlm list` calls at once (each is a process start, ~0.5 s)
-    from concurrent.futures import ThreadPoolExecutor
-    wanted = sorted({p["scene"][0] for p in points})
-    with ThreadPoolExecutor(max_workers=min(8, len(wanted) + 1)) as pool:
-        jobs = [pool.submit(rtlm_output, rtlm, ["list"])] + \
-               [pool.submit(rtlm_output, rtlm, ["list", "--params", "--scene", s])
-                for s in wanted]
-        for j in jobs:
-            try:
-                j.result()
-            except SweepError:
-                pass  # an unknown scene: reported below with its place in the file
-    scenes = list_scenes(rtlm)
+def package_tables():
+    """(scenes, {scene: {name: range text}} on demand) from the rtlm Python package."""
+    rtlm_pkg = import_package()
+    cache = {}
+
+    def table(scene):
+        if scene not in cache:
+            cache[scene] = dict(rtlm_pkg.params(scene)["range"])
+        return cache[scene]
+    return rtlm_pkg.scenes(), table
+
+
+def validate(points, extra, rtlm, in_process=False):
+    """Every scene exists, every parameter belongs to its scene's platform and lies in range
+    (as `rtlm list` says, or the rtlm package with in_process)."""
+    if in_process:
+        scenes, table_of = package_tables()
+    else:
+        # the `rtlm list` calls at once (each is a process start, ~0.5 s)
+        from concurrent.futures import ThreadPoolExecutor
+        wanted = sorted({p["scene"][0] for p in points})
+        with ThreadPoolExecutor(max_workers=min(8, len(wanted) + 1)) as pool:
+            jobs = [pool.submit(rtlm_output, rtlm, ["list"])] + \
+                   [pool.submit(rtlm_output, rtlm, ["list", "--params", "--scene", s])
+                    for s in wanted]
+            for j in jobs:
+                try:
+                    j.result()
+                except SweepError:
+                    pass  # an unknown scene: reported below with its place in the file
+        scenes = list_scenes(rtlm)
+
+        def table_of(scene):
+            return parse_params_table(rtlm_output(rtlm, ["list", "--params", "--scene", scene]))
     tables = {}
     checked_extra = set()
     for p in points:
@@ -440,8 +459,7 @@ def validate(points, extra, rtlm):
                              (f" (did you mean '{hint[0]}'?)" if hint else "") +
                              " (see `rtlm list`)")
         if scene not in tables:
-            tables[scene] = parse_params_table(
-                rtlm_output(rtlm, ["list", "--params", "--scene", scene]))
+            tables[scene] = table_of(scene)
         table = tables[scene]
         checks = list(p.items())
         if scene not in checked_extra:
@@ -533,8 +551,41 @@ def _die_with_parent():
         pass
 
 
+def import_package():
+    """The rtlm Python package (--in-process; docs/python.md), or a SweepError saying how to get it."""
+    try:
+        import rtlm as rtlm_pkg
+    except ImportError as e:
+        raise SweepError(f"--in-process: cannot import the rtlm package ({e}); install it with "
+                         f"scripts/setup (pip install -e .)")
+    return rtlm_pkg
+
+
+def run_point_in_process(task, res):
+    """One point through rtlm.run in this worker (the GIL is released while it simulates):
+    the exit code and messages the `rtlm run` subprocess would have had."""
+    rtlm_pkg = import_package()
+    inputs = task["inputs"]
+    deadline = time.monotonic() + task["timeout"] if task.get("timeout") else None
+    try:
+        r = rtlm_pkg.run(inputs["scene"], fidelity=inputs.get("fidelity", "auto"),
+                         frames=inputs.get("frames"), assets=inputs.get("assets"),
+                         set={k: v for k, v in inputs.items() if k not in RESERVED},
+                         out=task["out_dir"],
+                         stop=(lambda: time.monotonic() > deadline) if deadline else None)
+        res["exit_code"] = 0
+        res["stderr_tail"] = r.log[-STDERR_TAIL:]
+    except rtlm_pkg.Interrupted as e:
+        res["exit_code"] = None
+        res["stderr_tail"] = (e.log + f"\nsweep: timed out after {task['timeout']} s")[-STDERR_TAIL:]
+    except rtlm_pkg.Error as e:
+        res["exit_code"] = e.exit_code
+        res["stderr_tail"] = e.log[-STDERR_TAIL:]
+
+
 def run_point(task):
-    """Runs on a Dask worker: one `rtlm run`, its report.json read back. Returns a plain dict."""
+    """Runs on a Dask worker: one `rtlm run` (a subprocess, or rtlm.run in this process with
+    --in-process), its report.json read back. Returns a plain dict."""
     if task.get("hang"):
         time.sleep(3600)
     os.makedirs(task["out_dir"], exist_ok=True)
@@ -544,13 +595,16 @@ def run_point(task):
     started = time.time()
     t0 = time.monotonic()
     res = {"key": task["key"], "worker": socket.gethostname(), "started_at": started}
-    try:
-        proc = subprocess.Popen(task["cmd"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                text=True, errors="replace", preexec_fn=_die_with_parent)
-    except OSError as e:
-        proc = None
-        res["exit_code"] = None
-        res["stderr_tail"] = f"sweep: cannot run {task['cmd'][0]}: {e.strerror}"
+    proc = None
+    if task.get("in_process"):
+        run_point_in_process(task, res)
+    else:
+        try:
+            proc = subprocess.Popen(task["cmd"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                    text=True, errors="replace", preexec_fn=_die_with_parent)
+        except OSError as e:
+            res["exit_code"] = None
+            res["stderr_tail"] = f"sweep: cannot run {task['cmd'][0]}: {e.strerror}"
     if proc is not None:
         _RUNNING.add(proc)
         try:
@@ -751,6 +805,7 @@ def run_sweep(args, name, points):
         pdir = os.path.join(out, "points", key)
         todo.append({"key": key, "sweep": name, "idx": idx, "inputs": inputs, "out_dir": pdir,
                      "cmd": command_of(rtlm, inputs, pdir), "timeout": args.timeout,
+                     "in_process": args.in_process,
                      "hang": hang_from is not None and idx >= hang_from})
     store.db.commit()
     print(f"sweep {name}: {len(points)} points, {skipped} already in {db_path}, "
@@ -840,6 +895,11 @@ def main(argv=None):
                     help="LocalCluster workers as separate processes (default: threads of this "
                          "process, enough since every point is an rtlm subprocess; processes "
                          "take ~4 s more to start and stop)")
+    ap.add_argument("--in-process", action="store_true",
+                    help="run each point through the rtlm Python package in its worker "
+                         "(rtlm.run, the GIL released while it simulates) instead of an rtlm "
+                         "subprocess; scenes and parameters are checked with the package too "
+                         "(docs/sweeps.md, docs/python.md)")
     ap.add_argument("--timeout", type=float, help="seconds one point may run (default: no limit)")
     ap.add_argument("--force", action="store_true", help="rerun points already in the database")
     ap.add_argument("--retry-failed", action="store_true",
@@ -869,14 +929,16 @@ def main(argv=None):
             return 0
         name, points, extra = build_points(args.sweep, load_file(args.sweep))
         if not args.no_validate:
-            validate(points, extra, args.rtlm)
+            validate(points, extra, args.rtlm, args.in_process)
         if args.dry_run:
             for idx, p in enumerate(points):
                 inputs = point_inputs(p)
                 print(idx, point_key(inputs), json.dumps(inputs, sort_keys=True))
             print(f"sweep {name}: {len(points)} points (dry run)", file=sys.stderr)
             return 0
-        if not os.access(args.rtlm, os.X_OK):
+        if args.in_process:
+            import_package()  # a missing package is a usage error before anything runs
+        elif not os.access(args.rtlm, os.X_OK):
             raise SweepError(f"--rtlm {args.rtlm}: not an executable (build it: cmake --build "
                              f"build/release --target rtlm)")
         # SIGTERM (a batch system's stop) ends the sweep like Ctrl-C

@@ -410,6 +410,15 @@ void Simulation::check_deadlock() {
 
 // No event is pending: a deadlock if a thread still waits; otherwise a bounded run ends at
 // its bound, as sc_start(until) does (SC_RUN_TO_TIME), and an unbounded one where it is.
+Time Simulation::next_event_time() {
+  for (const Timed* top = top_timed(); top; top = top_timed()) {
+    if (live(*top)) return top->t;
+    release(*top);
+    pop_timed(top);
+  }
+  return Time::max();
+}
+
 void Simulation::starved(Time until) {
   check_deadlock();
   if (until != Time::max()) now_ = until;

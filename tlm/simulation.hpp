@@ -282,6 +282,12 @@ class Simulation {
   bool stopped() const { return rare_ & kRareStop; }
   // True when the last run() ended because an interrupt (SIGINT) was requested.
   bool interrupted() const { return interrupted_; }
+  // The time of the earliest pending timed notification that will fire, Time::max() when
+  // none. Between time steps (in the poll hook) the simulated state holds from now() until
+  // then, which is what a sampler at fixed simulated intervals needs. Drops stale entries
+  // (cancelled or overridden notifications) at the front of the queue, as the next time step
+  // would; behaviour and results are unchanged.
+  Time next_event_time();
   // Polled between time steps; defaults to tlm::trace::interrupt_requested-free behaviour.
   void set_interrupt_poll(std::function<bool()> poll) {
     interrupt_poll_ = std::move(poll);

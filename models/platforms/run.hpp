@@ -21,10 +21,12 @@ struct RunOptions {
   std::string trace_window;
   std::string trace_filter;
   bool stats_text = false;
+  std::string stats_interval;  // --stats-interval T: "" = off; else DIR/stats_intervals.csv per T
   bool progress = false;
   std::vector<std::string> assets;  // --assets DIR (repeatable): where scenes find meshes and maps
   std::string calibration;  // "" = built-in fitted defaults, "none" = uncalibrated, else a file
   bool verify = false;  // `rtlm verify`: record, run, then the platform's golden check
+  std::string junit;  // with verify: also write the result as JUnit XML to this file (junit.hpp)
   // Where errors, warnings and the closing summary line go (nullptr: std::cerr). Embedders
   // (the Python module) pass their own stream to turn messages into exceptions.
   std::ostream* log = nullptr;

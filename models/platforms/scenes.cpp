@@ -35,11 +35,12 @@ std::vector<SceneInfo> mpbr_rt_scenes() {
                     "image, then RT inserts the torus knot (docs/mpbr-ir-rt.md)",
                     {{"mpbr", {{"mode", "ir-rt"}}}}),
   };
-  // One scene per Table II mesh of ../shared/data/models (run with --assets DIR).
+  // One scene per Table II mesh of scenes/data/models (the default asset folder; --assets DIR
+  // folders are searched first).
   for (const char* m : {"beetle", "cheburashka", "cow", "fandisk", "homer", "horse", "rocker-arm", "spot",
                         "stanford-bunny", "teapot", "woody"})
     v.push_back(mpbr_rt_scene(std::string("mpbr-") + m, std::string(m) + ".obj",
-                              std::string("Table II object ") + m + ".obj (needs --assets DIR holding it)"));
+                              std::string("Table II object ") + m + ".obj (scenes/data/models, or an --assets DIR holding it)"));
   return v;
 }
 }  // namespace

@@ -1286,6 +1286,8 @@ Mesh load_mesh(const fs::path& path) {
       "mesh '{}': unknown extension '{}' (known: .obj, .gltf, .glb)", path.string(), e));
 }
 
+fs::path builtin_models_dir() { return fs::path(RTLM_SCENES_DATA_DIR) / "models"; }
+
 fs::path find_asset(const std::string& name, const std::vector<fs::path>& search) {
   if (name.empty()) throw std::runtime_error("find_asset: empty asset name");
   const fs::path p(name);

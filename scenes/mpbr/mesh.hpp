@@ -108,4 +108,9 @@ Mesh load_mesh(const std::filesystem::path& path);
 std::filesystem::path find_asset(const std::string& name,
                                  const std::vector<std::filesystem::path>& search);
 
+// The repository's own asset folder, scenes/data/models (the eleven Table II meshes, see its
+// README.md): searched after every --assets folder, so the built-in mesh scenes run with no
+// option. The path is the source tree rtlm was built from.
+std::filesystem::path builtin_models_dir();
+
 }  // namespace rtlm::scenes::mpbr

@@ -45,7 +45,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     here = os.path.dirname(os.path.abspath(__file__))
     benchlib.add_build_args(ap)
-    ap.add_argument("--assets", default=os.path.normpath(os.path.join(here, "..", "..", "..", "shared", "data", "models")))
+    ap.add_argument("--assets", default=os.path.normpath(os.path.join(here, "..", "..", "scenes", "data", "models")))
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json")

@@ -89,7 +89,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     here = os.path.dirname(os.path.abspath(__file__))
     benchlib.add_build_args(ap)
-    ap.add_argument("--assets", default=os.path.normpath(os.path.join(here, "..", "..", "..", "shared", "data", "models")))
+    ap.add_argument("--assets", default=os.path.normpath(os.path.join(here, "..", "..", "scenes", "data", "models")))
     ap.add_argument("--objects", default=",".join(ALL_MESHES),
                     help="comma-separated mesh names (scene mpbr-NAME), or 'builtin' objects torus-knot/spheres")
     ap.add_argument("--view-share", type=float, default=None, help="override mpbr.object.view_share")

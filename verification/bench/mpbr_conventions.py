@@ -64,7 +64,7 @@ def run(rtlm, assets, mesh, sets, tmp):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     benchlib.add_build_args(ap)
-    ap.add_argument("--assets", default=os.path.join(ROOT, "..", "shared", "data", "models"))
+    ap.add_argument("--assets", default=os.path.join(ROOT, "scenes", "data", "models"))
     ap.add_argument("--shares", default="0.1,0.15,0.2,0.25,0.3,0.4",
                     help="mpbr.object.view_share values (comma-separated, each in [0.05, 1])")
     ap.add_argument("--lights", default="1,2,3,4", help="mpbr.rt.max_lights values (integers in [1, 64])")

@@ -59,7 +59,7 @@ def main():
     benchlib.add_build_args(ap)
     ap.add_argument("--scene", default="mpbr-default")
     ap.add_argument("--widths", default="24,28,32,40,48,56,64")
-    ap.add_argument("--assets", default=os.path.normpath(os.path.join(here, "..", "..", "..", "shared", "data", "models")))
+    ap.add_argument("--assets", default=os.path.normpath(os.path.join(here, "..", "..", "scenes", "data", "models")))
     ap.add_argument("--set", action="append", default=[])
     ap.add_argument("--json")
     ap.add_argument("--chart")

@@ -1,5 +1,6 @@
 #include "verification/calibration/calibrate.hpp"
 
+#include "scenes/mpbr/mesh.hpp"
 #include "tlm/input_file.hpp"
 
 #include <sys/wait.h>
@@ -885,7 +886,7 @@ int calibrate_main() {
   auto experiments = make_experiments(opt.quick);
   for (const auto& e : experiments)
     if (e->spec.assets && opt.assets.empty())
-      throw UsageError("the Mobile-PBR targets need the Table II meshes: pass --assets DIR (e.g. ../shared/data/models)");
+      throw UsageError("the Mobile-PBR targets need the Table II meshes: pass --assets DIR (the repository's scenes/data/models is used when no --assets is given)");
   // The targets the experiments predict, the parameters they are sensitive to.
   std::set<std::string> predicted, sensitive;
   for (const auto& e : experiments) {
@@ -1206,7 +1207,7 @@ int run_subcommand() {
   Options& o = options();
   if (o.self_check) o.quick = true;
   if (o.assets.empty() && !o.quick) {
-    const fs::path d = fs::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models";
+    const fs::path d = rtlm::scenes::mpbr::builtin_models_dir();
     if (fs::is_directory(d)) o.assets.push_back(fs::canonical(d).string());
   }
   try {

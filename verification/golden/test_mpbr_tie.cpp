@@ -1,6 +1,6 @@
 // Golden tests of Mobile-PBR's fixed-point intersection engines (firmware/mpbr/intersect.hpp)
 // against Embree 3 in robust mode: random rays at the Stanford bunny and the teapot (Table II
-// meshes, shared/data/models), traced through the BBOX hierarchy with BBIE and TIE at 64, 48
+// meshes, scenes/data/models), traced through the BBOX hierarchy with BBIE and TIE at 64, 48
 // and 32 bits. 64 bits must agree with Embree on >= 99.99 % of the rays with every disagreement
 // in a numerical class; 48 and 32 bits are measured ("where the method fails"). Then the
 // degenerate cases one by one: degenerate and needle triangles, rays parallel to a slab, rays
@@ -33,7 +33,7 @@ using Tri = std::array<std::uint32_t, 3>;
 using rtlm::scenes::mpbr::Mesh;
 
 std::filesystem::path models_dir() {
-  return std::filesystem::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models";
+  return std::filesystem::path(RTLM_SOURCE_DIR) / "scenes" / "data" / "models";
 }
 
 mp::Pcu make_pcu(int width, mp::Rounding r = mp::Rounding::NearestEven) {

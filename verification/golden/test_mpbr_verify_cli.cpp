@@ -1,7 +1,7 @@
 // `rtlm verify` and `rtlm run` on the Mobile-PBR ray-traced scenes end to end: every ray the PE
 // kernel traced (primary, shadow, reflection, refraction) against Embree over the same
 // triangles, the background rays against the depth-map mesh, the goal at 64 bits, the narrower
-// datapaths, the Table II meshes from ../shared, the fidelity levels and the errors.
+// datapaths, the Table II meshes from scenes/data/models, the fidelity levels and the errors.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -21,7 +21,7 @@ using rtlm::testing::scratch;
 
 // Small: the object fills 15 % of the view.
 const std::string kSmall = " --set mpbr.object.view_share=0.15";
-const std::string kModels = std::string(RTLM_SOURCE_DIR) + "/../shared/data/models";
+const std::string kModels = std::string(RTLM_SOURCE_DIR) + "/scenes/data/models";
 
 nlohmann::json verify(const std::string& name, const std::string& scene, const std::string& sets,
                       int expect_code = 0) {
@@ -64,9 +64,10 @@ TEST(MpbrVerifyCli, SpheresRefractAndMeetTheGoal) {
   EXPECT_GT(j["by_kind"]["refraction"]["rays"].get<long>(), 0);
 }
 
-TEST(MpbrVerifyCli, TableIIMeshFromTheAssetsFolder) {
+// The mesh scenes find their meshes in the repository's scenes/data/models with no option.
+TEST(MpbrVerifyCli, TableIIMeshFromTheRepositoryAssets) {
   ASSERT_TRUE(fs::exists(kModels + "/stanford-bunny.obj")) << kModels;
-  const auto j = verify("bunny", "mpbr-stanford-bunny", " --assets " + kModels);
+  const auto j = verify("bunny", "mpbr-stanford-bunny", "");
   expect_goal(j, "bunny");
 }
 

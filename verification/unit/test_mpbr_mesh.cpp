@@ -2,7 +2,7 @@
 // indices, fan triangulation, .mtl materials, every error path naming file and line), the glTF
 // loader on a .gltf + .bin written here by hand (node transforms, indexed and strip
 // primitives, metallic-roughness, KHR_materials_ior / KHR_materials_transmission, errors),
-// load_mesh / find_asset, the Table II meshes of shared/data/models (triangle counts against
+// load_mesh / find_asset, the Table II meshes of scenes/data/models (triangle counts against
 // the README's table and published.json), and the canonical placement (inside the view, on the
 // floor, facing the camera, the requested share).
 #include "scenes/mpbr/mesh.hpp"
@@ -20,6 +20,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <functional>
 #include <future>
 #include <limits>
@@ -382,7 +383,7 @@ bool table_row(const std::string& line, std::string& file, std::size_t& count) {
 }
 
 fs::path models_dir() {
-  return fs::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models";
+  return fs::path(RTLM_SOURCE_DIR) / "scenes" / "data" / "models";
 }
 
 TEST(MpbrTableII, MeshesLoadWithTheReadmeCounts) {
@@ -391,9 +392,13 @@ TEST(MpbrTableII, MeshesLoadWithTheReadmeCounts) {
   std::ifstream in(dir / "README.md");
   std::string line;
   int checked = 0;
-  nlohmann::json pub =
-      nlohmann::json::parse(std::ifstream(fs::path(RTLM_SOURCE_DIR) / ".." / "shared" / "targets" /
-                                          "published.json"))["mpbr"]["table_ii_fps"];
+  // The repository's copy of the published Table II rows (verification/calibration/targets.json,
+  // taken from the paper): mesh -> triangle count.
+  std::map<std::string, std::size_t> pub;
+  for (const auto& t : nlohmann::json::parse(std::ifstream(fs::path(RTLM_SOURCE_DIR) / "verification" /
+                                                           "calibration" / "targets.json"))["targets"])
+    if (t.contains("mesh") && t.contains("triangles")) pub[t["mesh"].get<std::string>()] = t["triangles"].get<std::size_t>();
+  ASSERT_EQ(pub.size(), 6u);
   while (std::getline(in, line)) {
     std::string file;
     std::size_t want = 0;
@@ -404,10 +409,9 @@ TEST(MpbrTableII, MeshesLoadWithTheReadmeCounts) {
     for (const auto& t : m.triangles)
       for (auto i : t) ASSERT_LT(i, m.positions.size());
     // Where published.json gives the paper's count, it agrees too.
-    std::string key = file.substr(0, file.size() - 4);
-    std::replace(key.begin(), key.end(), '-', '_');
-    if (pub.contains(key) && pub[key]["triangles"].is_number()) {
-      EXPECT_EQ(pub[key]["triangles"].get<std::size_t>(), want) << key;
+    const std::string key = file.substr(0, file.size() - 4);
+    if (pub.count(key)) {
+      EXPECT_EQ(pub[key], want) << key;
     }
     ++checked;
   }

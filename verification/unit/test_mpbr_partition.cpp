@@ -2,7 +2,7 @@
 // TBBOX and inside every box on its chain, every segment fits (and loads into) the OBJMEM
 // model, EBBOXes hold no triangle, layers grow with the mesh, bad input is rejected, the result
 // is deterministic; and the BBOX memory overhead measured on the Table II meshes
-// (shared/data/models) against the paper's 5.6 %.
+// (scenes/data/models) against the paper's 5.6 %.
 #include "firmware/mpbr/bbox_partition.hpp"
 
 #include <gtest/gtest.h>
@@ -316,7 +316,7 @@ TEST(MpbrPartition, DeterministicAndRejectsBadInput) {
 
 TEST(MpbrPartition, TableIIMeshOverhead) {
   const std::filesystem::path dir =
-      std::filesystem::path(RTLM_SOURCE_DIR) / ".." / "shared" / "data" / "models";
+      std::filesystem::path(RTLM_SOURCE_DIR) / "scenes" / "data" / "models";
   if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << dir << " is absent";
   std::vector<std::filesystem::path> files;
   for (const auto& e : std::filesystem::directory_iterator(dir))
