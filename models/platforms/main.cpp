@@ -13,6 +13,7 @@
 
 #include "models/platforms/compare.hpp"
 #include "models/platforms/run.hpp"
+#include "tlm/config.hpp"
 #include "verification/calibration/calibrate.hpp"
 
 namespace {
@@ -135,6 +136,22 @@ int main(int argc, char** argv) {
   swp->prefix_command();
   swp->set_help_flag();  // --help goes to the script
 
+  // A first word that is no subcommand is a mistake even beside --help (CLI11 would print the
+  // main help and exit 0 for `rtlm serve --help`).
+  if (argc > 1 && argv[1][0] != '-') {
+    const std::string word = argv[1];
+    std::string names;
+    bool known = false;
+    for (const CLI::App* s : app.get_subcommands([](const CLI::App*) { return true; })) {
+      known = known || s->check_name(word);
+      names += (names.empty() ? "" : ", ") + s->get_name();
+    }
+    if (!known) {
+      std::cerr << "rtlm: unknown command '" << tlm::clip_long_runs(word) << "'; commands: " << names
+                << " (rtlm --help)\n";
+      return rtlm::kUsageError;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -306,6 +306,9 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   report["sim_time_s"] = total.to_seconds();
   report["sim_time_per_frame_s"] = per_frame;
   report["fps"] = per_frame > 0 ? nlohmann::json(1.0 / per_frame) : nlohmann::json(nullptr);  // functional: no time
+  // Said in the file, since a pipelined platform has a second rate in its summary.
+  report["fps_definition"] = "frames / sim_time_s: the whole run, pipeline fill and drain included (a pipelined "
+                             "platform's steady-state rate is summary.pipeline.throughput_fps)";
   nlohmann::json ft = nlohmann::json::array();
   for (auto t : frame_times) ft.push_back(t.to_seconds());
   report["frame_times_s"] = ft;

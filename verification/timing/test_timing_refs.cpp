@@ -1,13 +1,17 @@
 // Timing tier: reference outputs diffed after filtering (SST's refFiles). Each case of
-// cases.json runs rtlm and compares the selected report fields with ref/<case>.json.
+// cases.json runs rtlm, then `rtlm compare` checks the report against ref/<case>.json, which
+// holds the selected fields only, under tolerances.json (only REF's keys; 1e-12 relative).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
+
+#include "verification/support/rtlm_cli.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -21,30 +25,6 @@ json load(const fs::path& p) {
   return json::parse(f);
 }
 
-// "stats.example.memory.reads.value" -> the value at that path, or null.
-json pick(const json& j, const std::string& path) {
-  const json* cur = &j;
-  std::size_t pos = 0;
-  while (pos <= path.size()) {
-    std::size_t dot = path.find('.', pos);
-    if (dot == std::string::npos) dot = path.size();
-    std::string key = path.substr(pos, dot - pos);
-    if (!cur->is_object() || !cur->contains(key)) return nullptr;
-    cur = &(*cur)[key];
-    pos = dot + 1;
-  }
-  return *cur;
-}
-
-bool same(const json& a, const json& b) {
-  if (a.is_number_float() || b.is_number_float()) {
-    if (!a.is_number() || !b.is_number()) return false;
-    double x = a.get<double>(), y = b.get<double>();
-    return x == y || std::abs(x - y) <= 1e-12 * std::max(std::abs(x), std::abs(y));
-  }
-  return a == b;
-}
-
 class TimingRef : public ::testing::TestWithParam<json> {};
 }  // namespace
 
@@ -53,20 +33,29 @@ TEST_P(TimingRef, MatchesReference) {
   const std::string name = c["name"];
   const fs::path out = fs::path(RTLM_BINARY_DIR) / "test-out" / "timing" / name;
   fs::remove_all(out);
-  std::string cmd = std::string(RTLM_BINARY_DIR) + "/rtlm";
-  for (const auto& a : c["args"]) cmd += " '" + a.get<std::string>() + "'";
-  cmd += " --quiet --out " + out.string() + " 2>/dev/null";
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  const json rep = load(out / "report.json");
+  std::string args;
+  for (const auto& a : c["args"]) args += " '" + a.get<std::string>() + "'";
+  const fs::path logs = rtlm::testing::scratch("timing/" + name);
+  const auto run = rtlm::testing::run_rtlm(args + " --quiet --out " + out.string(), logs);
+  ASSERT_EQ(run.code, 0) << "rtlm" << args << ":\n" << run.err;
   const fs::path ref_path = kDir / "ref" / (name + ".json");
   ASSERT_TRUE(fs::exists(ref_path)) << "no reference " << ref_path << ": run scripts/update-timing-refs";
+  // The reference must hold exactly the fields the case selects (a field dropped from the
+  // reference would silently stop being checked).
   const json ref = load(ref_path);
-  for (const auto& f : c["fields"]) {
-    const std::string field = f;
-    EXPECT_TRUE(same(pick(rep, field), ref[field]))
-        << name << ": " << field << " is " << pick(rep, field).dump() << ", reference " << ref[field].dump()
-        << "\n  (a deliberate timing change? regenerate with scripts/update-timing-refs and commit the diff)";
-  }
+  std::vector<std::string> want, have;
+  for (const auto& f : c["fields"]) want.push_back(f);
+  for (const auto& [k, v] : ref.items()) have.push_back(k);
+  std::sort(want.begin(), want.end());
+  EXPECT_EQ(have, want) << ref_path << " does not hold the fields cases.json lists: run scripts/update-timing-refs";
+  const auto cmp = rtlm::testing::run_rtlm(
+      "compare --max-lines 0 -t " + (kDir / "tolerances.json").string() + " " + ref_path.string() + " " +
+          (out / "report.json").string(),
+      logs);
+  EXPECT_EQ(cmp.code, 0) << name << ": the report differs from " << ref_path.filename().string() << ":\n"
+                         << rtlm::testing::slurp(logs / "stdout.txt") << cmp.err
+                         << "  (a deliberate timing change? regenerate with scripts/update-timing-refs and commit "
+                            "the diff)";
 }
 
 INSTANTIATE_TEST_SUITE_P(Cases, TimingRef, ::testing::ValuesIn([] {
