@@ -12,6 +12,19 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(RTLM_WERROR "Treat compiler warnings as errors" ON)
 option(RTLM_BUILD_BENCH "Build verification/bench (Google Benchmark, optional SystemC)" ON)
 option(RTLM_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# The Python module (models/platforms/python, docs/python.md); not under the sanitizers (an
+# instrumented extension does not load into an uninstrumented Python).
+include(CMakeDependentOption)
+cmake_dependent_option(RTLM_BUILD_PYTHON "Build the rtlm Python module (pybind11)" ON "NOT RTLM_SANITIZE" OFF)
+if(RTLM_BUILD_PYTHON)
+  # The module links the static libraries into a shared object, so they are position-
+  # independent; without semantic interposition GCC still inlines and binds calls inside them
+  # as it does for the (PIE) rtlm executable.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fno-semantic-interposition>)
+  endif()
+endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(RtlmDependencies)

@@ -32,3 +32,7 @@ add_executable(rtlm ${CMAKE_CURRENT_SOURCE_DIR}/platforms/main.cpp)
 target_link_libraries(rtlm PRIVATE rtlm_platforms CLI11::CLI11 rtlm_warnings)
 set_target_properties(rtlm PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 target_compile_definitions(rtlm PRIVATE RTLM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")  # rtlm sweep
+
+if(RTLM_BUILD_PYTHON)
+  add_subdirectory(platforms/python)  # the rtlm Python package's module, _rtlm
+endif()
