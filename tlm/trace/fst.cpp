@@ -29,9 +29,11 @@ FstFile::FstFile(const std::string& path, int timescale_exponent) : name_(path) 
   fstWriterSetDate(ctx_, kDate);
   fstWriterSetVersion(ctx_, kVersion);
   fstWriterSetTimescale(ctx_, timescale_exponent);
-  // LZ4 for the value-change blocks, as Verilator's FST tracer uses: several times faster
-  // than the zlib default for a few per cent more bytes (docs/performance.md, "Trace formats").
-  fstWriterSetPackType(ctx_, FST_WR_PT_LZ4);
+  // zlib for the value-change blocks (the writer's default, set here to say so), not the LZ4
+  // that Verilator's tracer and vcd2fst pick: on a tre-benchmark `at` trace it gives half the
+  // bytes of LZ4 for no measurable extra time, the per-change work dominating the compression
+  // (docs/performance.md, "Trace formats").
+  fstWriterSetPackType(ctx_, FST_WR_PT_ZLIB);
 }
 
 FstFile::~FstFile() {
