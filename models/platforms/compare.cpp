@@ -364,7 +364,9 @@ Tolerances Tolerances::parse(const json& doc, const std::string& file) {
     return doc[name].get<bool>();
   };
   t.ref_keys_only = flag("ref_keys_only", false);
-  const bool builtin_ignores = flag("builtin_ignores", true);
+  // The built-in ignores come first: what always differs between runs is never compared,
+  // whatever a broad rule of the file ("stats.**") says; "builtin_ignores": false turns them off.
+  if (flag("builtin_ignores", true)) add_builtin_ignores(t);
   if (doc.contains("rules")) {
     const json& rules = doc["rules"];
     if (!rules.is_array()) bad(file, "rules", "must be an array of rule objects ({\"match\": GLOB, \"rel\": 0.01})");
@@ -375,7 +377,6 @@ Tolerances Tolerances::parse(const json& doc, const std::string& file) {
       t.rules.push_back(std::move(r));
     }
   }
-  if (builtin_ignores) add_builtin_ignores(t);
   return t;
 }
 

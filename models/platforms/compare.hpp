@@ -50,7 +50,7 @@ struct Rule {
 // A tolerance file, or the built-in defaults (exact, with the built-in ignores).
 struct Tolerances {
   Rule fallback;            // "default": for paths no rule matches
-  std::vector<Rule> rules;  // in order, the file's first, then the built-in ignores
+  std::vector<Rule> rules;  // in order: the built-in ignores, then the file's rules
   bool ref_keys_only = false;  // only paths present in REF are compared ("added" is not looked for)
   std::string source = "built-in";  // the file, for the output
 

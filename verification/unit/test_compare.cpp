@@ -70,13 +70,14 @@ TEST(CompareTolerances, ParsesFile) {
   EXPECT_TRUE(t.ref_keys_only);
   EXPECT_EQ(t.fallback.kind, cmp::Rule::Kind::kTolerance);
   EXPECT_EQ(t.fallback.rel, 1e-12);
-  ASSERT_EQ(t.rules.size(), 4u + 3u);  // the file's four, then the three built-in ignores
-  EXPECT_EQ(t.rules[0].label, "rules[0] stats.**.mean");
-  EXPECT_EQ(t.rules[1].describe(), "abs=2 rel=0.5");
-  EXPECT_EQ(t.rules[2].kind, cmp::Rule::Kind::kExact);
-  EXPECT_EQ(t.rules[3].kind, cmp::Rule::Kind::kIgnore);
-  EXPECT_EQ(t.rules[4].label, "built-in **.host_*");
-  EXPECT_EQ(&t.rule_for("stats.x.y.mean"), &t.rules[0]);
+  ASSERT_EQ(t.rules.size(), 3u + 4u);  // the three built-in ignores, then the file's four
+  EXPECT_EQ(t.rules[0].label, "built-in **.host_*");
+  EXPECT_EQ(t.rules[3].label, "rules[0] stats.**.mean");
+  EXPECT_EQ(t.rules[4].describe(), "abs=2 rel=0.5");
+  EXPECT_EQ(t.rules[5].kind, cmp::Rule::Kind::kExact);
+  EXPECT_EQ(t.rules[6].kind, cmp::Rule::Kind::kIgnore);
+  EXPECT_EQ(&t.rule_for("stats.x.y.mean"), &t.rules[3]);
+  EXPECT_EQ(t.rule_for("stats.x.desc").label, "built-in **.desc");  // before any rule of the file
   EXPECT_EQ(&t.rule_for("nothing"), &t.fallback);
   EXPECT_EQ(tolerances(R"({"builtin_ignores": false})").rules.size(), 0u);
   EXPECT_EQ(cmp::Tolerances::builtin().fallback.kind, cmp::Rule::Kind::kExact);
