@@ -10,6 +10,7 @@ function(rtlm_test name)
   target_compile_definitions(${name} PRIVATE
     RTLM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RTLM_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABEL} ${T_PROPERTIES} DISCOVERY_TIMEOUT 60)
+  set_property(GLOBAL APPEND PROPERTY RTLM_TEST_TARGETS ${name})
 endfunction()
 
 # Test data made by scripts (CTest fixtures; tests name them in FIXTURES_REQUIRED).
@@ -43,3 +44,17 @@ add_subdirectory(calibration)
 if(RTLM_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# tests_built: a test executable that was not built registers no tests (gtest_discover_tests
+# runs at build time), so `ctest -L unit` after `cmake --build ... --target rtlm` would quietly
+# run a smaller tier. This test, in every tier, fails naming the executables that are missing.
+get_property(rtlm_test_targets GLOBAL PROPERTY RTLM_TEST_TARGETS)
+set(rtlm_test_files "")
+foreach(t IN LISTS rtlm_test_targets)
+  string(APPEND rtlm_test_files "$<TARGET_FILE:${t}>\n")
+endforeach()
+file(GENERATE OUTPUT ${PROJECT_BINARY_DIR}/test-executables.txt CONTENT "${rtlm_test_files}")
+add_test(NAME tests_built
+         COMMAND ${CMAKE_COMMAND} -DLIST=${PROJECT_BINARY_DIR}/test-executables.txt
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_tests_built.cmake)
+set_tests_properties(tests_built PROPERTIES LABELS "unit;golden;timing;slow;python")

@@ -102,6 +102,17 @@ ArraySim::ArraySim(ModelContext& ctx, const ArrayConfig& cfg)
   g.formula("tasks_done", sum(&SchedCounters::tasks_done), "tasks", "ray tasks completed");
   g.formula("runs", [this] { return static_cast<double>(runs_); }, "runs",
             "workloads run (frames)");
+  // State now (gauges for --stats-interval; 0 between runs): at `at` and `cycle` the array's
+  // cycle follows simulated time; at lt/functional a run is settled at once.
+  g.formula("busy_pes", [this] {
+    if (live_ == nullptr || !state_) return 0.0;
+    double b = 0;
+    for (const PeSlot& p : state_->pes()) b += (p.state != PeState::Idle && p.state != PeState::Done) ? 1 : 0;
+    return b;
+  }, "PEs", "PEs running a task now (compute or memory), 0 between frames");
+  ctx.stats.child("mpbr.rttc").formula("fifo_occupancy", [this] {
+    return live_ != nullptr && rttc_ ? static_cast<double>(rttc_->fifo().size()) : 0.0;
+  }, "entries", "RTTC FIFO entries now, 0 between frames");
 }
 
 ArraySim::ArraySim(ModelContext& ctx, const ArrayConfig& cfg, const Workload& wl)

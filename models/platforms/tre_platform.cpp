@@ -298,6 +298,9 @@ class TrePlatform final : public Platform {
     else if (n == 1) interval = lat[0];
     j["pipeline"] = {{"frames", n},
                      {"throughput_fps", interval > 0 ? nlohmann::json(1.0 / interval) : nlohmann::json(nullptr)},
+                     {"throughput_definition",
+                      "1 / frame_interval_s: the steady-state rate, (last - first delivery) / (frames - 1), without "
+                      "the pipeline's fill; what relative_rate_vs_g5 uses (report.json's fps is frames / sim_time_s)"},
                      {"frame_interval_s", interval},
                      {"latency_s_median", median(lat)},
                      {"stage_s_median",
