@@ -21,10 +21,13 @@ endif()
 
 enable_language(C)
 add_library(rtlm_fst STATIC ${RTLM_FST_DIR}/fstapi.c ${RTLM_FST_DIR}/lz4.c
-            ${RTLM_FST_DIR}/fastlz.c)
+            ${RTLM_FST_DIR}/fastlz.c ${PROJECT_SOURCE_DIR}/tlm/trace/fst_zlib_level.c)
 # fst_config.h instead of an autoconf config.h (as Verilator builds it); single-threaded
 # (no HAVE_LIBPTHREAD): the parallel writer would make block boundaries timing-dependent.
-target_compile_definitions(rtlm_fst PRIVATE FST_CONFIG_INCLUDE="fst_config.h")
+# compress2 -> rtlm_fst_compress2: caps the writer's zlib level 9 at 6, which made FST writing
+# about 4x faster for 4 % more bytes (tlm/trace/fst_zlib_level.c says why and what it measured).
+target_compile_definitions(rtlm_fst PRIVATE FST_CONFIG_INCLUDE="fst_config.h"
+                           compress2=rtlm_fst_compress2)
 # SYSTEM: our warning flags (-Werror) do not apply to GTKWave's header.
 target_include_directories(rtlm_fst SYSTEM PUBLIC ${RTLM_FST_DIR})
 target_link_libraries(rtlm_fst PRIVATE ZLIB::ZLIB)

@@ -31,8 +31,7 @@ FstFile::FstFile(const std::string& path, int timescale_exponent) : name_(path) 
   fstWriterSetTimescale(ctx_, timescale_exponent);
   // zlib for the value-change blocks (the writer's default, set here to say so), not the LZ4
   // that Verilator's tracer and vcd2fst pick: on a tre-benchmark `at` trace it gives half the
-  // bytes of LZ4 for no measurable extra time, the per-change work dominating the compression
-  // (docs/performance.md, "Trace formats").
+  // bytes of LZ4 for about 30 % more encoding time (docs/performance.md, "Trace formats").
   fstWriterSetPackType(ctx_, FST_WR_PT_ZLIB);
 }
 
@@ -85,7 +84,8 @@ void FstFile::close() {
   ctx_ = nullptr;  // first: a throw below must not make the destructor close twice
   const bool seek_failed = fstWriterGetFseekFailed(ctx) != 0;
   fstWriterClose(ctx);
-  if (seek_failed) throw std::runtime_error("write error (failed seek) on trace file '" + name_ + "'");
+  if (seek_failed)
+    throw std::runtime_error("write error (failed seek) on trace file '" + name_ + "'");
 }
 
 }  // namespace tlm::trace

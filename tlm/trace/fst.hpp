@@ -20,6 +20,7 @@ namespace tlm::trace {
 //  - Besides `path` it creates `path.hier` (removed at close) and four anonymous tmpfile()s.
 //  - Output is deterministic: the header's date and writer version, which GTKWave fills with
 //    the wall-clock time and its own name, are overwritten with fixed text.
+//  - Its zlib level 9 (time tables, geometry) is capped at 6 by the build (fst_zlib_level.c).
 class FstFile {
  public:
   enum class Var : std::uint8_t { Wire, Integer, Real };

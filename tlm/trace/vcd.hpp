@@ -18,10 +18,8 @@
 #include "tlm/trace/filter.hpp"
 
 namespace tlm::trace {
-class FstFile;
-}
 
-namespace tlm::trace {
+class FstFile;  // fst.hpp
 
 // A declared VCD signal; cheap to copy. A handle whose name the filter rejected is
 // "disabled": changes through it cost one comparison and write nothing.

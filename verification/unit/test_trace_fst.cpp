@@ -135,7 +135,8 @@ Changes read_changes(const std::string& text) {
 // fst2vcd's text of `fst`; fails the test (does not skip) when the tool is missing.
 std::string fst_as_vcd(const fs::path& fst) {
   if (!fs::exists(kFst2Vcd)) {
-    ADD_FAILURE() << kFst2Vcd << " is missing: install the Debian package gtkwave (scripts/setup does)";
+    ADD_FAILURE() << kFst2Vcd
+                  << " is missing: install the Debian package gtkwave (scripts/setup does)";
     return {};
   }
   const fs::path out = fst.string() + ".fst2vcd.vcd";
@@ -246,7 +247,8 @@ TEST(TraceFst, SameChangesAsVcd) {
   const fs::path d = out_dir();
   for (const Case& c : kCases) {
     SCOPED_TRACE(c.name);
-    const fs::path vcd = d / (std::string(c.name) + ".vcd"), fst = d / (std::string(c.name) + ".fst");
+    const fs::path vcd = d / (std::string(c.name) + ".vcd");
+    const fs::path fst = d / (std::string(c.name) + ".fst");
     {
       VcdWriter w(VcdWriter::Files{.vcd = vcd.string(), .fst = fst.string()},
                   TraceFilter::parse(c.window, c.patterns), c.timescale);
@@ -255,7 +257,7 @@ TEST(TraceFst, SameChangesAsVcd) {
       write_waves(w);
       w.close(Time::ns(20));
     }
-    EXPECT_FALSE(fs::exists(fst.string() + ".hier")) << "GTKWave's temporary hierarchy file left behind";
+    EXPECT_FALSE(fs::exists(fst.string() + ".hier")) << "GTKWave's temporary file left behind";
     expect_same_changes(vcd, fst);
   }
 }
@@ -284,7 +286,8 @@ TEST(TraceFst, FormatsDoNotInfluenceEachOtherAndRunsAreByteIdentical) {
 
 TEST(TraceFst, NoPathIsAnError) {
   EXPECT_THROW(VcdWriter(VcdWriter::Files{}), std::invalid_argument);
-  EXPECT_THROW(VcdWriter(VcdWriter::Files{.vcd = {}, .fst = "/nonexistent-dir/x.fst"}), std::runtime_error);
+  EXPECT_THROW(VcdWriter(VcdWriter::Files{.vcd = {}, .fst = "/nonexistent-dir/x.fst"}),
+               std::runtime_error);
 }
 
 // The rtlm command: `--trace vcd,fst` writes both files from one run, and they agree; `--trace
@@ -293,9 +296,10 @@ TEST(TraceFst, CliWritesFstThatMatchesVcd) {
   namespace rt = rtlm::testing;
   // test_tre_cli.cpp's small TRE settings: a 256x256 map, a 128x72 image.
   const std::string scene =
-      "run tre-default --fidelity lt --frames 1 --quiet --set tre.render.width=128 --set tre.render.height=72"
-      " --set tre.map.width=256 --set tre.map.height=256 --set tre.render.visibility_steps=200"
-      " --set tre.shade.haze_steps=200 --set tre.path.margin=40 --set tre.path.clearance=15 --set tre.path.speed=5";
+      "run tre-default --fidelity lt --frames 1 --quiet --set tre.render.width=128"
+      " --set tre.render.height=72 --set tre.map.width=256 --set tre.map.height=256"
+      " --set tre.render.visibility_steps=200 --set tre.shade.haze_steps=200"
+      " --set tre.path.margin=40 --set tre.path.clearance=15 --set tre.path.speed=5";
   {
     const fs::path d = rt::scratch("trace_fst/both");
     const rt::CliResult r = rt::run_rtlm(scene + " --trace vcd,fst --out " + d.string(), d);
@@ -307,7 +311,8 @@ TEST(TraceFst, CliWritesFstThatMatchesVcd) {
     EXPECT_GT(fs::file_size(d / "trace.vcd"), fs::file_size(d / "trace.fst"));
     expect_same_changes(d / "trace.vcd", d / "trace.fst");
   }
-  const std::string narrow = " --trace-window '100 us:300 us' --trace-filter '*.spe?.mfc.tag_status,*.eib.*'";
+  const std::string narrow =
+      " --trace-window '100 us:300 us' --trace-filter '*.spe?.mfc.tag_status,*.eib.*'";
   const fs::path v = rt::scratch("trace_fst/vcd"), f = rt::scratch("trace_fst/fst");
   const rt::CliResult rv = rt::run_rtlm(scene + narrow + " --trace vcd --out " + v.string(), v);
   const rt::CliResult rf = rt::run_rtlm(scene + narrow + " --trace fst --out " + f.string(), f);
