@@ -19,6 +19,9 @@ if(NOT Python_FOUND OR NOT pybind11_FOUND)
   return()
 endif()
 
+# No LTO (pybind11's default in Release): the libraries it links are not LTO objects, so it
+# would only re-optimise this one file, serially, with a linker warning.
+set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
 pybind11_add_module(_rtlm MODULE ${CMAKE_CURRENT_SOURCE_DIR}/rtlm_module.cpp)
 target_link_libraries(_rtlm PRIVATE rtlm_platforms rtlm_warnings)
 # The static libraries (built position-independent, see the top-level CMakeLists.txt) stay
