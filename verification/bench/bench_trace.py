@@ -11,9 +11,13 @@ The default level is `at`: there the TRE's waveforms carry the EIB rings' and MF
 per-transfer activity (about 80 MB of VCD per tre-benchmark frame); at `lt` they change a
 hundred times less often (1.5 MB per frame) and the trace's cost drowns in run-to-run noise.
 
-usage: verification/bench/bench_trace.py [--rtlm PATH] [--scene S] [--fidelity F] [--frames N]
-                                         [--repeat N] [--json FILE] [--doc FILE] [--set K=V ...]
-  --json FILE  write the results (default docs/data/bench-trace.json; '' for none)
+usage: verification/bench/bench_trace.py [--build DIR] [--no-build] [--rtlm PATH] [--scene S]
+                                         [--fidelity F] [--frames N] [--repeat N] [--json FILE]
+                                         [--doc FILE] [--set K=V ...]
+  --json FILE  write the results in the bench schema (rtlm-bench/1, docs/performance.md; default
+               docs/data/bench-trace.json; '' for none): per mode (none, vcd, fst, vcd+fst) rows
+               host_run_s, added_s, added_share, peak_rss_mb and the files' size_bytes; rows
+               "fst/vcd" size_ratio, added_time_ratio, fst_byte_identical (1 or 0)
   --doc FILE   replace the table between the bench-trace markers in FILE
                (default docs/performance.md; '' for none)
 """
@@ -21,12 +25,13 @@ import argparse
 import hashlib
 import json
 import os
-import platform
 import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
+
+import benchlib
 
 MODES = [("none", None), ("vcd", "vcd"), ("fst", "fst"), ("vcd+fst", "vcd,fst")]
 BEGIN, END = "<!-- bench-trace:begin -->", "<!-- bench-trace:end -->"
@@ -63,22 +68,36 @@ def fmt_bytes(n):
     return f"{n} B"
 
 
-def table(res):
+def table(doc):
+    """The markdown table of a result document (also of a committed one: `--table-from FILE`)."""
+    def val(name, metric, file=None):
+        rs = [r for r in doc["rows"] if r["name"] == name and r["metric"] == metric and r.get("file") == file]
+        return rs[0]["value"] if rs else None
     rows = ["| trace | file size | host_run_s (median) | added by the trace | peak RSS |",
             "|---|---:|---:|---:|---:|"]
     for mode, _ in MODES:
-        r = res["modes"][mode]
-        size = " + ".join(fmt_bytes(r[k]) for k in ("trace.vcd", "trace.fst") if k in r) or "-"
-        added = "-" if mode == "none" else f"{r['added_s']:+.2f} s ({100 * r['added_fraction']:+.0f} %)"
-        rows.append(f"| {mode} | {size} | {r['host_run_s']:.2f} s | {added} | {r['peak_rss_mb']:.0f} MB |")
+        sizes = [val(mode, "size_bytes", f) for f in ("trace.vcd", "trace.fst")]
+        size = " + ".join(fmt_bytes(x) for x in sizes if x is not None) or "-"
+        added = "-" if mode == "none" else \
+            f"{val(mode, 'added_s'):+.2f} s ({100 * val(mode, 'added_share'):+.0f} %)"
+        rows.append(f"| {mode} | {size} | {val(mode, 'host_run_s'):.2f} s | {added} | "
+                    f"{val(mode, 'peak_rss_mb'):.0f} MB |")
     return "\n".join(rows)
+
+
+def doc_block(doc):
+    m, p = doc["machine"], doc["params"]
+    return (f"{BEGIN}\n`{doc['command']}` on {m['cpu']} ({m['cores']} cores, load "
+            f"{m['load_average_start']:.1f} at start, {m['load_average_end']:.1f} at end), {doc['date']}, "
+            f"commit {doc['commit']}: {p['scene']} `--fidelity {p['fidelity']} --frames {p['frames']}`, "
+            f"medians of {p['repeat']}. FST/VCD size {[r for r in doc['rows'] if r['metric'] == 'size_ratio'][0]['value']:.3f}."
+            f"\n\n{table(doc)}\n{END}")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    here = os.path.dirname(os.path.abspath(__file__))
-    root = os.path.normpath(os.path.join(here, "..", ".."))
-    ap.add_argument("--rtlm", default=os.path.join(root, "build", "release", "rtlm"))
+    root = benchlib.ROOT
+    benchlib.add_build_args(ap)
     ap.add_argument("--scene", default="tre-benchmark")
     ap.add_argument("--fidelity", default="at")
     ap.add_argument("--frames", type=int, default=2)
@@ -87,30 +106,25 @@ def main():
                     help="extra --set for every run (e.g. a smaller image for a smoke run)")
     ap.add_argument("--json", default=os.path.join(root, "docs", "data", "bench-trace.json"))
     ap.add_argument("--doc", default=os.path.join(root, "docs", "performance.md"))
-    ap.add_argument("--command", default="", help=argparse.SUPPRESS)  # the wrapper's command line
+    ap.add_argument("--command", default=None, help=argparse.SUPPRESS)  # the wrapper's command line
     a = ap.parse_args()
     if a.frames < 1 or a.repeat < 1:
         sys.exit("bench_trace: --frames and --repeat want positive integers")
+    rtlm = benchlib.rtlm_of(a)
 
-    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
-    commit = subprocess.run(["git", "-C", root, "rev-parse", "--short=12", "HEAD"], capture_output=True,
-                            text=True).stdout.strip() or "?"
-    dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True).stdout.strip() != ""
-    res = {"scene": a.scene, "fidelity": a.fidelity, "frames": a.frames, "repeat": a.repeat, "sets": a.sets,
-           "machine": cpu, "cores": os.cpu_count(), "host": platform.node(),
-           "load_average_start": os.getloadavg()[0], "commit": commit + ("+dirty" if dirty else ""),
-           "command": a.command or " ".join(sys.argv), "modes": {}}
-    print(f"machine: {cpu}, {os.cpu_count()} cores, load {res['load_average_start']:.2f}; commit {res['commit']}")
+    doc = benchlib.start("trace", {"scene": a.scene, "fidelity": a.fidelity, "frames": a.frames,
+                                   "repeat": a.repeat, "sets": a.sets}, command=a.command)
+    m = doc["machine"]
+    print(f"machine: {m['cpu']}, {m['cores']} cores, load {m['load_average_start']:.2f}; commit {doc['commit']}")
     print(f"scene {a.scene} --fidelity {a.fidelity} --frames {a.frames}, {a.repeat} repeat(s) per mode, interleaved")
 
     tmp = tempfile.mkdtemp(prefix="bench-trace-")
-    samples = {m: [] for m, _ in MODES}
+    samples = {mode: [] for mode, _ in MODES}
     try:
         for rep in range(a.repeat):
             for mode, trace in MODES:
                 out = os.path.join(tmp, f"{mode}-{rep}")
-                s, cmd = run(a.rtlm, a.scene, a.fidelity, a.frames, trace, a.sets, out)
+                s, _ = run(rtlm, a.scene, a.fidelity, a.frames, trace, a.sets, out)
                 samples[mode].append(s)
                 print(f"  run {rep + 1}/{a.repeat} {mode:<8} host_run_s {s['host_run_s']:8.2f}  "
                       + "  ".join(f"{k} {fmt_bytes(s[k])}" for k in ("trace.vcd", "trace.fst") if k in s),
@@ -120,55 +134,51 @@ def main():
         shutil.rmtree(tmp, ignore_errors=True)
 
     base = statistics.median(s["host_run_s"] for s in samples["none"])
+    added, same = {}, True
     for mode, trace in MODES:
         ss = samples[mode]
-        r = {"trace": trace, "host_run_s": statistics.median(s["host_run_s"] for s in ss),
-             "host_run_s_all": [s["host_run_s"] for s in ss],
-             "peak_rss_mb": statistics.median(s["peak_rss_mb"] for s in ss),
-             "sim_time_s": ss[0]["sim_time_s"]}
-        for k in ("trace.vcd", "trace.fst"):
-            if k in ss[0]:
-                r[k] = ss[0][k]
+        host = statistics.median(s["host_run_s"] for s in ss)
+        benchlib.row(doc, mode, "host_run_s", host, "s", fidelity=a.fidelity, trace=trace,
+                     all=[s["host_run_s"] for s in ss], sim_time_s=ss[0]["sim_time_s"])
         if mode != "none":
-            r["added_s"] = r["host_run_s"] - base
-            r["added_fraction"] = r["added_s"] / base
+            added[mode] = host - base
+            benchlib.row(doc, mode, "added_s", host - base, "s", fidelity=a.fidelity)
+            benchlib.row(doc, mode, "added_share", (host - base) / base, "share", fidelity=a.fidelity)
+        benchlib.row(doc, mode, "peak_rss_mb", statistics.median(s["peak_rss_mb"] for s in ss), "MB",
+                     fidelity=a.fidelity)
+        for f in ("trace.vcd", "trace.fst"):
+            if f in ss[0]:
+                benchlib.row(doc, mode, "size_bytes", ss[0][f], "bytes", fidelity=a.fidelity, file=f)
         if "trace.fst" in ss[0]:
-            r["fst_byte_identical_across_runs"] = len({s["fst_sha256"] for s in ss}) == 1
-        res["modes"][mode] = r
-    v, f = res["modes"]["vcd"], res["modes"]["fst"]
-    res["fst_over_vcd_size"] = f["trace.fst"] / v["trace.vcd"]
-    res["fst_over_vcd_added_time"] = f["added_s"] / v["added_s"] if v["added_s"] > 0 else None
-    res["load_average_end"] = os.getloadavg()[0]
-    fst_same = all(r.get("fst_byte_identical_across_runs", True) for r in res["modes"].values())
+            same = same and len({s["fst_sha256"] for s in ss}) == 1
+    vcd_size, fst_size = samples["vcd"][0]["trace.vcd"], samples["fst"][0]["trace.fst"]
+    benchlib.row(doc, "fst/vcd", "size_ratio", fst_size / vcd_size, "", fidelity=a.fidelity)
+    benchlib.row(doc, "fst/vcd", "added_time_ratio", added["fst"] / added["vcd"] if added["vcd"] > 0 else None,
+                 "x", fidelity=a.fidelity)
+    benchlib.row(doc, "fst/vcd", "fst_byte_identical", 1 if same else 0, "", fidelity=a.fidelity)
+    m["load_average_end"] = os.getloadavg()[0]
 
     print()
-    print(table(res))
+    print(table(doc))
     print()
-    print(f"FST/VCD size: {res['fst_over_vcd_size']:.4f} (VCD {v['trace.vcd'] / f['trace.fst']:.1f}x larger)")
-    if res["fst_over_vcd_added_time"] is not None:
-        print(f"FST/VCD added host time: {res['fst_over_vcd_added_time']:.2f}")
-    print(f"trace.fst byte-identical across runs: {'yes' if fst_same else 'NO'}")
-    print(f"load average: {res['load_average_start']:.2f} at start, {res['load_average_end']:.2f} at end")
-
+    print(f"FST/VCD size: {fst_size / vcd_size:.4f} (VCD {vcd_size / fst_size:.1f}x larger)")
+    if added["vcd"] > 0:
+        print(f"FST/VCD added host time: {added['fst'] / added['vcd']:.2f}")
+    print(f"trace.fst byte-identical across runs: {'yes' if same else 'NO'}")
+    print(f"load average: {m['load_average_start']:.2f} at start, {m['load_average_end']:.2f} at end")
     if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(res, fh, indent=1)
-            fh.write("\n")
+        benchlib.write(doc, a.json)
         print(f"wrote {a.json}")
     if a.doc:
         with open(a.doc) as fh:
-            doc = fh.read()
-        if BEGIN not in doc or END not in doc:
+            text = fh.read()
+        if BEGIN not in text or END not in text:
             sys.exit(f"bench_trace: {a.doc} has no {BEGIN} ... {END} markers for the table")
-        block = (f"{BEGIN}\n`{res['command']}` on {cpu} ({os.cpu_count()} cores, load "
-                 f"{res['load_average_start']:.1f} at start, {res['load_average_end']:.1f} at end), commit "
-                 f"{res['commit']}: {a.scene} `--fidelity {a.fidelity} --frames {a.frames}`, sim time {v['sim_time_s'] * 1e3:.1f} ms, "
-                 f"medians of {a.repeat}. FST/VCD size {res['fst_over_vcd_size']:.3f}.\n\n{table(res)}\n{END}")
-        doc = doc[:doc.index(BEGIN)] + block + doc[doc.index(END) + len(END):]
+        text = text[:text.index(BEGIN)] + doc_block(doc) + text[text.index(END) + len(END):]
         with open(a.doc, "w") as fh:
-            fh.write(doc)
+            fh.write(text)
         print(f"updated the table in {a.doc}")
-    if not fst_same:
+    if not same:
         sys.exit(1)
 
 
