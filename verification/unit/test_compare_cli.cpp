@@ -4,8 +4,11 @@
 // parses back with the right counts.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -20,10 +23,15 @@ using rtlm::testing::slurp;
 
 const std::string kRun = "run example --fidelity lt --frames 1 --quiet";
 
-// Two runs of the example scene (a few ms each), made once for the whole suite.
+// Two runs of the example scene (a few ms each), made once per test process. CTest runs each
+// test in its own process, in parallel: the folder is per process, so one test's setup never
+// removes the runs another is reading.
 class CompareCli : public ::testing::Test {
  protected:
-  static fs::path base() { return fs::path(RTLM_BINARY_DIR) / "test-scratch" / "compare-cli-runs"; }
+  static fs::path base() {
+    return fs::path(RTLM_BINARY_DIR) / "test-scratch" / ("compare-cli-runs-" + std::to_string(::getpid()));
+  }
+  static void TearDownTestSuite() { fs::remove_all(base()); }
   static void SetUpTestSuite() {
     fs::remove_all(base());
     fs::create_directories(base());

@@ -395,8 +395,9 @@ TEST(MpbrTableII, MeshesLoadWithTheReadmeCounts) {
   // The repository's copy of the published Table II rows (verification/calibration/targets.json,
   // taken from the paper): mesh -> triangle count.
   std::map<std::string, std::size_t> pub;
-  for (const auto& t : nlohmann::json::parse(std::ifstream(fs::path(RTLM_SOURCE_DIR) / "verification" /
-                                                           "calibration" / "targets.json"))["targets"])
+  const nlohmann::json targets =
+      nlohmann::json::parse(std::ifstream(fs::path(RTLM_SOURCE_DIR) / "verification" / "calibration" / "targets.json"));
+  for (const auto& t : targets.at("targets"))
     if (t.contains("mesh") && t.contains("triangles")) pub[t["mesh"].get<std::string>()] = t["triangles"].get<std::size_t>();
   ASSERT_EQ(pub.size(), 6u);
   while (std::getline(in, line)) {
