@@ -23,7 +23,7 @@ SCRATCH = None
 # The bench results committed in docs/, with the bench that wrote each.
 COMMITTED = {"data/bench-mpbr-rt.json": "mpbr-rt", "data/mpbr-ablations.json": "mpbr-ablations",
              "data/mpbr-conventions.json": "mpbr-conventions", "data/mpbr-widths.json": "mpbr-widths",
-             "bench-tre.json": "tre"}
+             "bench-tre.json": "tre", "data/bench-trace.json": "trace"}
 
 
 class Schema(unittest.TestCase):
