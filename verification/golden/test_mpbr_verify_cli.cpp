@@ -145,7 +145,7 @@ TEST(MpbrRunCli, ErrorsNameTheProblem) {
     int code;
   };
   const std::vector<Case> cases = {
-      {"no-assets", "run mpbr-stanford-bunny", "mpbr.object.mesh", 2},
+      {"missing-mesh", "run mpbr-default --set mpbr.object.mesh=no-such-mesh.obj", "mpbr.object.mesh", 2},
       {"bad-builtin", "run mpbr-default --set mpbr.object.mesh=builtin:dragon", "builtin:torus-knot", 2},
       {"files-unset", "run mpbr-default --set mpbr.background.source=files", "mpbr.background.albedo", 2},
       {"verify-synthetic", "verify mpbr-synthetic", "mpbr.workload.source = rt", 2},

@@ -316,6 +316,19 @@ def temp_dirs():
 
 
 def test_stop(rtlm_bin, scratch):
+    # A temporary folder of this test's own: other tests running in parallel (CTest -j) make
+    # and remove rtlm-run-* folders in the shared /tmp meanwhile.
+    private = os.path.join(scratch, "stop-tmp")
+    shutil.rmtree(private, ignore_errors=True)
+    os.makedirs(private)
+    saved_tempdir, tempfile.tempdir = tempfile.tempdir, private
+    try:
+        _test_stop()
+    finally:
+        tempfile.tempdir = saved_tempdir
+
+
+def _test_stop():
     before = temp_dirs()
     ev = threading.Event()
     threading.Timer(0.5, ev.set).start()
