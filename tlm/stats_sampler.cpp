@@ -95,17 +95,11 @@ void IntervalSampler::write_row(Time t_end) {
     double v = 0.0;
     bool have = true;
     switch (c.kind) {
-      case Kind::CounterDelta: {
-        const std::uint64_t now = dynamic_cast<const Counter&>(*c.stat).value();
-        const std::uint64_t d = now >= c.prev_count ? now - c.prev_count : now;  // reset: from 0
-        c.prev_count = now;
-        fmt::format_to(std::back_inserter(line_), "{}", d);
-        v = static_cast<double>(d);
-        break;
-      }
+      case Kind::CounterDelta:
       case Kind::CountDelta: {
-        const std::uint64_t now = count_of(*c.stat);
-        const std::uint64_t d = now >= c.prev_count ? now - c.prev_count : now;
+        const std::uint64_t now = c.kind == Kind::CounterDelta ? dynamic_cast<const Counter&>(*c.stat).value()
+                                                               : count_of(*c.stat);
+        const std::uint64_t d = now >= c.prev_count ? now - c.prev_count : now;  // reset: from 0
         c.prev_count = now;
         fmt::format_to(std::back_inserter(line_), "{}", d);
         v = static_cast<double>(d);

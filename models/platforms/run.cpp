@@ -464,6 +464,19 @@ int run_scene(const RunOptions& opt) {
   return opt.verify && !opt.junit.empty() ? run_verify_junit(opt) : run_scene_once(opt, nullptr);
 }
 
+void with_platform_params(const PlatformInfo& plat, const SceneInfo* scene,
+                          const std::function<void(const tlm::ParamRegistry&)>& fn) {
+  tlm::Config config;
+  calibration::load_calibration_layer("", plat.name, config);
+  if (scene) config.load_json_text(scene->settings.dump(), "scene '" + scene->name + "'");
+  tlm::Simulation sim(plat.name);
+  tlm::ParamRegistry params(config);
+  tlm::StatGroup stats;
+  ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};
+  auto built = plat.build(ctx, FidelityRequest("auto"));
+  fn(params);
+}
+
 int list(bool with_params, const std::string& scene_name) {
   try {
     const SceneInfo* only = scene_name.empty() ? nullptr : &find_scene(scene_name);
@@ -483,17 +496,11 @@ int list(bool with_params, const std::string& scene_name) {
     }
     for (const auto& p : platforms()) {
       if (only && only->platform != p.name) continue;
-      tlm::Config config;
-      calibration::load_calibration_layer("", p.name, config);
-      if (only) config.load_json_text(only->settings.dump(), "scene '" + only->name + "'");
-      tlm::Simulation sim(p.name);
-      tlm::ParamRegistry params(config);
-      tlm::StatGroup stats;
-      ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};
-      auto plat = p.build(ctx, "auto");
-      std::cout << "Parameters of platform '" << p.name << "'"
-                << (only ? " as scene '" + only->name + "' sets them" : std::string()) << ":\n"
-                << params.format_table() << "\n";
+      with_platform_params(p, only, [&](const tlm::ParamRegistry& params) {
+        std::cout << "Parameters of platform '" << p.name << "'"
+                  << (only ? " as scene '" + only->name + "' sets them" : std::string()) << ":\n"
+                  << params.format_table() << "\n";
+      });
     }
     return kOk;
   } catch (const tlm::ConfigError& e) {

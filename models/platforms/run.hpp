@@ -7,6 +7,10 @@
 #include <string>
 #include <vector>
 
+namespace tlm {
+class ParamRegistry;
+}
+
 namespace rtlm {
 
 struct RunOptions {
@@ -40,6 +44,16 @@ struct RunOptions {
 
 // Exit codes of the rtlm command.
 enum ExitCode : int { kOk = 0, kRunError = 1, kUsageError = 2 };
+
+struct PlatformInfo;
+struct SceneInfo;
+
+// Builds platform `plat` with the built-in calibrated defaults and, if `scene` is given, that
+// scene's settings, and hands `fn` its parameter registry (every declared parameter with its
+// value, default, range and source): `rtlm list --params` and the Python module's params().
+// Errors are thrown (tlm::ConfigError for configuration errors).
+void with_platform_params(const PlatformInfo& plat, const SceneInfo* scene,
+                          const std::function<void(const tlm::ParamRegistry&)>& fn);
 
 // Runs one scene; prints errors on stderr and returns the exit code.
 int run_scene(const RunOptions& opt);

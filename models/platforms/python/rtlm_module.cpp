@@ -20,7 +20,6 @@
 #include "models/platforms/run.hpp"
 #include "scenes/image_io.hpp"
 #include "tlm/config.hpp"
-#include "verification/calibration/fitted_defaults.hpp"
 
 namespace py = pybind11;
 
@@ -114,31 +113,25 @@ py::tuple params(const std::string& scene_name) {
     py::gil_scoped_release nogil;  // building a platform may load maps and meshes
     try {
       const rtlm::SceneInfo& scene = rtlm::find_scene(scene_name);
-      const rtlm::PlatformInfo& plat = rtlm::find_platform(scene.platform);
-      tlm::Config config;
-      rtlm::calibration::load_calibration_layer("", plat.name, config);
-      config.load_json_text(scene.settings.dump(), "scene '" + scene.name + "'");
-      tlm::Simulation sim(plat.name);
-      tlm::ParamRegistry registry(config);
-      tlm::StatGroup stats;
-      rtlm::ModelContext ctx{sim, registry, stats, nullptr, nullptr, {}};
-      auto built = plat.build(ctx, rtlm::FidelityRequest("auto"));
-      for (const tlm::ParamInfo& p : registry.params()) {
-        nlohmann::json r;
-        r["name"] = p.name;
-        r["value"] = tlm::param_value_json(p.value);
-        r["default"] = tlm::param_value_json(p.default_value);
-        r["unit"] = p.unit;
-        r["range"] = p.range_str();
-        r["description"] = p.description;
-        r["type"] = tlm::to_string(p.type);
-        r["min"] = p.min ? tlm::param_value_json(*p.min) : nlohmann::json(nullptr);
-        r["max"] = p.max ? tlm::param_value_json(*p.max) : nlohmann::json(nullptr);
-        r["choices"] = p.choices;
-        r["set_by_scene"] = p.user_set;
-        r["source"] = p.source;
-        rows.push_back(std::move(r));
-      }
+      rtlm::with_platform_params(rtlm::find_platform(scene.platform), &scene,
+                                 [&](const tlm::ParamRegistry& registry) {
+        for (const tlm::ParamInfo& p : registry.params()) {
+          nlohmann::json r;
+          r["name"] = p.name;
+          r["value"] = tlm::param_value_json(p.value);
+          r["default"] = tlm::param_value_json(p.default_value);
+          r["unit"] = p.unit;
+          r["range"] = p.range_str();
+          r["description"] = p.description;
+          r["type"] = tlm::to_string(p.type);
+          r["min"] = p.min ? tlm::param_value_json(*p.min) : nlohmann::json(nullptr);
+          r["max"] = p.max ? tlm::param_value_json(*p.max) : nlohmann::json(nullptr);
+          r["choices"] = p.choices;
+          r["set_by_scene"] = p.user_set;
+          r["source"] = p.source;
+          rows.push_back(std::move(r));
+        }
+      });
     } catch (const tlm::ConfigError& e) {
       message = "rtlm: " + tlm::clip_long_runs(e.what());
       rc = rtlm::kUsageError;
