@@ -268,8 +268,10 @@ std::vector<Keyframe> parse_keyframes(const nlohmann::json& j, const std::string
           fmt::format("{}[{}]: a keyframe must be an object with keys t, x, "
                       "y, z, yaw_deg, pitch_deg, roll_deg; got {}",
                       where, i, k.type_name()));
-    for (const auto& [key, value] : k.items())
-      if (std::find_if(std::begin(kKeys), std::end(kKeys),
+    // Not a structured binding: clang before 16 cannot capture one in the lambda (fuzz build).
+    for (const auto& item : k.items())
+      if (const std::string& key = item.key();
+          std::find_if(std::begin(kKeys), std::end(kKeys),
                        [&](const char* n) { return key == n; }) == std::end(kKeys))
         throw tlm::ConfigError(
             fmt::format("{}[{}]: unknown key '{}'; valid keys: t, x, y, z, "
