@@ -12,6 +12,8 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(RTLM_WERROR "Treat compiler warnings as errors" ON)
 option(RTLM_BUILD_BENCH "Build verification/bench (Google Benchmark, optional SystemC)" ON)
 option(RTLM_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# The fuzz preset: only the loaders' libFuzzer targets (verification/fuzz, clang), nothing else.
+option(RTLM_FUZZ "Build only the libFuzzer targets of verification/fuzz (clang; docs/reliability.md)" OFF)
 # The Python module (models/platforms/python, docs/python.md); not under the sanitizers (an
 # instrumented extension does not load into an uninstrumented Python).
 include(CMakeDependentOption)
@@ -49,6 +51,13 @@ if(RTLM_SANITIZE)
 endif()
 
 enable_testing()
+
+if(RTLM_FUZZ)
+  # The fuzz targets compile the loaders' own sources (verification/fuzz/CMakeLists.txt); the
+  # libraries, tests, benches and the Python module are not configured, which keeps the build short.
+  add_subdirectory(verification/fuzz)
+  return()
+endif()
 
 add_subdirectory(tlm)
 add_subdirectory(models)
