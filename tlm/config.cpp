@@ -45,7 +45,37 @@ std::string join(const std::vector<std::string>& parts, std::string_view sep) {
   return out;
 }
 
-std::string quote(std::string_view s) { return json(std::string(s)).dump(); }
+// Invalid UTF-8 (raw --set bytes) is shown as U+FFFD rather than making dump() throw.
+std::string quote(std::string_view s) {
+  return json(std::string(s)).dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+// True when `s` is valid UTF-8: nlohmann's dump() (report.json, messages) throws on anything
+// else, so no string that fails this may enter a Config (found by verification/fuzz).
+bool valid_utf8(std::string_view s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    std::size_t n = 0;
+    std::uint32_t cp = 0;
+    if (c < 0x80) n = 0, cp = c;
+    else if ((c & 0xE0) == 0xC0) n = 1, cp = c & 0x1Fu;
+    else if ((c & 0xF0) == 0xE0) n = 2, cp = c & 0x0Fu;
+    else if ((c & 0xF8) == 0xF0) n = 3, cp = c & 0x07u;
+    else return false;
+    if (i + n >= s.size()) return false;  // the sequence runs past the end
+    for (std::size_t k = 1; k <= n; ++k) {
+      const auto d = static_cast<unsigned char>(s[i + k]);
+      if ((d & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (d & 0x3Fu);
+    }
+    // overlong forms, surrogates and code points past U+10FFFF are not UTF-8
+    constexpr std::uint32_t kMin[] = {0, 0x80, 0x800, 0x10000};
+    if (cp < kMin[n] || (cp >= 0xD800 && cp <= 0xDFFF) || cp > 0x10FFFF) return false;
+    i += n + 1;
+  }
+  return true;
+}
 
 // Maps every object key of a JSON text to the line:column of its opening quote, by dotted
 // path. nlohmann's DOM keeps no positions, so this re-scans the text (already validated by
@@ -357,6 +387,8 @@ void Config::set_override(const std::string& assignment) {
     throw ConfigError(fmt::format("invalid parameter name '{}' in --set '{}': expected {}", key,
                                   assignment, kNameRule));
   std::string text = trim(std::string_view(assignment).substr(eq + 1));
+  if (!valid_utf8(text))
+    throw ConfigError(fmt::format("--set {}: the value is not valid UTF-8 text", quote(assignment)));
   values_.insert_or_assign(
       key, ConfigValue{json(std::move(text)), true, SourcePos{"command line --set " + assignment}});
 }
@@ -370,6 +402,8 @@ void Config::set(const std::string& key, json value, const std::string& origin) 
     if (!is_valid_param_name(path))
       throw ConfigError(fmt::format("invalid parameter name '{}' ({}): expected {}", path,
                                     origin, kNameRule));
+    if (v->is_string() && !valid_utf8(v->get_ref<const std::string&>()))
+      throw ConfigError(fmt::format("{} ({}): the value is not valid UTF-8 text", path, origin));
     values_.insert_or_assign(path, ConfigValue{*v, false, SourcePos{origin}});
   }
 }
