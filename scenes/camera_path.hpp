@@ -3,7 +3,9 @@
 // "smooth path generation, both user directed and random" (Minor et al. 2005): a random smooth
 // flight from a seed. Frame and angles: scenes/camera.hpp; positions are in the loaded
 // terrain's texel coordinates (a crop's own, from its corner).
+#include <array>
 #include <cstdint>
+#include <deque>
 #include <string>
 #include <vector>
 
@@ -76,6 +78,66 @@ class CameraPath {
   std::vector<Keyframe> keys_;
   std::vector<double> tangents_;  // 6 per key: x, y, z, yaw, pitch, roll per second
   Interpolation interp_ = Interpolation::catmull_rom;
+};
+
+// The random smooth flight of CameraPath::random_smooth evaluated as it is flown: the same
+// poses bit for bit (verification/unit/test_tre_camera_path.cpp), but keys are made on demand
+// and dropped once passed, so memory does not grow with the duration (the TRE's --frames).
+// Heights look ahead: the climb limit's backward pass lets a key be raised by a higher key at
+// most (top - clearance) / (max_climb * speed * key spacing) keys later, `top` being the map's
+// highest point; that window is held (about 330 keys for the built-in 10 m maps; the whole
+// flight if max_climb = 0). Asking for a time before the held keys replays the flight from its
+// seed (cheap for the start, which is what the TRE asks again: frame 0 for the G5 baseline).
+class RandomFlight {
+ public:
+  // The same checks and std::invalid_argument messages as CameraPath::random_smooth. `texels`
+  // must outlive the flight.
+  RandomFlight(std::uint64_t seed, const TerrainInfo& info, const Texel* texels, std::size_t pitch,
+               const RandomPathParams& params = {});
+  // The pose at `time` seconds, as CameraPath::at. Not const: it advances the flight.
+  CameraPose at(double time);
+  double start() const { return 0.0; }
+  double duration() const { return last_time_; }
+  std::int64_t key_count() const { return n_; }
+  // Keys held now (raw and finished): bounded by the look-ahead window, not the duration.
+  std::size_t held() const { return raw_.size() + fin_.size(); }
+  std::int64_t window() const { return window_; }
+
+ private:
+  struct Raw {  // a key as flown: position and heading, then heights as the passes reach it
+    double time = 0, x = 0, y = 0, heading = 0, z_init = 0, z_fwd = 0, z = 0;
+    bool has_z = false;
+  };
+  struct Fin {  // a finished key (yaw unwrapped) and its tangents
+    Keyframe key;
+    std::array<double, 6> m{};
+    bool has_m = false;
+  };
+  void restart();
+  void fly_next();  // flies the next key's position (raw_ grows by one)
+  Raw& raw(std::int64_t i);  // flies (and sets z_init / z_fwd) as far as needed
+  double z_final(std::int64_t i);
+  Fin& fin(std::int64_t i);  // finishes keys in order as far as needed
+  const std::array<double, 6>& tangent(std::int64_t i);
+  void drop_before(std::int64_t i);
+
+  TerrainInfo info_;
+  const Texel* texels_ = nullptr;
+  std::size_t pitch_ = 0;
+  RandomPathParams rp_;
+  std::uint64_t seed_ = 0;
+  std::int64_t n_ = 0, window_ = 0;
+  double dt_ = 0, dz_ = 0, last_time_ = 0;
+  double x0_ = 0, x1_ = 0, y0_ = 0, y1_ = 0, radius_ = 0;
+  // The flight's state after the last flown key.
+  std::uint64_t rng_ = 0;
+  double x_ = 0, y_ = 0, heading_ = 0, rate_ = 0, target_ = 0;
+  double h_prev_ = 0;  // the clearance height of the segment ending at the last flown key
+  std::deque<Raw> raw_;
+  std::int64_t raw_base_ = 0;  // index of raw_.front()
+  std::deque<Fin> fin_;
+  std::int64_t fin_base_ = 0;
+  std::int64_t cursor_ = 0;  // the segment the last at() fell in
 };
 
 // Keyframes from a JSON config: an array of objects {"t", "x", "y", "z", "yaw_deg",

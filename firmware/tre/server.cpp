@@ -57,6 +57,17 @@ Layout make_layout(const scenes::TerrainInfo& map, const RenderSettings& rs, int
   return l;
 }
 
+void PipelineSummary::add(const FrameRecord& r) {
+  if (frames == 0) first = r;
+  last = r;
+  ++frames;
+  latency.add((r.delivered - r.prep_begin).to_seconds());
+  prep.add((r.prep_end - r.prep_begin).to_seconds());
+  render.add((r.render_end - r.render_begin).to_seconds());
+  compress.add((r.compress_end - r.render_end).to_seconds());
+  deliver.add((r.delivered - r.compress_end).to_seconds());
+}
+
 struct TreServer::Compressor {
   std::unique_ptr<CompressKernel> kernel;
   std::unique_ptr<Client> client;
@@ -96,7 +107,6 @@ TreServer::~TreServer() = default;
 
 void TreServer::start(int frames) {
   frames_ = frames;
-  records_.assign(static_cast<std::size_t>(frames), FrameRecord{});
   plans_.assign(3, FramePlan{});
   for (auto& k : kernels_) {
     RayKernel* kp = k.get();
@@ -107,6 +117,12 @@ void TreServer::start(int frames) {
   ppe.spawn("tre_frame_prep", 0, [this]() -> tlm::Co<void> { co_await prep_thread(); });
   ppe.spawn("tre_client_comm", 1, [this]() -> tlm::Co<void> { co_await client_thread(); });
   if (comp_) ppe.spawn("tre_image_delivery", 1, [this]() -> tlm::Co<void> { co_await delivery_thread(); });
+}
+
+void TreServer::delivered(int f) {
+  delivered_ = f + 1;
+  summary_.add(record(f));
+  if (on_delivered) on_delivered(f, record(f));
 }
 
 tlm::Co<void> TreServer::wait_count(const int& counter, int at_least, tlm::Event& ev) {
@@ -133,7 +149,7 @@ tlm::Co<void> TreServer::collect(int f) {
     if (done != static_cast<std::uint32_t>(f))
       throw std::logic_error(fmt::format("{} reported frame {} done, expected {}", s->name(), done, f));
   }
-  FrameRecord& r = records_[static_cast<std::size_t>(f)];
+  FrameRecord& r = record(f);
   r.render_end = ctx_.sim.now();
   const auto* accum =
       reinterpret_cast<const AccumPixel*>(cell_.all_memory().data() + layout_.accum_ea[static_cast<std::size_t>(f % 2)]);
@@ -146,8 +162,8 @@ tlm::Co<void> TreServer::collect(int f) {
     std::memset(cell_.all_memory().data() + layout_.accum_ea[static_cast<std::size_t>(f % 2)], 0, pixels * 16u);
     compressed_ = f + 1;
     compressed_ev_.notify();
-    delivered_ = f + 1;
     r.compress_end = r.delivered = ctx_.sim.now();
+    delivered(f);
     delivered_ev_.notify();
   }
 }
@@ -177,10 +193,17 @@ tlm::Co<void> TreServer::prep_thread() {
   std::uint8_t* mem = cell_.all_memory().data();
   for (int f = 0; f < frames_; ++f) {
     co_await wait_count(poses_, f + 1, pose_ev_);
-    FrameRecord& r = records_[static_cast<std::size_t>(f)];
+    FrameRecord& r = record(f);
+    r = FrameRecord{};  // frame f - 4's slot, delivered long ago
     r.prep_begin = ctx_.sim.now();
     const View view(pose_(f), cfg_.render.width, cfg_.render.height, cfg_.render.fov_y_deg * kPi / 180.0);
-    FramePlan plan = plan_frame(view, cfg_.render, map_, S, f, cfg_.prep);
+    FramePlan plan;
+    try {
+      plan = plan_frame(view, cfg_.render, map_, S, f, cfg_.prep);
+    } catch (const ViewError& e) {
+      // As the platform's up-front check says it (the frames it did not check get here).
+      throw tlm::ConfigError(fmt::format("frame {}: view rejected: {}", f, e.what()));
+    }
     co_await ppe.compute(plan.prep_cycles);
     const auto slot = static_cast<std::size_t>(f % 3);
     plan.header.map_ea = layout_.map_ea;
@@ -230,7 +253,7 @@ tlm::Co<void> TreServer::delivery_thread() {
   const bool timed = cell_.fidelity() != Fidelity::Functional;
   for (int f = 0; f < frames_; ++f) {
     const std::uint32_t bytes = co_await ppe.read_out_mbox(*comp_);
-    FrameRecord& r = records_[static_cast<std::size_t>(f)];
+    FrameRecord& r = record(f);
     r.compress_end = ctx_.sim.now();
     r.stream_bytes = bytes;
     compressed_ = f + 1;
@@ -244,7 +267,7 @@ tlm::Co<void> TreServer::delivery_thread() {
       throw std::logic_error(fmt::format("client received frame {} when expecting {}", d.header.frame, f));
     if (cfg_.keep_images || f == 0) images_.push_back(std::move(d.image));
     r.delivered = ctx_.sim.now();
-    delivered_ = f + 1;
+    delivered(f);
     delivered_ev_.notify();
   }
 }

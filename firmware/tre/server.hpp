@@ -18,6 +18,7 @@
 //
 // Main-memory layout (Layout): the map (rows padded to 16 bytes), two accumulation buffers,
 // three plan slots (header + blocks), three compressed-stream slots and compression jobs.
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -33,6 +34,7 @@
 #include "models/common/context.hpp"
 #include "scenes/camera.hpp"
 #include "scenes/image.hpp"
+#include "tlm/median_sample.hpp"
 
 namespace rtlm::tre {
 
@@ -70,6 +72,16 @@ struct FrameRecord {
   std::uint64_t holes = 0;  // pixels no sample reached (counted at render end)
 };
 
+// What the report says of the delivered frames, gathered as each is delivered: counts, the
+// first and last delivery, frame 0's record and the stage medians (exact up to 2^16 frames,
+// tlm/median_sample.hpp), so a run of any length keeps no per-frame list.
+struct PipelineSummary {
+  int frames = 0;
+  FrameRecord first, last;
+  tlm::MedianSample latency, prep, render, compress, deliver;
+  void add(const FrameRecord& r);
+};
+
 class TreServer {
  public:
   using PoseFn = std::function<scenes::CameraPose(int frame)>;
@@ -83,7 +95,9 @@ class TreServer {
   int ray_spes() const { return static_cast<int>(kernels_.size()); }
   tlm::Event& delivered_event() { return delivered_ev_; }
   int delivered() const { return delivered_; }
-  const std::vector<FrameRecord>& records() const { return records_; }
+  // The delivered frames so far; per frame, on_delivered (tests) sees each record.
+  const PipelineSummary& pipeline() const { return summary_; }
+  std::function<void(int frame, const FrameRecord& record)> on_delivered;
   const std::vector<std::unique_ptr<RayKernel>>& kernels() const { return kernels_; }
   std::vector<cell::Spe*> ray_spe_list() const { return ray_; }
   cell::Spe* compression_spe() const { return comp_; }
@@ -114,7 +128,12 @@ class TreServer {
   std::vector<std::unique_ptr<RayKernel>> kernels_;
   struct Compressor;
   std::unique_ptr<Compressor> compressor_;
-  std::vector<FrameRecord> records_;
+  // Frames in flight: prep of f waits for the delivery of f - 3, so 4 slots (f % 4) suffice.
+  static constexpr int kInFlight = 4;
+  std::array<FrameRecord, kInFlight> in_flight_{};
+  FrameRecord& record(int f) { return in_flight_[static_cast<std::size_t>(f % kInFlight)]; }
+  void delivered(int f);
+  PipelineSummary summary_;
   std::vector<scenes::Image> images_;
   std::vector<SampleRecord> samples_;
   std::vector<FramePlan> plans_;  // last plan per slot (sizes)

@@ -4,6 +4,12 @@
 
 namespace rtlm::cell {
 
+std::uint64_t CellSystem::declare_memory(tlm::ParamRegistry& reg, std::uint64_t memory_default) {
+  return static_cast<std::uint64_t>(
+      reg.get_int("cell.memory", static_cast<std::int64_t>(memory_default), 1 << 20, std::int64_t{1} << 32, "bytes",
+                  "XDR memory modelled per chip (host RAM is allocated for it; the blade had 512 MB per chip)"));
+}
+
 CellSystem::CellSystem(ModelContext& ctx, CellLevels levels, std::uint64_t memory_default)
     : ctx_(ctx), fidelity_(levels.cores), ic_fidelity_(levels.interconnect) {
   const Fidelity fidelity = levels.cores;
@@ -30,9 +36,7 @@ CellSystem::CellSystem(ModelContext& ctx, CellLevels levels, std::uint64_t memor
                                         "Cell chips; 2 = the 2-way SMP over the BIF (TRE paper's dual-Cell blade)"));
   spes_per_chip_ = static_cast<int>(
       reg.get_int("cell.spes", 8, 1, 8, "SPEs per chip", "SPEs in use on each chip (CBE: 8 per chip)"));
-  memory_bytes_ = static_cast<std::uint64_t>(
-      reg.get_int("cell.memory", static_cast<std::int64_t>(memory_default), 1 << 20, std::int64_t{1} << 32, "bytes",
-                  "XDR memory modelled per chip (host RAM is allocated for it; the blade had 512 MB per chip)"));
+  memory_bytes_ = declare_memory(reg, memory_default);
   clock_ = std::make_unique<tlm::Clock>(hz, "cell.clock");
   costs_ = SpuCostTable::declare(reg, "cell.spu.cost");
   const Spe::Params sp = Spe::declare(reg, "cell.spe");

@@ -43,6 +43,9 @@ class CellSystem {
   // for all). `memory_default` is cell.memory's default (a platform that knows what it stores
   // sizes it).
   CellSystem(ModelContext& ctx, CellLevels levels, std::uint64_t memory_default = 64ULL << 20);
+  // Declares cell.memory (bytes per chip) as the constructor does and returns it: a platform
+  // estimates the host memory it will allocate before it builds the system.
+  static std::uint64_t declare_memory(tlm::ParamRegistry& reg, std::uint64_t memory_default = 64ULL << 20);
   ~CellSystem();
 
   int chips() const { return chips_; }

@@ -1,5 +1,7 @@
 #include "models/platforms/mpbr_platform.hpp"
 
+#include <filesystem>
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -168,8 +170,38 @@ class MpbrPlatform final : public Platform {
   void prepare(int frames, const std::filesystem::path& out_dir) override {
     (void)frames;
     (void)out_dir;
+    estimate_memory();
+    check_memory(ctx_.params, memory_);  // before the maps, the mesh and the network are built
     if (source_ == "rt") build_rt();
   }
+
+  MemoryEstimate memory_estimate() const override { return memory_; }
+
+  // The host memory from the parameters; the per-unit sizes are measured on the built-in scenes
+  // (docs/reliability.md): nothing here depends on the frame count.
+  void estimate_memory() {
+    memory_ = MemoryEstimate{};
+    memory_.add("process", kProcessBaseBytes);
+    const auto per_frame_tasks = static_cast<std::uint64_t>(spec_.tasks);
+    memory_.add("array_and_tasks", (4u << 20) + per_frame_tasks * 256u);
+    if (source_ != "rt") return;
+    const auto pixels = static_cast<std::uint64_t>(ppcd_.map_width) * static_cast<std::uint64_t>(ppcd_.map_height);
+    // Four maps, the camera image, the processed copies (depth mesh, regions) and the frame.
+    memory_.add("background_maps", pixels * kBackgroundBytesPerPixel);
+    if (mode_ == "ir-rt") {
+      std::error_code ec;
+      const auto weights = std::filesystem::file_size(ir_weights_path(), ec);
+      memory_.add("ir_network", pixels * kIrBytesPerPixel + (ec ? 0 : 2 * weights));
+    }
+    if (!scenes::mpbr::is_builtin_object(mesh_name_)) {
+      std::error_code ec;
+      const auto bytes = std::filesystem::file_size(asset("mpbr.object.mesh", mesh_name_), ec);
+      memory_.add("mesh_and_partition", ec ? 0 : bytes * kMeshBytesPerFileByte);
+    } else {
+      memory_.add("mesh_and_partition", 8u << 20);
+    }
+  }
+  static constexpr std::uint64_t kBackgroundBytesPerPixel = 160, kIrBytesPerPixel = 150, kMeshBytesPerFileByte = 6;
 
   // ---- the end-to-end IR-RT flow (mpbr.mode = ir-rt) ----
   void declare_ir(tlm::ParamRegistry& reg) {
@@ -285,7 +317,39 @@ class MpbrPlatform final : public Platform {
       f.energy_j += ir_run_.energy_j;
       f.power_mw = t > 0 ? f.energy_j / t * 1e3 : 0.0;
     }
-    frames_.push_back(std::move(f));
+    add_frame(f);
+  }
+
+  // Folds a finished frame into the totals the summary reports; its row of summary.frames is
+  // kept for the first kListedFrames frames only, so nothing grows with --frames.
+  void add_frame(const FrameRecord& f) {
+    const ArrayResult& r = f.r;
+    const double hz = static_cast<double>(cfg_.clock_hz);
+    if (totals_.rows.size() < kListedFrames)
+      totals_.rows.push_back({{"cycles", r.total_cycles},
+                              {"time_s", static_cast<double>(r.total_cycles) / hz},
+                              {"pe_utilisation", r.utilisation()},
+                              {"bank_conflicts", r.read_conflicts + r.write_conflicts},
+                              {"fifo_max", r.fifo_max},
+                              {"fifo_full_drops", r.rttc_full_drops},
+                              {"energy_j", f.energy_j},
+                              {"power_mw", f.power_mw}});
+    auto& t = totals_;
+    ++t.frames;
+    t.cycles += r.total_cycles;
+    t.conflicts_r += r.read_conflicts;
+    t.conflicts_w += r.write_conflicts;
+    t.drops += r.rttc_full_drops;
+    t.captures += r.rttc_captures;
+    t.fifo_max = std::max<std::uint64_t>(t.fifo_max, r.fifo_max);
+    t.requests += r.mem_requests;
+    t.mem_cycles += r.mem_access_cycles;
+    t.visited += r.visited_cycles;
+    t.compute += r.compute_cycles;
+    t.util += r.utilisation();
+    t.energy += f.energy_j;
+    t.rt_energy += f.rt_energy_j;
+    if (f.pe) t.pe += *f.pe;
   }
 
   nlohmann::json summary() const override {
@@ -311,46 +375,24 @@ class MpbrPlatform final : public Platform {
     j["level"] = to_string(fid_);
     j["clock_hz"] = cfg_.clock_hz;
     j["supply_v"] = supply_v_;
-    nlohmann::json per = nlohmann::json::array();
-    std::uint64_t cycles = 0, conflicts_r = 0, conflicts_w = 0, drops = 0, captures = 0, fifo_max = 0,
-                  requests = 0, mem_cycles = 0, visited = 0, compute = 0;
-    double util = 0, energy = 0;
+    const FrameTotals& t = totals_;
+    const std::uint64_t cycles = t.cycles, conflicts_r = t.conflicts_r, conflicts_w = t.conflicts_w, drops = t.drops,
+                        captures = t.captures, fifo_max = t.fifo_max, requests = t.requests, mem_cycles = t.mem_cycles,
+                        visited = t.visited, compute = t.compute;
+    const double util = t.util, energy = t.energy;
     const double hz = static_cast<double>(cfg_.clock_hz);
-    for (const FrameRecord& f : frames_) {
-      const ArrayResult& r = f.r;
-      per.push_back({{"cycles", r.total_cycles},
-                     {"time_s", static_cast<double>(r.total_cycles) / hz},
-                     {"pe_utilisation", r.utilisation()},
-                     {"bank_conflicts", r.read_conflicts + r.write_conflicts},
-                     {"fifo_max", r.fifo_max},
-                     {"fifo_full_drops", r.rttc_full_drops},
-                     {"energy_j", f.energy_j},
-                     {"power_mw", f.power_mw}});
-      cycles += r.total_cycles;
-      conflicts_r += r.read_conflicts;
-      conflicts_w += r.write_conflicts;
-      drops += r.rttc_full_drops;
-      captures += r.rttc_captures;
-      fifo_max = std::max<std::uint64_t>(fifo_max, r.fifo_max);
-      requests += r.mem_requests;
-      mem_cycles += r.mem_access_cycles;
-      visited += r.visited_cycles;
-      compute += r.compute_cycles;
-      util += r.utilisation();
-      energy += f.energy_j;
-    }
-    const auto n = static_cast<double>(frames_.size());
+    nlohmann::json per = t.rows;
+    const auto n = static_cast<double>(t.frames);
     j["frames"] = per;
+    if (t.frames > t.rows.size()) j["frames_listed"] = fmt::format("the first {} of {} frames", t.rows.size(), t.frames);
     j["mode"] = mode_;
-    if (frames_.empty()) return j;
+    if (t.frames == 0) return j;
     const double frame_cycles = static_cast<double>(cycles) / n;
     const double rt_s = frame_cycles / hz;
     // ir-rt: frame time, fps, energy and power are end to end (IR then RT); ir_rt splits them.
     const double frame_s = mode_ == "ir-rt" ? rt_s + ir_run_.seconds : rt_s;
     if (mode_ == "ir-rt") {
-      double rt_energy = 0;
-      for (const FrameRecord& f : frames_) rt_energy += f.rt_energy_j;
-      j["ir_rt"] = ir_rt_summary(rt_s, rt_energy / n);
+      j["ir_rt"] = ir_rt_summary(rt_s, t.rt_energy / n);
     }
     j["frame_cycles"] = frame_cycles;
     j["frame_time_s"] = frame_s;
@@ -368,9 +410,7 @@ class MpbrPlatform final : public Platform {
                  {"full_drops", drops}};
     j["rttc_visited_cycles"] = visited;
     if (source_ == "rt") {
-      PeCycles pc;
-      for (const FrameRecord& f : frames_) pc += *f.pe;
-      j["pe_cycles"] = to_json(pc, frames_.size());
+      j["pe_cycles"] = to_json(t.pe, t.frames);
     }
     j["energy_per_frame_j"] = energy / n;
     j["frames_per_joule"] = energy > 0 ? nlohmann::json(n / energy) : nlohmann::json(nullptr);
@@ -829,7 +869,17 @@ class MpbrPlatform final : public Platform {
   std::uint64_t seed_ = 1;
   Workload workload_;
   std::unique_ptr<ArraySim> array_;
-  std::vector<FrameRecord> frames_;
+  // The frames' sums (add_frame), and summary.frames' rows of the first kListedFrames.
+  static constexpr std::size_t kListedFrames = 10'000;
+  struct FrameTotals {
+    std::uint64_t frames = 0, cycles = 0, conflicts_r = 0, conflicts_w = 0, drops = 0, captures = 0, fifo_max = 0,
+                  requests = 0, mem_cycles = 0, visited = 0, compute = 0;
+    double util = 0, energy = 0, rt_energy = 0;
+    PeCycles pe;
+    nlohmann::json rows = nlohmann::json::array();
+  };
+  FrameTotals totals_;
+  MemoryEstimate memory_;
 };
 
 

@@ -12,6 +12,7 @@
 
 #include "models/common/context.hpp"
 #include "models/platforms/auto_fidelity.hpp"
+#include "models/platforms/memory_budget.hpp"
 #include "tlm/config.hpp"
 
 namespace rtlm {
@@ -29,6 +30,14 @@ class Platform {
   virtual void prepare(int frames, const std::filesystem::path& out_dir) {
     (void)frames;
     (void)out_dir;
+  }
+  // The host memory the run needs, by component, from its parameters (report.json's
+  // memory_estimate). A platform that allocates much checks it against run.max_memory
+  // (check_memory) before it does; the default is the process alone.
+  virtual MemoryEstimate memory_estimate() const {
+    MemoryEstimate e;
+    e.add("process", kProcessBaseBytes);
+    return e;
   }
   // Runs frame `index` to completion in simulated time.
   virtual tlm::Co<void> frame(int index) = 0;

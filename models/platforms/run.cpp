@@ -95,6 +95,24 @@ int remove_stale_frames(const fs::path& dir) {
   return n;
 }
 
+// Each frame's time for report.json's frame_times_s, for up to kListedFrameTimes frames (a
+// 2.4 MB list); past that the first ones and the running minimum, maximum and mean: nothing
+// the runner keeps grows with --frames.
+constexpr std::size_t kListedFrameTimes = 100'000;
+struct FrameTimes {
+  std::vector<tlm::Time> listed;
+  int count = 0;
+  tlm::Time min = tlm::Time::zero(), max = tlm::Time::zero();
+  double sum_s = 0;
+  void add(tlm::Time t) {
+    if (listed.size() < kListedFrameTimes) listed.push_back(t);
+    min = count == 0 ? t : std::min(min, t);
+    max = count == 0 ? t : std::max(max, t);
+    sum_s += t.to_seconds();
+    ++count;
+  }
+};
+
 // --stats-interval rows at most: a 1 fs interval on a 1 s run would otherwise write 10^15.
 constexpr std::uint64_t kMaxIntervalRows = 1'000'000;
 
@@ -203,6 +221,7 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
     if (want_perfetto) perfetto = std::make_unique<tlm::trace::PerfettoWriter>((out / "trace.json").string(), filter);
     ctx.vcd = vcd.get();
     ctx.perfetto = perfetto.get();
+    (void)max_memory_bytes(params);  // run.max_memory: platforms check their estimate against it
     platform = plat->build(ctx, FidelityRequest(opt.fidelity, opt.tolerance));
     params.check_unused();
   } catch (const tlm::ConfigError& e) {
@@ -229,7 +248,7 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   // Phase 2: the run. Errors here (faults, deadlocks) are run errors (exit 1).
   const int frames = opt.frames > 0 ? opt.frames : scene->default_frames;
   Progress progress(opt.progress);
-  std::vector<tlm::Time> frame_times;
+  FrameTimes frame_times;
   int current_frame = 0;
   std::uint64_t polls = 0;
   // Polled between time steps, outside simulated time: the progress line costs the model
@@ -255,14 +274,18 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
       current_frame = f;
       const tlm::Time t0 = sim.now();
       co_await platform->frame(f);
-      frame_times.push_back(sim.now() - t0);
+      frame_times.add(sim.now() - t0);
       progress.update(fmt::format("{}: frame {}/{}  sim {}", scene->name, f + 1, frames, sim.now().str()), true);
     }
   });
   std::string error;
+  bool config_error = false;
   auto run_start = std::chrono::steady_clock::now();
   try {
     sim.run();
+  } catch (const tlm::ConfigError& e) {  // a bad input found as the frames reach it (a frame's view)
+    error = e.what();
+    config_error = true;
   } catch (const std::exception& e) {
     error = e.what();
   }
@@ -294,7 +317,7 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
 
   nlohmann::json report;
   const tlm::Time total = sim.now();
-  const auto done = static_cast<int>(frame_times.size());
+  const int done = frame_times.count;
   report["scene"] = scene->name;
   report["platform"] = plat->name;
   report["fidelity"] = to_string(platform->fidelity());
@@ -310,14 +333,26 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   report["fps_definition"] = "frames / sim_time_s: the whole run, pipeline fill and drain included (a pipelined "
                              "platform's steady-state rate is summary.pipeline.throughput_fps)";
   nlohmann::json ft = nlohmann::json::array();
-  for (auto t : frame_times) ft.push_back(t.to_seconds());
+  for (auto t : frame_times.listed) ft.push_back(t.to_seconds());
   report["frame_times_s"] = ft;
+  if (static_cast<std::size_t>(done) > frame_times.listed.size())
+    report["frame_times_s_summary"] = {{"listed", frame_times.listed.size()},
+                                       {"frames", done},
+                                       {"min_s", frame_times.min.to_seconds()},
+                                       {"max_s", frame_times.max.to_seconds()},
+                                       {"mean_s", frame_times.sum_s / done}};
   report["host_time_s"] = host_s;
   report["host_s_per_frame"] = done ? host_s / done : 0.0;
   // Building the platform (maps, meshes) apart from simulating the frames.
   report["host_build_s"] = host_s - host_run_s;
   report["host_run_s"] = host_run_s;
   report["host_run_s_per_frame"] = done ? host_run_s / done : 0.0;
+  // Host memory: the estimate from the parameters (run.max_memory checks it) and the peak.
+  const MemoryEstimate mem = platform->memory_estimate();
+  report["memory_estimate_bytes"] = mem.total();
+  report["memory_estimate"] = mem.to_json();
+  report["memory_limit_bytes"] = max_memory_bytes(params);
+  report["host_peak_rss_bytes"] = peak_rss_bytes();
   report["interrupted"] = sim.interrupted();
   if (sim.interrupted() && tlm::trace::interrupt_signal() != 0)
     report["interrupted_by"] = tlm::trace::interrupt_signal_name();
@@ -353,6 +388,11 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   } catch (const std::exception& e) {
     err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
     return kRunError;
+  }
+  if (!error.empty() && config_error) {
+    err << "rtlm: configuration error: " << tlm::clip_long_runs(error) << " (at " << sim.now().str() << ", after "
+        << done << " of " << frames << " frames; partial results in " << out.string() << ")\n";
+    return kUsageError;
   }
   if (!error.empty()) {
     err << "rtlm: run error in scene '" << scene->name << "' at " << sim.now().str() << ": " << error << "\n";
@@ -473,6 +513,7 @@ void with_platform_params(const PlatformInfo& plat, const SceneInfo* scene,
   tlm::ParamRegistry params(config);
   tlm::StatGroup stats;
   ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};
+  (void)max_memory_bytes(params);
   auto built = plat.build(ctx, FidelityRequest("auto"));
   fn(params);
 }

@@ -36,15 +36,10 @@ namespace rtlm {
 namespace {
 
 using tre::MapView;
+// Frames whose views are checked before the run starts; later ones as the server plans them.
+constexpr int kViewsCheckedUpFront = 1000;
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // The value at a dotted path of a stats JSON tree (0 when absent).
 double stat(const nlohmann::json& j, const std::string& path) {
@@ -212,6 +207,17 @@ class TrePlatform final : public Platform {
     if (mem_default > (std::uint64_t{1} << 32))
       throw tlm::ConfigError(fmt::format("the map and frame buffers need {} MB, more than the 4 GiB per chip the model "
                                          "addresses; crop the map (tre.map.crop.*)", layout_.total >> 20));
+    // The host memory before allocating it (run.max_memory): the simulated memory holds the map
+    // and every frame buffer; the rest is per frame, or fixed (docs/reliability.md).
+    const std::uint64_t mem_per_chip = cell::CellSystem::declare_memory(reg, mem_default);
+    const auto pixels = static_cast<std::uint64_t>(rs.width) * static_cast<std::uint64_t>(rs.height);
+    memory_.add("process", kProcessBaseBytes);
+    memory_.add("simulated_memory", mem_per_chip * static_cast<std::uint64_t>(chips));
+    if (source_ != "procedural")  // the loaded crop, until it is copied into simulated memory
+      memory_.add("heightmap_load", static_cast<std::uint64_t>(info_.width) * static_cast<std::uint64_t>(info_.height) * 4u);
+    // The client's decoded frame and frame 0's, the PNG row buffers, a frame plan: 48 bytes a pixel.
+    memory_.add("frame_buffers", pixels * 48u);
+    check_memory(reg, memory_);
     cell_ = std::make_unique<cell::CellSystem>(ctx, levels, mem_default);
     if (cell_->memory_bytes() * static_cast<std::uint64_t>(cell_->chips()) < layout_.total)
       throw tlm::ConfigError(fmt::format("cell.memory = {} bytes per chip is too small: the TRE needs {} bytes (map {} "
@@ -230,6 +236,15 @@ class TrePlatform final : public Platform {
 
   void prepare(int frames, const std::filesystem::path& out) override {
     frames_ = frames;
+    // What grows with the frames: only what tests and `rtlm verify` ask to keep.
+    const auto pixels = static_cast<std::uint64_t>(sc_.render.width) * static_cast<std::uint64_t>(sc_.render.height);
+    const auto nf = static_cast<std::uint64_t>(frames);
+    if (sc_.keep_images) memory_.add("kept_images", nf * pixels * 12u);
+    if (sc_.record_samples)  // about ms_max samples a pixel, each a SampleRecord
+      memory_.add("recorded_samples",
+                  nf * pixels * static_cast<std::uint64_t>(std::ceil(sc_.render.ms_max)) * sizeof(tre::SampleRecord) +
+                      pixels * sizeof(tre::AccumPixel));
+    check_memory(ctx_.params, memory_);
     try {
       make_path();
     } catch (const tlm::ConfigError&) {
@@ -244,8 +259,10 @@ class TrePlatform final : public Platform {
         if (f == 0)
           accum0_.assign(a, a + static_cast<std::size_t>(sc_.render.width) * static_cast<std::size_t>(sc_.render.height));
       };
-    // Check every frame's view before any simulated time passes (a clear error up front).
-    for (int f = 0; f < frames; ++f) {
+    // Check the first frames' views before any simulated time passes (a clear error up front);
+    // the server checks every frame's as it prepares it, with the same message and exit code 2.
+    const int checked = std::min(frames, kViewsCheckedUpFront);
+    for (int f = 0; f < checked; ++f) {
       if (tlm::trace::interrupt_requested()) break;  // Ctrl-C / SIGTERM: the run ends at its first step
       const tre::View v(pose(f), sc_.render.width, sc_.render.height, sc_.render.fov_y_deg * kDeg);
       try {
@@ -264,7 +281,6 @@ class TrePlatform final : public Platform {
 
   nlohmann::json summary() const override {
     nlohmann::json j;
-    const auto& recs = server_->records();
     const double hz = static_cast<double>(cell_->core_hz());
     j["clock_hz"] = cell_->core_hz();
     j["chips"] = cell_->chips();
@@ -282,33 +298,29 @@ class TrePlatform final : public Platform {
                    {"visibility_steps", sc_.render.visibility_steps},
                    {"multisampling", fmt::format("{} x ({}-{} dynamic)", sc_.render.ms_horizontal, sc_.render.ms_min,
                                                  sc_.render.ms_max)}};
-    // Pipeline: throughput from the steady-state delivery interval, latency per frame.
-    std::vector<double> lat, prep, render, comp, deliver;
-    for (const auto& r : recs) {
-      if (r.delivered == tlm::Time::zero() && fid_ != Fidelity::Functional) continue;
-      lat.push_back((r.delivered - r.prep_begin).to_seconds());
-      prep.push_back((r.prep_end - r.prep_begin).to_seconds());
-      render.push_back((r.render_end - r.render_begin).to_seconds());
-      comp.push_back((r.compress_end - r.render_end).to_seconds());
-      deliver.push_back((r.delivered - r.compress_end).to_seconds());
-    }
-    const int n = static_cast<int>(lat.size());
+    // Pipeline: throughput from the steady-state delivery interval, latency per frame
+    // (gathered as frames are delivered: tre::PipelineSummary).
+    const tre::PipelineSummary& ps = server_->pipeline();
+    const int n = ps.frames;
     double interval = 0;
-    if (n >= 2) interval = (recs[static_cast<std::size_t>(n - 1)].delivered - recs[0].delivered).to_seconds() / (n - 1);
-    else if (n == 1) interval = lat[0];
+    if (n >= 2) interval = (ps.last.delivered - ps.first.delivered).to_seconds() / (n - 1);
+    else if (n == 1) interval = (ps.first.delivered - ps.first.prep_begin).to_seconds();
     j["pipeline"] = {{"frames", n},
                      {"throughput_fps", interval > 0 ? nlohmann::json(1.0 / interval) : nlohmann::json(nullptr)},
                      {"throughput_definition",
                       "1 / frame_interval_s: the steady-state rate, (last - first delivery) / (frames - 1), without "
                       "the pipeline's fill; what relative_rate_vs_g5 uses (report.json's fps is frames / sim_time_s)"},
                      {"frame_interval_s", interval},
-                     {"latency_s_median", median(lat)},
+                     {"latency_s_median", ps.latency.median()},
                      {"stage_s_median",
-                      {{"prep", median(prep)}, {"render", median(render)}, {"compress", median(comp)},
-                       {"deliver", median(deliver)}}},
-                     {"holes_frame0", recs.empty() ? 0 : recs[0].holes},
-                     {"blocks_frame0", recs.empty() ? 0 : recs[0].blocks},
-                     {"stream_bytes_frame0", recs.empty() ? 0 : recs[0].stream_bytes}};
+                      {{"prep", ps.prep.median()}, {"render", ps.render.median()}, {"compress", ps.compress.median()},
+                       {"deliver", ps.deliver.median()}}},
+                     {"holes_frame0", n == 0 ? 0 : ps.first.holes},
+                     {"blocks_frame0", n == 0 ? 0 : ps.first.blocks},
+                     {"stream_bytes_frame0", n == 0 ? 0 : ps.first.stream_bytes}};
+    if (!ps.latency.exact())
+      j["pipeline"]["medians_note"] = fmt::format("over {} of the {} frames, evenly spaced (tlm/median_sample.hpp)",
+                                                  ps.latency.kept(), n);
     // Ray SPEs.
     const double sim_s = ctx_.sim.now().to_seconds();
     nlohmann::json spes = nlohmann::json::array();
@@ -412,7 +424,7 @@ class TrePlatform final : public Platform {
       const scenes::TilePsnr wc = scenes::worst_tile(decoded, kernel);
       j["compressed_vs_uncompressed"] = {{"psnr_db", scenes::psnr(decoded, kernel)},
                                          {"worst_tile", {{"x", wc.x}, {"y", wc.y}, {"psnr_db", wc.psnr}}},
-                                         {"stream_bytes", server_->records()[0].stream_bytes}};
+                                         {"stream_bytes", server_->pipeline().first.stream_bytes}};
     }
     j["pass"] = r.agreement >= 0.999;
     return j;
@@ -428,8 +440,10 @@ class TrePlatform final : public Platform {
   tre::TreServer& server() { return *server_; }
   const MapView& map() const { return map_; }
   const tre::ServerConfig& config() const { return sc_; }
+  MemoryEstimate memory_estimate() const override { return memory_; }
   scenes::CameraPose pose(int f) const {
     if (path_kind_ == "fixed") return cam_;
+    if (flight_) return flight_->at(flight_->start() + f / fps_);
     return path_.at(path_.start() + f / fps_);
   }
 
@@ -483,7 +497,8 @@ class TrePlatform final : public Platform {
     }
     rp_.duration_s = std::max(2.0, (frames_ + 2) / fps_);
     rp_.max_pitch = std::max(rp_.max_pitch, rp_.pitch);
-    path_ = scenes::CameraPath::random_smooth(path_seed_, info_, map_.texels, map_.pitch, rp_);
+    // Flown as the frames ask for it (CameraPath::random_smooth's path, without holding it).
+    flight_.emplace(path_seed_, info_, map_.texels, map_.pitch, rp_);
   }
 
   void run_g5() {
@@ -520,7 +535,9 @@ class TrePlatform final : public Platform {
   scenes::RandomPathParams rp_;
   scenes::CameraPath path_ = scenes::CameraPath::from_keyframes(
       {scenes::Keyframe{0.0, scenes::CameraPose{}}, scenes::Keyframe{1.0, scenes::CameraPose{}}});
+  mutable std::optional<scenes::RandomFlight> flight_;  // tre.path.kind = random
   scenes::CameraPose cam_;
+  MemoryEstimate memory_;
   bool g5_enable_ = true;
   g5::G5Params g5p_;
   std::optional<nlohmann::json> g5_;

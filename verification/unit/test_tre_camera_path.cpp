@@ -301,3 +301,40 @@ TEST(TreKeyframesJson, ErrorsNameTheIndexAndKey) {
 }
 
 }  // namespace
+
+// RandomFlight is random_smooth's path flown lazily: the same poses, bit for bit, for short and
+// long flights, in order or asked again from the start, while holding only its look-ahead window.
+TEST(TreRandomFlight, EqualsTheWholePathBitForBit) {
+  const Terrain t = fractal_map();
+  for (double duration : {2.0, 3.5, 40.0, 700.0}) {
+    RandomPathParams rp;
+    rp.duration_s = duration;
+    for (std::uint64_t seed : {3u, 7u}) {
+      const CameraPath whole = CameraPath::random_smooth(seed, t, rp);
+      RandomFlight lazy(seed, t.info, t.texels.data(), static_cast<std::size_t>(t.info.width), rp);
+      ASSERT_EQ(lazy.duration(), whole.duration());
+      for (int pass = 0; pass < 2; ++pass)  // the second pass starts over (a replay)
+        for (double time = -0.5; time <= duration + 0.5; time += 1.0 / 30.0)
+          ASSERT_EQ(channels(lazy.at(time)), channels(whole.at(time)))
+              << "duration " << duration << " seed " << seed << " t " << time << " pass " << pass;
+      EXPECT_EQ(channels(lazy.at(duration)), channels(whole.at(duration)));
+      EXPECT_EQ(channels(lazy.at(0.0)), channels(whole.at(0.0)));
+    }
+  }
+}
+
+TEST(TreRandomFlight, HoldsOnlyItsWindowOnALongFlight) {
+  const Terrain t = fractal_map();
+  RandomPathParams rp;
+  rp.duration_s = 2e5;  // 200 001 keys
+  RandomFlight lazy(11, t.info, t.texels.data(), static_cast<std::size_t>(t.info.width), rp);
+  EXPECT_EQ(lazy.key_count(), 200001);
+  std::size_t most = 0;
+  for (double time = 0; time < 5000; time += 0.5) {
+    const CameraPose p = lazy.at(time);
+    ASSERT_TRUE(std::isfinite(p.eye.z));
+    most = std::max(most, lazy.held());
+  }
+  EXPECT_LE(most, static_cast<std::size_t>(lazy.window()) + 16);
+  EXPECT_LT(lazy.window(), 5000);
+}

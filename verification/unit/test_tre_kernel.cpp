@@ -223,9 +223,9 @@ Rendered run_server(const scenes::Terrain& t, const View& view, const RenderSett
   server.on_rendered = [&](int, const AccumPixel* a) {
     out.frames.emplace_back(a, a + static_cast<std::size_t>(rs.width) * static_cast<std::size_t>(rs.height));
   };
+  server.on_delivered = [&](int, const FrameRecord& r) { out.records.push_back(r); };
   server.start(frames);
   sim.run();
-  out.records = server.records();
   out.end = sim.now();
   for (const auto& k : server.kernels()) {
     out.total.cuts += k->stats().cuts;
