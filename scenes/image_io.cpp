@@ -66,6 +66,7 @@ void check_image_header(const std::filesystem::path& path, const char* role, con
 
 Image read_image(const std::filesystem::path& path) {
   const std::uint64_t bytes = tlm::check_input_file(path, "read_image");
+  check_image_chunks(path, "read_image", bytes);
   auto in = OIIO::ImageInput::open(path.string());
   if (!in)
     throw std::runtime_error(fmt::format("read_image '{}': {}", path.string(), OIIO::geterror()));

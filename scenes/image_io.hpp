@@ -33,6 +33,13 @@ void check_image_header(const std::filesystem::path& path, const char* role, con
                         std::uint64_t file_bytes, std::uint64_t max_pixels = kMaxImagePixels,
                         std::uint64_t pixels = 0);
 
+// Refuses (std::runtime_error naming `role` and the file) a PNG whose chunks do not fit in its
+// `file_bytes`: libpng allocates each chunk's declared length before reading it, so a 60-byte
+// file declaring a 1.9 GB text chunk made it ask for 1.9 GB (found by verification/fuzz). Walks
+// the chunk headers only (a few bytes read per chunk); files that are not PNG pass. Call it
+// before OIIO::ImageInput::open, after tlm::check_input_file (scenes/image_check.cpp).
+void check_image_chunks(const std::filesystem::path& path, const char* role, std::uint64_t file_bytes);
+
 // The 8-bit value write_png stores for a display value.
 inline unsigned char quantize8(float v) {
   const float c = v < 0.0f ? 0.0f : (v > 1.0f ? 1.0f : v);

@@ -95,6 +95,7 @@ Raw read_raw(const fs::path& path, const char* what, int w, int h) {
   } catch (const std::exception& e) {
     throw std::runtime_error(e.what());
   }
+  check_image_chunks(path, fmt::format("background {}", what).c_str(), bytes);
   auto in = OIIO::ImageInput::open(path.string());
   if (!in)
     throw std::runtime_error(

@@ -33,6 +33,11 @@ std::unique_ptr<OIIO::ImageInput> open_image(const std::string& file, const char
   } catch (const std::exception& e) {
     fail(file, e.what());
   }
+  try {
+    check_image_chunks(file, fmt::format("{} image", role).c_str(), bytes);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(fmt::format("heightmap {}", e.what()));
+  }
   auto in = OIIO::ImageInput::open(file);
   if (!in) fail(file, fmt::format("cannot read the {} image: {}", role, OIIO::geterror()));
   const OIIO::ImageSpec& s = in->spec();

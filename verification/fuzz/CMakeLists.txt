@@ -20,7 +20,8 @@ add_compile_options(-O1 -gline-tables-only)
 set(src ${PROJECT_SOURCE_DIR})
 add_library(rtlm_fuzz_loaders STATIC
   ${src}/tlm/config.cpp ${src}/tlm/input_file.cpp ${src}/tlm/time.cpp
-  ${src}/scenes/image.cpp ${src}/scenes/image_io.cpp ${src}/scenes/camera_path.cpp
+  ${src}/scenes/image.cpp ${src}/scenes/image_io.cpp ${src}/scenes/image_check.cpp
+  ${src}/scenes/camera_path.cpp
   ${src}/scenes/terrain/heightmap.cpp ${src}/scenes/terrain/fractal.cpp
   ${src}/scenes/terrain/texel.cpp ${src}/scenes/mpbr/mesh.cpp)
 # Small kernel-free helpers the loaders call, where present: checkpoints for a stop request
