@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "tlm/input_file.hpp"
+#include "tlm/output_file.hpp"
 
 namespace rtlm::scenes {
 
@@ -25,19 +26,25 @@ void write_png(const std::filesystem::path& path, const Image& img) {
           fmt::format("write_png '{}': pixel value {} is NaN", path.string(), i / 3));
     px[i] = quantize8(img.rgb[i]);
   }
-  auto out = OIIO::ImageOutput::create(path.string());
+  // PNG whatever the name says; written as PATH.tmp and renamed when whole (tlm/output_file.hpp).
+  auto out = OIIO::ImageOutput::create("png");
   if (!out)
     throw std::runtime_error(fmt::format("write_png '{}': {}", path.string(), OIIO::geterror()));
+  const std::filesystem::path partial = tlm::partial_name(path);
   OIIO::ImageSpec spec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
-  if (!out->open(path.string(), spec))
+  if (!out->open(partial.string(), spec))
     throw std::runtime_error(
         fmt::format("write_png '{}': cannot open: {}", path.string(), out->geterror()));
   if (!out->write_image(OIIO::TypeDesc::UINT8, px.data()))
     throw std::runtime_error(
         fmt::format("write_png '{}': cannot write: {}", path.string(), out->geterror()));
-  if (!out->close())
+  if (!out->close()) {
+    std::error_code ec;
+    std::filesystem::remove(partial, ec);
     throw std::runtime_error(
         fmt::format("write_png '{}': cannot close: {}", path.string(), out->geterror()));
+  }
+  tlm::publish(partial, path);
 }
 
 void check_image_header(const std::filesystem::path& path, const char* role, const char* format_name,

@@ -26,6 +26,7 @@
 #include <string>
 
 #include "tlm/config.hpp"
+#include "tlm/interrupt.hpp"
 
 namespace tlm {
 
@@ -89,6 +90,8 @@ template <class F>
 auto load_for_key(const std::string& key, const std::string& file, F&& load) -> decltype(load()) {
   try {
     return load();
+  } catch (const Interrupted&) {
+    throw;  // a stop request is not a fault of the file
   } catch (const std::bad_alloc&) {
     throw ConfigError(key + " = '" + file +
                       "': out of memory while loading it (the file declares more than this machine can hold)");

@@ -288,7 +288,7 @@ class Simulation {
   // (cancelled or overridden notifications) at the front of the queue, as the next time step
   // would; behaviour and results are unchanged.
   Time next_event_time();
-  // Polled between time steps; defaults to tlm::trace::interrupt_requested-free behaviour.
+  // Polled between time steps; e.g. tlm::interrupt_requested (tlm/interrupt.hpp).
   void set_interrupt_poll(std::function<bool()> poll) {
     interrupt_poll_ = std::move(poll);
     if (interrupt_poll_)

@@ -8,6 +8,8 @@
 #include <fmt/format.h>
 #include <glm/common.hpp>
 
+#include "tlm/interrupt.hpp"
+
 namespace rtlm::mpbr {
 
 namespace {
@@ -101,6 +103,9 @@ class Builder {
   // lower axis, then the earlier cut.
   void bisect(std::size_t b, std::size_t e, std::size_t m, std::size_t limit, int levels,
               std::vector<Group>& out) {
+    // Nodes are built depth first, so b only grows: b / n is the share of the mesh done.
+    tlm::checkpoint("partitioning the mesh",
+                    static_cast<double>(b) / static_cast<double>(out_.tri_order.size()));
     if (m <= limit) {
       out.push_back({b, e});
       return;

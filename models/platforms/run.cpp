@@ -5,13 +5,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <memory>
 #include <csignal>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 
 #include <fmt/format.h>
@@ -21,6 +21,8 @@
 #include "models/platforms/progress.hpp"
 #include "scenes/mpbr/mesh.hpp"
 #include "tlm/input_file.hpp"
+#include "tlm/interrupt.hpp"
+#include "tlm/output_file.hpp"
 #include "tlm/stats_sampler.hpp"
 #include "tlm/trace/filter.hpp"
 #include "verification/calibration/fitted_defaults.hpp"
@@ -32,19 +34,7 @@ namespace fs = std::filesystem;
 namespace {
 
 // Written to a temporary name beside it and renamed: a reader never sees half a file.
-void write_json(const fs::path& path, const nlohmann::json& j) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw std::runtime_error(fmt::format("cannot write {}: {}", tmp.string(), std::strerror(errno)));
-    f << j.dump(2) << "\n";
-    f.flush();
-    if (!f) throw std::runtime_error(fmt::format("error writing {}: {}", tmp.string(), std::strerror(errno)));
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error(fmt::format("cannot rename {} to {}: {}", tmp.string(), path.string(), ec.message()));
-}
+void write_json(const fs::path& path, const nlohmann::json& j) { tlm::write_file_whole(path, j.dump(2) + "\n"); }
 
 // Holds DIR/.rtlm.lock (flock, released by the kernel when the process ends, however it
 // ends) for the run's lifetime: a second run into the same --out is refused instead of both
@@ -81,15 +71,33 @@ class OutputLock {
   int fd_ = -1;
 };
 
-// Frames an earlier run left in DIR (frame_NNNN.png): removed, so DIR holds only this run's.
-int remove_stale_frames(const fs::path& dir) {
-  int n = 0;
+// What an earlier run left in DIR: frames (frame_NNNN.png), removed so DIR holds only this
+// run's, and the partial files (NAME.tmp, tlm/output_file.hpp) of a run killed mid-write.
+// Only names rtlm writes are touched: --out may be a folder holding the user's own files.
+struct Stale {
+  int frames = 0, partials = 0;
+};
+Stale remove_stale_outputs(const fs::path& dir) {
+  auto is_frame = [](std::string_view name) {
+    return name.size() == 14 && name.substr(0, 6) == "frame_" && name.substr(10) == ".png" &&
+           std::all_of(name.begin() + 6, name.begin() + 10, [](char c) { return c >= '0' && c <= '9'; });
+  };
+  static constexpr std::array<std::string_view, 12> kOutputs{
+      "report.json", "stats.json",     "stats.txt",        "trace.vcd",  "trace.fst",      "trace.json",
+      "verify.json", "image.png",      "background.png",   "stats_intervals.csv", "uncompressed.png", "reference.png"};
+  Stale n;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
-    if (name.size() == 14 && name.rfind("frame_", 0) == 0 && name.substr(10) == ".png" && e.is_regular_file(ec) &&
-        std::all_of(name.begin() + 6, name.begin() + 10, [](char c) { return c >= '0' && c <= '9'; })) {
-      if (fs::remove(e.path(), ec)) ++n;
+    if (!e.is_regular_file(ec)) continue;
+    const std::string_view sv(name);
+    if (is_frame(sv)) {
+      if (fs::remove(e.path(), ec)) ++n.frames;
+    } else if (sv.size() > 4 && sv.substr(sv.size() - 4) == ".tmp") {
+      const std::string_view base = sv.substr(0, sv.size() - 4);
+      if ((is_frame(base) || std::find(kOutputs.begin(), kOutputs.end(), base) != kOutputs.end()) &&
+          fs::remove(e.path(), ec))
+        ++n.partials;
     }
   }
   return n;
@@ -130,13 +138,55 @@ void register_kernel_stats(tlm::Simulation& sim, tlm::StatGroup& stats) {
 }  // namespace
 
 namespace {
+
+// A run stopped (signal, embedder's stop) while its platform was being built: the platform's
+// parts are gone, so report.json says what was asked for and where it stopped, stats.json is
+// empty (nothing was simulated), and the traces are closed valid. Exit 1, as for any stop.
+int write_build_interrupted(const RunOptions& opt, const SceneInfo& scene, const PlatformInfo& plat, const fs::path& out,
+                            const tlm::ParamRegistry& params, const nlohmann::json& calib_info,
+                            tlm::trace::VcdWriter* vcd, tlm::trace::PerfettoWriter* perfetto, tlm::Time now,
+                            std::chrono::steady_clock::time_point host_start, std::ostream& err) {
+  std::vector<std::string> outputs{"report.json", "stats.json"};
+  if (vcd) vcd->close(now);
+  if (perfetto) perfetto->close();
+  for (const auto& t : opt.traces) outputs.push_back(t == "perfetto" ? "trace.json" : "trace." + t);
+  const double host_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - host_start).count();
+  const int frames = opt.frames > 0 ? opt.frames : scene.default_frames;
+  nlohmann::json report{{"scene", scene.name},
+                        {"platform", plat.name},
+                        {"fidelity_requested", opt.fidelity},
+                        {"frames", 0},
+                        {"frames_requested", frames},
+                        {"sim_time_s", 0.0},
+                        {"host_time_s", host_s},
+                        {"host_build_s", host_s},
+                        {"interrupted", true},
+                        {"interrupted_phase", "build"},
+                        {"calibration", calib_info},
+                        {"params", params.to_json()},
+                        {"stats", nlohmann::json::object()},
+                        {"outputs", outputs}};
+  if (tlm::interrupt_signal() != 0) report["interrupted_by"] = tlm::interrupt_signal_name();
+  try {
+    write_json(out / "report.json", report);
+    write_json(out / "stats.json", nlohmann::json::object());
+  } catch (const std::exception& e) {
+    err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
+    return kRunError;
+  }
+  const std::string by = tlm::interrupt_signal_name();
+  err << "rtlm: interrupted" << (by.empty() ? "" : " (" + by + ")") << " while building scene '" << scene.name
+      << "' after " << fmt::format("{:.1f}", host_s) << " s; nothing simulated; report in " << out.string() << "\n";
+  return kRunError;
+}
+
 // run_scene's body; with verify, the verification's result goes to *verify_result (if given).
 int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   const auto host_start = std::chrono::steady_clock::now();
   std::ostream& err = opt.log ? *opt.log : std::cerr;  // errors, warnings and the summary line
   // Ctrl-C from the start: one during configuration, building or setup stops the run at its
   // first time step with a partial report; a second one kills (SA_RESETHAND).
-  if (opt.install_signal_handlers) tlm::trace::install_sigint_handler();
+  if (opt.install_signal_handlers) tlm::install_signal_handlers();
   // Phase 1: configuration. Any error here is a usage/config error (exit 2).
   const SceneInfo* scene = nullptr;
   const PlatformInfo* plat = nullptr;
@@ -200,8 +250,12 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
     err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   }
-  if (const int stale = remove_stale_frames(out); stale > 0)
-    err << "rtlm: removed " << stale << " frame_*.png left in " << out.string() << " by an earlier run\n";
+  const Stale stale = remove_stale_outputs(out);
+  if (stale.frames > 0)
+    err << "rtlm: removed " << stale.frames << " frame_*.png left in " << out.string() << " by an earlier run\n";
+  if (stale.partials > 0)
+    err << "rtlm: removed " << stale.partials << " partial file(s) (*.tmp) left in " << out.string()
+        << " by a run that was killed while writing\n";
 
   tlm::Simulation sim(scene->name);
   tlm::ParamRegistry params(config);
@@ -211,6 +265,17 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   ModelContext ctx{sim, params, stats, nullptr, nullptr, {}};  // outlives the platform, which keeps it
   for (const auto& a : opt.assets) ctx.assets.emplace_back(a);
   ctx.assets.push_back(scenes::mpbr::builtin_models_dir());  // after the user's folders
+  // The long host-side jobs before and after the simulation (loading and partitioning a mesh,
+  // generating a terrain, checking the views) call tlm::checkpoint(): a signal or the
+  // embedder's stop ends them within about a second, and the progress line shows them.
+  Progress progress(opt.progress);
+  tlm::HostWork host_work([&opt] { return opt.stop_requested && opt.stop_requested(); },
+                          [&](std::string_view job, double f) {
+                            progress.update(f >= 0 ? fmt::format("{}: {} {:.0f} %", scene->name, job, 100.0 * f)
+                                                   : fmt::format("{}: {}", scene->name, job));
+                          });
+  // The phase a stop request ended ("build", "prepare", "simulation", "outputs"); empty: none.
+  std::string interrupted_in;
   std::unique_ptr<Platform> platform;
   try {
     if (want_vcd || want_fst)  // one writer for both: the same signals and changes in each file
@@ -224,12 +289,19 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
     (void)max_memory_bytes(params);  // run.max_memory: platforms check their estimate against it
     platform = plat->build(ctx, FidelityRequest(opt.fidelity, opt.tolerance));
     params.check_unused();
+  } catch (const tlm::Interrupted&) {
+    interrupted_in = "build";
   } catch (const tlm::ConfigError& e) {
     err << "rtlm: configuration error: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
   } catch (const std::exception& e) {
     err << "rtlm: cannot build scene '" << scene->name << "': " << tlm::clip_long_runs(e.what()) << "\n";
     return kRunError;
+  }
+  if (!platform) {  // stopped while building: no platform, so no statistics or summary to give
+    progress.finish();
+    return write_build_interrupted(opt, *scene, *plat, out, params, calib_info, vcd.get(), perfetto.get(), sim.now(),
+                                   host_start, err);
   }
   register_kernel_stats(sim, stats);
   // --stats-interval: every statistic per interval of simulated time (tlm/stats_sampler.hpp),
@@ -247,7 +319,6 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
 
   // Phase 2: the run. Errors here (faults, deadlocks) are run errors (exit 1).
   const int frames = opt.frames > 0 ? opt.frames : scene->default_frames;
-  Progress progress(opt.progress);
   FrameTimes frame_times;
   int current_frame = 0;
   std::uint64_t polls = 0;
@@ -257,11 +328,13 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
     if (sampler) sampler->advance(sim.now(), sim.next_event_time());
     if (opt.progress && (++polls & 0xfff) == 0)
       progress.update(fmt::format("{}: frame {}/{}  sim {}", scene->name, current_frame + 1, frames, sim.now().str()));
-    return tlm::trace::interrupt_requested() || (opt.stop_requested && opt.stop_requested());
+    return tlm::interrupt_requested() || (opt.stop_requested && opt.stop_requested());
   });
   try {
     if (opt.verify) platform->enable_verification();
     platform->prepare(frames, out);
+  } catch (const tlm::Interrupted&) {
+    interrupted_in = "prepare";
   } catch (const tlm::ConfigError& e) {
     err << "rtlm: configuration error: " << tlm::clip_long_runs(e.what()) << "\n";
     return kUsageError;
@@ -281,13 +354,16 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   std::string error;
   bool config_error = false;
   auto run_start = std::chrono::steady_clock::now();
-  try {
-    sim.run();
-  } catch (const tlm::ConfigError& e) {  // a bad input found as the frames reach it (a frame's view)
-    error = e.what();
-    config_error = true;
-  } catch (const std::exception& e) {
-    error = e.what();
+  if (interrupted_in.empty()) {
+    try {
+      sim.run();
+    } catch (const tlm::ConfigError& e) {  // a bad input found as the frames reach it (a frame's view)
+      error = e.what();
+      config_error = true;
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    if (sim.interrupted()) interrupted_in = "simulation";
   }
   progress.finish();
   const auto host_end = std::chrono::steady_clock::now();
@@ -347,15 +423,19 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   report["host_build_s"] = host_s - host_run_s;
   report["host_run_s"] = host_run_s;
   report["host_run_s_per_frame"] = done ? host_run_s / done : 0.0;
+  // A signal while the outputs are written: they are still written whole, and said to be so.
+  if (interrupted_in.empty() && tlm::interrupt_requested()) interrupted_in = "outputs";
   // Host memory: the estimate from the parameters (run.max_memory checks it) and the peak.
   const MemoryEstimate mem = platform->memory_estimate();
   report["memory_estimate_bytes"] = mem.total();
   report["memory_estimate"] = mem.to_json();
   report["memory_limit_bytes"] = max_memory_bytes(params);
   report["host_peak_rss_bytes"] = peak_rss_bytes();
-  report["interrupted"] = sim.interrupted();
-  if (sim.interrupted() && tlm::trace::interrupt_signal() != 0)
-    report["interrupted_by"] = tlm::trace::interrupt_signal_name();
+  report["interrupted"] = !interrupted_in.empty();
+  if (!interrupted_in.empty()) {
+    report["interrupted_phase"] = interrupted_in;
+    if (tlm::interrupt_signal() != 0) report["interrupted_by"] = tlm::interrupt_signal_name();
+  }
   if (!error.empty()) report["error"] = error;
   report["calibration"] = calib_info;
   report["summary"] = platform->summary();
@@ -383,7 +463,7 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
     write_json(out / "report.json", report);
     write_json(out / "stats.json", stats.to_json());
     if (opt.stats_text) {
-      std::ofstream(out / "stats.txt") << stats.format_text();
+      tlm::write_file_whole(out / "stats.txt", stats.format_text());
     }
   } catch (const std::exception& e) {
     err << "rtlm: " << tlm::clip_long_runs(e.what()) << "\n";
@@ -398,11 +478,12 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
     err << "rtlm: run error in scene '" << scene->name << "' at " << sim.now().str() << ": " << error << "\n";
     return kRunError;
   }
-  if (sim.interrupted()) {
-    const std::string by = tlm::trace::interrupt_signal_name();
-    err << "rtlm: interrupted" << (by.empty() ? "" : " (" + by + ")") << " at " << sim.now().str() << " after "
-              << done << " of " << frames
-              << " frames; partial results in " << out.string() << "\n";
+  if (!interrupted_in.empty()) {
+    const std::string by = tlm::interrupt_signal_name();
+    err << "rtlm: interrupted" << (by.empty() ? "" : " (" + by + ")") << " during " << interrupted_in << " at "
+        << sim.now().str() << " after " << done << " of " << frames << " frames; "
+        << (interrupted_in == "outputs" ? "outputs written whole" : "partial results") << " in " << out.string()
+        << "\n";
     return kRunError;
   }
   if (opt.verify) {
@@ -411,6 +492,10 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
       v = platform->verify(out);
       write_json(out / "verify.json", v);
       if (verify_result) *verify_result = v;
+    } catch (const tlm::Interrupted& e) {
+      err << "rtlm: verification of '" << scene->name << "' " << e.what() << "; the run's outputs are whole in "
+          << out.string() << "\n";
+      return kRunError;
     } catch (const std::exception& e) {
       err << "rtlm: verification of '" << scene->name << "' failed to run: " << tlm::clip_long_runs(e.what()) << "\n";
       return kRunError;

@@ -35,7 +35,7 @@ struct RunOptions {
   // (the Python module) pass their own stream to turn messages into exceptions.
   std::ostream* log = nullptr;
   // SIGINT/SIGTERM stop the run with a partial report (the CLI). An embedder that keeps its
-  // own handlers sets this false and requests a stop with tlm::trace::request_interrupt().
+  // own handlers sets this false and requests a stop with tlm::request_interrupt().
   bool install_signal_handlers = true;
   // Polled between time steps with the signal flag: true stops this run as Ctrl-C would
   // (a per-run stop for embedders running several simulations in one process).

@@ -24,7 +24,7 @@
 #include "scenes/image_io.hpp"
 #include "scenes/terrain/heightmap.hpp"
 #include "tlm/input_file.hpp"
-#include "tlm/trace/filter.hpp"
+#include "tlm/interrupt.hpp"
 #include "verification/golden/embree_device.hpp"
 #include "verification/golden/tre_embree.hpp"
 #include "verification/golden/tre_reference.hpp"
@@ -249,6 +249,8 @@ class TrePlatform final : public Platform {
       make_path();
     } catch (const tlm::ConfigError&) {
       throw;
+    } catch (const tlm::Interrupted&) {
+      throw;
     } catch (const std::exception& e) {
       throw tlm::ConfigError(fmt::format("tre.path: {}", e.what()));
     }
@@ -263,7 +265,7 @@ class TrePlatform final : public Platform {
     // the server checks every frame's as it prepares it, with the same message and exit code 2.
     const int checked = std::min(frames, kViewsCheckedUpFront);
     for (int f = 0; f < checked; ++f) {
-      if (tlm::trace::interrupt_requested()) break;  // Ctrl-C / SIGTERM: the run ends at its first step
+      tlm::checkpoint("checking every frame's view", static_cast<double>(f) / checked);  // Ctrl-C / SIGTERM
       const tre::View v(pose(f), sc_.render.width, sc_.render.height, sc_.render.fov_y_deg * kDeg);
       try {
         (void)tre::plan_frame(v, sc_.render, map_, 1, f, sc_.prep);

@@ -16,6 +16,7 @@
 
 #include "scenes/image_io.hpp"
 #include "tlm/input_file.hpp"
+#include "tlm/output_file.hpp"
 
 namespace rtlm::scenes::mpbr {
 
@@ -150,6 +151,7 @@ Image rgb_of(const Raw& r, const fs::path& path, const char* what) {
 }
 
 void write_float(const fs::path& path, int w, int h, int nc, const float* data, const char* what) {
+  // The format from the final name; written as PATH.tmp and renamed when whole.
   auto out = OIIO::ImageOutput::create(path.string());
   if (!out)
     throw std::runtime_error(
@@ -157,10 +159,15 @@ void write_float(const fs::path& path, int w, int h, int nc, const float* data, 
   OIIO::ImageSpec spec(w, h, nc, OIIO::TypeDesc::FLOAT);
   if (nc == 1) spec.channelnames = {"Y"};
   spec.attribute("compression", "zip");  // lossless
-  if (!out->open(path.string(), spec) || !out->write_image(OIIO::TypeDesc::FLOAT, data) ||
-      !out->close())
+  const fs::path partial = tlm::partial_name(path);
+  if (!out->open(partial.string(), spec) || !out->write_image(OIIO::TypeDesc::FLOAT, data) ||
+      !out->close()) {
+    std::error_code ec;
+    fs::remove(partial, ec);
     throw std::runtime_error(
         fmt::format("background {} '{}': cannot write: {}", what, path.string(), out->geterror()));
+  }
+  tlm::publish(partial, path);
 }
 
 }  // namespace

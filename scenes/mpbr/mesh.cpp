@@ -30,6 +30,7 @@
 #include <glm/mat4x4.hpp>
 
 #include "tlm/input_file.hpp"
+#include "tlm/interrupt.hpp"
 
 namespace rtlm::scenes::mpbr {
 
@@ -195,6 +196,9 @@ void for_each_line(const std::string& text, const fs::path& path, F&& f) {
     if (nl == std::string::npos) nl = text.size();
     std::string_view l(text.data() + at, nl - at);
     ++line;
+    if ((line & 0xffff) == 0)  // a Ctrl-C or SIGTERM stops a large file within a second
+      tlm::checkpoint("reading " + path.filename().string(),
+                      static_cast<double>(at) / static_cast<double>(text.size()));
     if (const auto hash = l.find('#'); hash != std::string_view::npos) l = l.substr(0, hash);
     if (!tokenize(l, tok))
       fail(Where{&path, line}, fmt::format("more than {} tokens on one line", kMaxTokensPerLine));

@@ -10,6 +10,8 @@
 
 #include <fmt/format.h>
 
+#include "tlm/interrupt.hpp"
+
 namespace rtlm::scenes {
 
 namespace {
@@ -327,6 +329,8 @@ void generate_rows(const FractalParams& p, const Shape& shape, Window c, int row
   fill(h1, v1, c.y + row0);
   const double inv2s = 1.0 / (2.0 * p.spacing_m);
   for (int r = row0; r < row1; ++r) {
+    tlm::checkpoint("generating the terrain",
+                    static_cast<double>(r - row0) / static_cast<double>(row1 - row0));
     fill(h2, v2, c.y + r + 1);
     Texel* row = out + static_cast<std::size_t>(r) * static_cast<std::size_t>(c.w);
     for (int i = 1; i <= c.w; ++i) {
@@ -467,7 +471,8 @@ void generate_fractal(const FractalParams& p, Window crop, Texel* out) {
   for (int t = 0; t < threads; ++t) {
     const int r0 = static_cast<int>(static_cast<long long>(c.h) * t / threads);
     const int r1 = static_cast<int>(static_cast<long long>(c.h) * (t + 1) / threads);
-    pool.emplace_back([&, r0, r1, t] {
+    pool.emplace_back([&, r0, r1, t, work = tlm::HostWork::current()] {
+      tlm::HostWork::Join join(work);  // the run's stop request and progress reach the workers
       try {
         generate_rows(p, shape, c, r0, r1, out);
       } catch (...) {

@@ -16,6 +16,7 @@
 #include "scenes/image_io.hpp"
 #include "scenes/terrain/fractal.hpp"
 #include "tlm/input_file.hpp"
+#include "tlm/interrupt.hpp"
 
 namespace rtlm::scenes {
 
@@ -67,6 +68,8 @@ std::vector<T> read_window(OIIO::ImageInput& in, const std::string& file, int x0
   const auto out_row = static_cast<std::size_t>(x1 - x0) * static_cast<std::size_t>(nch);
   std::vector<T> out(out_row * static_cast<std::size_t>(y1 - y0));
   for (int y = y0; y < y1; y += chunk) {
+    tlm::checkpoint("reading the heightmap",
+                    static_cast<double>(y - y0) / static_cast<double>(y1 - y0));
     const int ye = std::min(y1, y + chunk);
     if (!in.read_scanlines(0, 0, s.y + y, s.y + ye, s.z, 0, nch, type, buf.data()))
       fail(file, fmt::format("reading rows {}..{}: {}", y, ye - 1, in.geterror()));
@@ -182,6 +185,7 @@ Terrain load_heightmap(const HeightmapParams& p) {
   t.info.source = file;
   t.texels.resize(static_cast<std::size_t>(c.w) * static_cast<std::size_t>(c.h));
   for (int y = c.y; y < c.y + c.h; ++y) {
+    tlm::checkpoint("colouring the heightmap", static_cast<double>(y - c.y) / c.h);
     for (int x = c.x; x < c.x + c.w; ++x) {
       const std::uint16_t h = u_at(x, y);
       const std::size_t k = static_cast<std::size_t>(y - c.y) * static_cast<std::size_t>(c.w) +

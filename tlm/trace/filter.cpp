@@ -1,13 +1,13 @@
 #include "tlm/trace/filter.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <csignal>
 #include <cstring>
 #include <stdexcept>
+
+#include "tlm/output_file.hpp"
 
 namespace tlm::trace {
 
@@ -170,9 +170,11 @@ bool TraceFilter::may_match_below(std::string_view prefix) const {
 
 FileSink::FileSink(const std::string& path)
     : name_(path), owned_(true), buf_(std::make_unique<char[]>(kBufferSize)) {
-  file_ = std::fopen(path.c_str(), "wb");
+  const std::string partial = partial_name(path).string();
+  file_ = std::fopen(partial.c_str(), "wb");
   if (file_ == nullptr)
-    throw std::runtime_error("cannot open trace file '" + path + "': " + std::strerror(errno));
+    throw std::runtime_error("cannot open trace file '" + path + "' (written as '" + partial +
+                             "'): " + std::strerror(errno));
   // Our buffer is the only one: no second copy inside stdio.
   std::setvbuf(file_, nullptr, _IONBF, 0);
 }
@@ -250,52 +252,11 @@ void FileSink::close() {
   if (std::fflush(file_) != 0) failed_ = true;
   if (owned_ && std::fclose(file_) != 0) failed_ = true;
   file_ = nullptr;
-  check_error();
-}
-
-// ---------------------------------------------------------------------------- interrupt
-
-namespace {
-
-// Constant-initialised, so no static-initialisation-order issue; lock-free, so storing
-// to it from a signal handler is async-signal-safe.
-std::atomic<bool> g_interrupt{false};
-static_assert(std::atomic<bool>::is_always_lock_free);
-
-std::atomic<int> g_signal{0};
-static_assert(std::atomic<int>::is_always_lock_free);
-
-void on_signal(int signo) {
-  g_signal.store(signo, std::memory_order_relaxed);
-  g_interrupt.store(true, std::memory_order_relaxed);
-}
-
-}  // namespace
-
-void request_interrupt() noexcept { g_interrupt.store(true, std::memory_order_relaxed); }
-bool interrupt_requested() noexcept { return g_interrupt.load(std::memory_order_relaxed); }
-void clear_interrupt() noexcept {
-  g_interrupt.store(false, std::memory_order_relaxed);
-  g_signal.store(0, std::memory_order_relaxed);
-}
-int interrupt_signal() noexcept { return g_signal.load(std::memory_order_relaxed); }
-const char* interrupt_signal_name() noexcept {
-  switch (interrupt_signal()) {
-    case SIGINT: return "SIGINT";
-    case SIGTERM: return "SIGTERM";
-    default: return "";
+  if (owned_) {
+    if (failed_) std::remove(partial_name(name_).c_str());  // never published half-written
+    else publish(partial_name(name_), name_);
   }
-}
-
-void install_sigint_handler() {
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = SA_RESETHAND | SA_RESTART;
-  for (int s : {SIGINT, SIGTERM})
-    if (sigaction(s, &sa, nullptr) != 0)
-      throw std::runtime_error(std::string("install_sigint_handler: sigaction failed: ") +
-                               std::strerror(errno));
+  check_error();
 }
 
 }  // namespace tlm::trace

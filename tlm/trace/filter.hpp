@@ -1,7 +1,7 @@
 #pragma once
 // Pieces shared by the trace writers (vcd.hpp, perfetto.hpp): which part of a run to
-// record (TraceFilter), a bounded-memory file sink (FileSink), and the Ctrl-C flag that
-// lets a simulation end normally so every writer closes its file properly.
+// record (TraceFilter) and a bounded-memory file sink (FileSink). The Ctrl-C/SIGTERM request
+// that lets a simulation end normally, so every writer closes its file, is tlm/interrupt.hpp.
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -63,11 +63,13 @@ class TraceFilter {
 // An output file written through one fixed-size buffer: memory stays at kBufferSize
 // however long the run, and the C library's own buffering is switched off so data is
 // copied once. Write errors (disk full) are remembered and reported by flush()/close().
+// A sink on a path writes PATH.tmp and renames it to PATH when closed (tlm/output_file.hpp),
+// so PATH only ever holds a whole file; after a write error PATH.tmp is removed instead.
 class FileSink {
  public:
   static constexpr std::size_t kBufferSize = 64 * 1024;
 
-  // Creates/truncates `path`; throws std::runtime_error naming it if it cannot be opened.
+  // Creates/truncates PATH.tmp; throws std::runtime_error naming `path` if it cannot.
   explicit FileSink(const std::string& path);
   // Writes to an already open stream (e.g. stdout); the sink does not close it.
   explicit FileSink(std::FILE* stream);
@@ -102,7 +104,7 @@ class FileSink {
 
   // Hands the buffer to the OS (write + fflush); throws std::runtime_error on an error.
   void flush();
-  // flush() and release the file; idempotent.
+  // flush(), release the file and rename PATH.tmp to PATH; idempotent.
   void close();
   bool is_open() const { return file_ != nullptr; }
   const std::string& name() const { return name_; }
@@ -119,24 +121,5 @@ class FileSink {
   std::unique_ptr<char[]> buf_;
   std::size_t used_ = 0;
 };
-
-// --- Interrupt request (Ctrl-C) ------------------------------------------------------
-// This flag is the only process-wide state of the trace layer. It has to be global: a
-// POSIX signal handler receives no context pointer, and all it may safely do is store to
-// a lock-free atomic. The simulation loop polls interrupt_requested() and ends the run
-// gracefully, so trace writers are closed by their owners as on a normal end instead of
-// leaving truncated files.
-void request_interrupt() noexcept;
-bool interrupt_requested() noexcept;
-void clear_interrupt() noexcept;
-// The signal that requested the interrupt (SIGINT, SIGTERM), or 0 (none, or a request from
-// code), and its name ("SIGINT", "SIGTERM", "" for none).
-int interrupt_signal() noexcept;
-const char* interrupt_signal_name() noexcept;
-// Installs a SIGINT and a SIGTERM handler (Ctrl-C; what batch schedulers, `timeout` and Dask
-// send) that only record the request. Each is one-shot (SA_RESETHAND): a second signal gets
-// the default action and kills a run that does not poll the flag. Throws std::runtime_error
-// if sigaction fails.
-void install_sigint_handler();
 
 }  // namespace tlm::trace

@@ -1,10 +1,13 @@
 #include "tlm/trace/fst.hpp"
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 
 #include <fstapi.h>
+
+#include "tlm/output_file.hpp"
 
 namespace tlm::trace {
 
@@ -22,7 +25,8 @@ FstFile::FstFile(const std::string& path, int timescale_exponent) : name_(path) 
     throw std::invalid_argument("FST timescale 1e" + std::to_string(timescale_exponent) +
                                 " s is outside 1 fs .. 100 s");
   errno = 0;
-  ctx_ = fstWriterCreate(path.c_str(), /*use_compressed_hier=*/1);
+  // Written as PATH.tmp and renamed by close(): PATH only ever holds a whole file.
+  ctx_ = fstWriterCreate(partial_name(path).c_str(), /*use_compressed_hier=*/1);
   if (ctx_ == nullptr)
     throw std::runtime_error("cannot open trace file '" + path +
                              "': " + (errno != 0 ? std::strerror(errno) : "FST writer failed"));
@@ -84,8 +88,11 @@ void FstFile::close() {
   ctx_ = nullptr;  // first: a throw below must not make the destructor close twice
   const bool seek_failed = fstWriterGetFseekFailed(ctx) != 0;
   fstWriterClose(ctx);
-  if (seek_failed)
+  if (seek_failed) {
+    std::remove(partial_name(name_).c_str());
     throw std::runtime_error("write error (failed seek) on trace file '" + name_ + "'");
+  }
+  publish(partial_name(name_), name_);
 }
 
 }  // namespace tlm::trace

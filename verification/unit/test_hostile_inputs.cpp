@@ -239,12 +239,13 @@ TEST(HostileCli, OptionMistakesGetPlainMessages) {
 
 TEST(HostileCli, SigtermEndsTheRunLikeCtrlC) {
   // What batch schedulers, `timeout` and Dask send: a partial report naming the signal, valid
-  // traces, exit 1. The signal goes once trace.vcd exists (rtlm's handlers are in place by then).
+  // traces, exit 1. The signal goes once the trace is being written (trace.vcd.tmp: a trace
+  // has its final name only when whole; rtlm's handlers are in place by then).
   const fs::path d = scratch("sigterm");
   const std::string run = std::string(RTLM_BINARY_DIR) + "/rtlm run example --frames 1000000 --trace vcd,perfetto " +
                           "--trace-window :50us --quiet --out " + d.string() + " 2>" + (d / "stderr.txt").string() +
                           " >/dev/null";
-  const std::string vcd = (d / "trace.vcd").string();
+  const std::string vcd = (d / "trace.vcd.tmp").string();
   const std::string cmd = "sh -c '" + run + " & p=$!; i=0; while [ ! -e " + vcd +
                           " ] && [ $i -lt 1200 ]; do sleep 0.05; i=$((i+1)); done; sleep 0.2; kill -TERM $p; wait $p'";
   const int code = rtlm::testing::exit_code(std::system(cmd.c_str()));
@@ -258,6 +259,38 @@ TEST(HostileCli, SigtermEndsTheRunLikeCtrlC) {
   EXPECT_LT(rep["frames"].get<int>(), 1000000);
   EXPECT_TRUE(nlohmann::json::accept(rtlm::testing::slurp(d / "trace.json")));
   EXPECT_TRUE(nlohmann::json::accept(rtlm::testing::slurp(d / "stats.json")));
+  EXPECT_EQ(rep.value("interrupted_phase", ""), "simulation");
+  for (const char* f : {"trace.vcd.tmp", "trace.json.tmp", "report.json.tmp"}) EXPECT_FALSE(fs::exists(d / f)) << f;
+}
+
+// A signal while the scene is still being built (tre-benchmark generates a 7455 x 8005 map
+// for seconds) ends the run there, not when the build is done: exit 1, report.json saying
+// phase "build" and no frames, empty statistics, valid traces, and the message says so.
+TEST(HostileCli, SigtermDuringTheSceneBuildEndsItThere) {
+  const fs::path d = scratch("sigterm-build");
+  const std::string run = std::string(RTLM_BINARY_DIR) + "/rtlm run tre-benchmark --frames 1 --fidelity functional " +
+                          "--trace vcd,perfetto --quiet --out " + d.string() + " 2>" + (d / "stderr.txt").string() +
+                          " >/dev/null";
+  const std::string lock = (d / ".rtlm.lock").string();
+  // The lock holds the pid once configuration is done (the handlers are installed before it).
+  const std::string cmd = "sh -c '" + run + " & p=$!; i=0; while [ \"$(cat " + lock +
+                          " 2>/dev/null)\" != \"$p\" ] && [ $i -lt 1200 ]; do sleep 0.05; i=$((i+1)); done; " +
+                          "sleep 0.3; kill -TERM $p; wait $p'";
+  const int code = rtlm::testing::exit_code(std::system(cmd.c_str()));
+  const std::string err = rtlm::testing::slurp(d / "stderr.txt");
+  EXPECT_EQ(code, 1) << err;
+  EXPECT_THAT(err, HasSubstr("interrupted (SIGTERM) while building scene 'tre-benchmark'"));
+  const auto rep = rtlm::testing::read_json(d / "report.json");
+  ASSERT_TRUE(rep.contains("interrupted")) << err;
+  EXPECT_TRUE(rep["interrupted"].get<bool>());
+  EXPECT_EQ(rep.value("interrupted_phase", ""), "build");
+  EXPECT_EQ(rep.value("interrupted_by", ""), "SIGTERM");
+  EXPECT_EQ(rep["frames"].get<int>(), 0);
+  EXPECT_EQ(rep["frames_requested"].get<int>(), 1);
+  EXPECT_TRUE(rep["params"].contains("tre.map.width")) << rep["params"].dump().substr(0, 200);
+  EXPECT_EQ(rtlm::testing::read_json(d / "stats.json"), nlohmann::json::object());
+  EXPECT_TRUE(nlohmann::json::accept(rtlm::testing::slurp(d / "trace.json")));
+  EXPECT_THAT(rtlm::testing::slurp(d / "trace.vcd"), HasSubstr("$enddefinitions"));
 }
 
 TEST(HostileCli, OneRunPerOutputDirectoryAndNoStaleFrames) {
@@ -267,10 +300,16 @@ TEST(HostileCli, OneRunPerOutputDirectoryAndNoStaleFrames) {
   // Frames from an earlier, longer run are removed (and said), other files are left alone.
   for (const char* f : {"frame_0007.png", "frame_0123.png"}) std::ofstream(out / f) << "old";
   std::ofstream(out / "notes.txt") << "mine";
+  // Partial files of a run killed mid-write go too; a .tmp of the user's stays.
+  for (const char* f : {"trace.vcd.tmp", "frame_0002.png.tmp", "mine.tmp"}) std::ofstream(out / f) << "half";
   auto r = run_rtlm("run example --frames 1 --quiet --out " + out.string(), d, "timeout 60");
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("removed 2 frame_*.png left in"));
+  EXPECT_THAT(r.err, HasSubstr("removed 2 partial file(s) (*.tmp) left in"));
   EXPECT_FALSE(fs::exists(out / "frame_0007.png"));
+  EXPECT_FALSE(fs::exists(out / "trace.vcd.tmp"));
+  EXPECT_FALSE(fs::exists(out / "frame_0002.png.tmp"));
+  EXPECT_TRUE(fs::exists(out / "mine.tmp"));
   EXPECT_TRUE(fs::exists(out / "notes.txt"));
   EXPECT_FALSE(fs::exists(out / "report.json.tmp"));  // written aside and renamed
   EXPECT_TRUE(nlohmann::json::accept(rtlm::testing::slurp(out / "report.json")));

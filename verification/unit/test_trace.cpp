@@ -5,7 +5,6 @@
 
 #include <sys/wait.h>
 
-#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -289,7 +288,7 @@ TEST(TraceFilter, GlobPatterns) {
   EXPECT_FALSE(glob_match_prefix("cell.spe?.dma", "cell.spe10."));
 }
 
-// ------------------------------------------------------------------ FileSink & interrupt
+// ------------------------------------------------------------------ FileSink
 
 TEST(FileSink, BuffersAndWritesEverything) {
   const std::string path = out_path(".txt");
@@ -313,23 +312,30 @@ TEST(FileSink, BuffersAndWritesEverything) {
     sink.write_double(-2.5e-300);
     expect += "0.1-2.5e-300";
     sink.flush();
-    EXPECT_EQ(slurp(path), expect);  // flush() reached the file
+    // flush() reached the file, which keeps its partial name until it is whole.
+    EXPECT_EQ(slurp(path + ".tmp"), expect);
+    EXPECT_FALSE(std::filesystem::exists(path));
   }
-  EXPECT_EQ(slurp(path), expect);
+  EXPECT_EQ(slurp(path), expect);  // closed by the destructor: renamed
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
   EXPECT_THROW(tlm::trace::FileSink("/nonexistent-dir/x/y.vcd"), std::runtime_error);
 }
 
-TEST(Interrupt, FlagAndSigintHandler) {
-  using namespace tlm::trace;
-  clear_interrupt();
-  EXPECT_FALSE(interrupt_requested());
-  request_interrupt();
-  EXPECT_TRUE(interrupt_requested());
-  clear_interrupt();
-  install_sigint_handler();
-  ASSERT_EQ(std::raise(SIGINT), 0);  // the handler only sets the flag: we survive
-  EXPECT_TRUE(interrupt_requested());
-  clear_interrupt();
+// A sink closed explicitly is published at once; a second close() changes nothing; an
+// existing file of that name is replaced whole.
+TEST(FileSink, PublishesOnClose) {
+  const std::string path = out_path(".txt");
+  {
+    std::ofstream(path) << "an earlier run's longer file\n";
+  }
+  tlm::trace::FileSink sink(path);
+  sink.write("new\n");
+  EXPECT_EQ(slurp(path), "an earlier run's longer file\n");  // untouched until whole
+  sink.close();
+  EXPECT_EQ(slurp(path), "new\n");
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  EXPECT_NO_THROW(sink.close());
+  EXPECT_EQ(slurp(path), "new\n");
 }
 
 // ------------------------------------------------------------------ VCD
