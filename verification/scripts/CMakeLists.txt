@@ -20,3 +20,10 @@ add_test(NAME bench_schema
          COMMAND ${RTLM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_benchlib.py
                  --scratch ${PROJECT_BINARY_DIR}/test-scratch/bench_schema)
 set_tests_properties(bench_schema PROPERTIES LABELS unit TIMEOUT 60)
+# Property-based tests of the sweep-file parser with hypothesis (issue 16's fuzzing,
+# docs/reliability.md): any file or structure gives points or a SweepError, in bounded memory;
+# about 10 s.
+add_test(NAME sweep_fuzz
+         COMMAND ${RTLM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_sweep_fuzz.py
+                 --scratch ${PROJECT_BINARY_DIR}/test-scratch/sweep_fuzz)
+set_tests_properties(sweep_fuzz PROPERTIES LABELS unit TIMEOUT 300)
