@@ -80,6 +80,23 @@ class SweepError(Exception):
     """A sweep-file or usage error: exit code 2."""
 
 
+def _short_repr():
+    import reprlib
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxtuple, r.maxdict, r.maxset = 3, 8, 8, 6, 8
+    r.maxstring, r.maxother, r.maxlong = 80, 80, 40
+    return r
+
+
+_SHORT = _short_repr()
+
+
+def short(v):
+    """repr() for messages, bounded: a YAML alias bomb (a 400-byte file whose value is 9^9
+    items) would otherwise be printed whole (found by verification/scripts/test_sweep_fuzz.py)."""
+    return _SHORT.repr(v)
+
+
 # ---------------------------------------------------------------- the sweep file
 
 def load_file(path):
@@ -99,11 +116,15 @@ def load_file(path):
         raise SweepError(f"{path}: cannot read: {e.strerror}")
     except UnicodeDecodeError as e:
         raise SweepError(f"{path}: not UTF-8 text (byte {e.start})")
+    # Both parsers recurse per nesting level: "[[[[..." deeper than Python's stack is a
+    # RecursionError, not a parse error (found by verification/scripts/test_sweep_fuzz.py).
     if path.endswith(".json"):
         try:
             data = json.loads(text)
         except json.JSONDecodeError as e:
             raise SweepError(f"{path}:{e.lineno}:{e.colno}: invalid JSON: {e.msg}")
+        except RecursionError:
+            raise SweepError(f"{path}: invalid JSON: nested too deeply")
     else:
         import yaml
         try:
@@ -112,6 +133,8 @@ def load_file(path):
             mark = getattr(e, "problem_mark", None)
             where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else path
             raise SweepError(f"{where}: invalid YAML: {getattr(e, 'problem', None) or e}")
+        except RecursionError:
+            raise SweepError(f"{path}: invalid YAML: nested too deeply")
     if not isinstance(data, dict):
         raise SweepError(f"{path}: the sweep must be a mapping (name, scenes, grid, ...), "
                          f"not {type(data).__name__}")
@@ -139,60 +162,74 @@ def expand_values(where, spec):
         if kind == "range":
             if not nums or len(args) not in (2, 3) or not all(isinstance(a, int) for a in args):
                 raise SweepError(f"{where}.range: needs [start, stop] or [start, stop, step] "
-                                 f"integers (stop included), got {args!r}")
+                                 f"integers (stop included), got {short(args)}")
             step = args[2] if len(args) == 3 else 1
             if step == 0:
                 raise SweepError(f"{where}.range: step must not be 0")
             r = range(args[0], args[1] + (1 if step > 0 else -1), step)
-            if len(r) > MAX_POINTS:
-                raise SweepError(f"{where}.range: {args!r} gives {len(r)} values; a sweep may have "
+            try:
+                count = len(r)
+            except OverflowError:  # more than sys.maxsize values
+                count = math.inf
+            if count > MAX_POINTS:
+                raise SweepError(f"{where}.range: {short(args)} gives {count} values; a sweep may have "
                                  f"at most {MAX_POINTS} points")
             vals = list(r)
             if not vals:
-                raise SweepError(f"{where}.range: {args!r} gives no values")
+                raise SweepError(f"{where}.range: {short(args)} gives no values")
             return vals
         if kind in ("linspace", "geomspace"):
-            if not nums or len(args) != 3 or not isinstance(args[2], int) or args[2] < 1:
-                raise SweepError(f"{where}.{kind}: needs [first, last, count] with count a "
-                                 f"positive integer, got {args!r}")
+            if not nums or len(args) != 3 or not isinstance(args[2], int) or args[2] < 1 or \
+                    not all(math.isfinite(a) for a in args[:2]):
+                raise SweepError(f"{where}.{kind}: needs [first, last, count] with finite first and "
+                                 f"last and count a positive integer, got {short(args)}")
             a, b, n = args
             if n > MAX_POINTS:
                 raise SweepError(f"{where}.{kind}: count {n}; a sweep may have at most "
                                  f"{MAX_POINTS} points")
             if kind == "geomspace" and (a <= 0 or b <= 0):
-                raise SweepError(f"{where}.geomspace: first and last must be > 0, got {args!r}")
+                raise SweepError(f"{where}.geomspace: first and last must be > 0, got {short(args)}")
             if n == 1:
                 return [a]
+            # b - a or b / a can overflow for finite a and b: then the weighted forms, which
+            # stay finite (the usual forms otherwise: they give 10, 100, 1000 exactly).
             if kind == "linspace":
-                return [a + (b - a) * i / (n - 1) for i in range(n)]
-            return [a * (b / a) ** (i / (n - 1)) for i in range(n)]
+                if math.isfinite(b - a):
+                    return [a + (b - a) * i / (n - 1) for i in range(n)]
+                return [a * (1 - i / (n - 1)) + b * (i / (n - 1)) for i in range(n)]
+            if math.isfinite(b / a) and b / a > 0:
+                return [a * (b / a) ** (i / (n - 1)) for i in range(n)]
+            la, lb = math.log(a), math.log(b)
+            return [math.exp(la * (1 - i / (n - 1)) + lb * (i / (n - 1))) for i in range(n)]
         raise SweepError(f"{where}: unknown value generator '{kind}' "
                          f"(valid: a list, range, linspace, geomspace)")
     raise SweepError(f"{where}: expected a list of values or one of "
-                     f"{{range|linspace|geomspace: [...]}}, got {spec!r}")
+                     f"{{range|linspace|geomspace: [...]}}, got {short(spec)}")
 
 
 def sample_value(where, spec, rng):
     if not (isinstance(spec, dict) and len(spec) == 1):
         raise SweepError(f"{where}: expected one of {{{'|'.join(RANDOM_KINDS)}: [...]}}, "
-                         f"got {spec!r}")
+                         f"got {short(spec)}")
     (kind, args), = spec.items()
     if kind == "choice":
         if not isinstance(args, list) or not args or not all(is_scalar(a) for a in args):
-            raise SweepError(f"{where}.choice: needs a non-empty list of values, got {args!r}")
+            raise SweepError(f"{where}.choice: needs a non-empty list of values, got {short(args)}")
         return args[rng.randrange(len(args))]
     if kind not in RANDOM_KINDS:
         raise SweepError(f"{where}: unknown distribution '{kind}' "
                          f"(valid: {', '.join(RANDOM_KINDS)})")
     if not (isinstance(args, list) and len(args) == 2 and
-            all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args)):
-        raise SweepError(f"{where}.{kind}: needs [low, high] numbers, got {args!r}")
+            all(isinstance(a, (int, float)) and not isinstance(a, bool) and
+                abs(a) < 1e300 for a in args)):  # also refuses inf, nan, and ints beyond floats
+        raise SweepError(f"{where}.{kind}: needs [low, high] finite numbers (|x| < 1e300), "
+                         f"got {short(args)}")
     lo, hi = args
     if lo > hi:
         raise SweepError(f"{where}.{kind}: low {lo} is above high {hi}")
     if kind in ("int", "logint"):
         if not all(isinstance(a, int) for a in args):
-            raise SweepError(f"{where}.{kind}: needs integer bounds, got {args!r}")
+            raise SweepError(f"{where}.{kind}: needs integer bounds, got {short(args)}")
         if kind == "int":
             return rng.randint(lo, hi)
         if lo <= 0:
@@ -217,7 +254,7 @@ def build_points(path, data):
                              f"; valid keys: {', '.join(TOP_KEYS)}")
     name = data.get("name", os.path.splitext(os.path.basename(path))[0])
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-        raise SweepError(f"{path}: name: must be letters, digits, '_', '.', '-', got {name!r}")
+        raise SweepError(f"{path}: name: must be letters, digits, '_', '.', '-', got {short(name)}")
 
     lst = data.get("list")
     list_scenes_only = isinstance(lst, list) and lst and \
@@ -231,7 +268,7 @@ def build_points(path, data):
     if "scenes" in data and not (isinstance(scenes, list) and scenes and
                                  all(isinstance(s, str) for s in scenes)):
         raise SweepError(f"{path}: scenes: must be a scene name or a non-empty list of names, "
-                         f"got {data['scenes']!r}")
+                         f"got {short(data['scenes'])}")
     if scenes and list_scenes_only:
         raise SweepError(f"{path}: list: entries name their scene, so drop the top-level "
                          f"'scenes' (or the entries' 'scene')")
@@ -242,7 +279,7 @@ def build_points(path, data):
             fixed[k] = (data[k], f"{path}: {k}")
     sets = data.get("set", {})
     if not isinstance(sets, dict):
-        raise SweepError(f"{path}: set: must be a mapping parameter: value, got {sets!r}")
+        raise SweepError(f"{path}: set: must be a mapping parameter: value, got {short(sets)}")
     for k, v in sets.items():
         if k in RESERVED:
             raise SweepError(f"{path}: set.{k}: '{k}' is not a --set parameter; give it at the "
@@ -265,7 +302,7 @@ def build_points(path, data):
 
     grid = data.get("grid", {})
     if not isinstance(grid, dict):
-        raise SweepError(f"{path}: grid: must be a mapping parameter: values, got {grid!r}")
+        raise SweepError(f"{path}: grid: must be a mapping parameter: values, got {short(grid)}")
     for k, spec in grid.items():
         claim(str(k), "grid")
         vals = expand_values(f"{path}: grid.{k}", spec)
@@ -273,12 +310,12 @@ def build_points(path, data):
 
     if lst is not None:
         if not (isinstance(lst, list) and lst):
-            raise SweepError(f"{path}: list: must be a non-empty list of mappings, got {lst!r}")
+            raise SweepError(f"{path}: list: must be a non-empty list of mappings, got {short(lst)}")
         entries = []
         for i, e in enumerate(lst):
             if not isinstance(e, dict) or not e:
                 raise SweepError(f"{path}: list[{i}]: must be a non-empty mapping "
-                                 f"parameter: value, got {e!r}")
+                                 f"parameter: value, got {short(e)}")
             for k in e:
                 claim(str(k), "list")
             entries.append({str(k): (v, f"{path}: list[{i}].{k}") for k, v in e.items()})
@@ -295,13 +332,13 @@ def build_points(path, data):
                 raise SweepError(f"{path}: random.{k}: unknown key (valid: samples, seed, params)")
         n = rnd.get("samples")
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-            raise SweepError(f"{path}: random.samples: must be a positive integer, got {n!r}")
+            raise SweepError(f"{path}: random.samples: must be a positive integer, got {short(n)}")
         if n > MAX_POINTS:
             raise SweepError(f"{path}: random.samples: {n}; a sweep may have at most {MAX_POINTS} points")
         seed = rnd.get("seed")
         if not isinstance(seed, int) or isinstance(seed, bool):
             raise SweepError(f"{path}: random.seed: must be an integer (the sample is seeded so "
-                             f"a rerun draws the same points), got {seed!r}")
+                             f"a rerun draws the same points), got {short(seed)}")
         params = rnd.get("params")
         if not isinstance(params, dict) or not params:
             raise SweepError(f"{path}: random.params: must be a non-empty mapping "
@@ -400,7 +437,7 @@ def check_range(where, name, value, rng):
     if "|" in rng and not rng.startswith("["):
         choices = rng.split("|")
         if str(value) not in choices:
-            return f"{where}: {name} = {value!r} is not one of {rng}"
+            return f"{where}: {name} = {short(value)} is not one of {rng}"
         return None
     m = re.fullmatch(r"\[([-+0-9.eE]+), ([-+0-9.eE]+)\]", rng)
     if not m:
@@ -409,9 +446,9 @@ def check_range(where, name, value, rng):
     try:
         x = float(value)
     except (TypeError, ValueError):
-        return f"{where}: {name} = {value!r} is not a number (range {rng})"
+        return f"{where}: {name} = {short(value)} is not a number (range {rng})"
     if not (lo <= x <= hi):
-        return f"{where}: {name} = {value!r} is outside {rng}"
+        return f"{where}: {name} = {short(value)} is outside {rng}"
     return None
 
 
@@ -470,14 +507,14 @@ def validate(points, extra, rtlm, in_process=False):
                 continue
             if k == "fidelity":
                 if v not in FIDELITIES:
-                    raise SweepError(f"{where}: fidelity = {v!r} is not one of "
+                    raise SweepError(f"{where}: fidelity = {short(v)} is not one of "
                                      f"{', '.join(FIDELITIES)}")
             elif k == "frames":
                 if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-                    raise SweepError(f"{where}: frames = {v!r} must be a positive integer")
+                    raise SweepError(f"{where}: frames = {short(v)} must be a positive integer")
             elif k == "label":
                 if not isinstance(v, str):
-                    raise SweepError(f"{where}: label must be a string, got {v!r}")
+                    raise SweepError(f"{where}: label must be a string, got {short(v)}")
             elif k == "assets":
                 dirs = [v] if isinstance(v, str) else v
                 if not (isinstance(dirs, list) and all(isinstance(d, str) for d in dirs)):
@@ -493,7 +530,7 @@ def validate(points, extra, rtlm, in_process=False):
                                      f" (see `rtlm list --params --scene {scene}`)")
                 if not is_scalar(v):
                     raise SweepError(f"{where}: {k}: a value must be a number, string or "
-                                     f"boolean, got {v!r}")
+                                     f"boolean, got {short(v)}")
                 err = check_range(where, k, v, table[k])
                 if err:
                     raise SweepError(err)
