@@ -14,6 +14,16 @@
 namespace {
 
 namespace fs = std::filesystem;
+
+// ASan reserves terabytes of address space for its shadow and holds freed memory in a
+// quarantine: no address-space cap and no RSS figures under it.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAsan = true;
+const std::string kCap = "";
+#else
+constexpr bool kAsan = false;
+const std::string kCap = "prlimit --as=2000000000 ";
+#endif
 using rtlm::testing::read_json;
 using rtlm::testing::run_rtlm;
 using rtlm::testing::scratch;
@@ -29,7 +39,7 @@ TEST(RunMemory, TwoBillionFramesRunInConstantMemoryUntilStopped) {
   const fs::path small = scratch("memory/two-frames");
   // At lt: functional time does not advance, and the stop request is polled between time steps.
   auto r = run_rtlm("run tre-default --fidelity lt --frames 2 --quiet --out " + small.string() + kSmallTre, small,
-                    "timeout 120 prlimit --as=2000000000");
+                    "timeout 120 " + kCap);
   ASSERT_EQ(r.code, 0) << r.err;
   const auto two = read_json(small / "report.json");
   ASSERT_TRUE(two.contains("host_peak_rss_bytes"));
@@ -39,7 +49,7 @@ TEST(RunMemory, TwoBillionFramesRunInConstantMemoryUntilStopped) {
   // run starts rendering at once (it used to build a 4.3 GB path first) and is stopped by
   // SIGTERM a few seconds in, after some frames.
   const fs::path d = scratch("memory/two-billion");
-  const std::string run = "prlimit --as=2000000000 " + std::string(RTLM_BINARY_DIR) +
+  const std::string run = kCap + std::string(RTLM_BINARY_DIR) +
                           "/rtlm run tre-default --fidelity lt --frames 2000000000 --quiet --out " + d.string() +
                           kSmallTre + " 2>" + (d / "stderr.txt").string() + " >/dev/null";
   const std::string frame = (d / "frame_0002.png").string();
@@ -56,7 +66,8 @@ TEST(RunMemory, TwoBillionFramesRunInConstantMemoryUntilStopped) {
   EXPECT_GE(rep["frames"].get<int>(), 3) << err;
   // The memory of a 2-frame run, give or take the allocator.
   const double rss = rep["host_peak_rss_bytes"].get<double>();
-  EXPECT_LT(rss, 1.15 * two_rss + 16e6) << "2 frames: " << two_rss << " bytes; " << rep["frames"] << " frames: " << rss;
+  if (!kAsan)
+    EXPECT_LT(rss, 1.15 * two_rss + 16e6) << "2 frames: " << two_rss << " bytes; " << rep["frames"] << " frames: " << rss;
   // The estimate does not depend on the frame count.
   EXPECT_EQ(rep["memory_estimate_bytes"], two["memory_estimate_bytes"]);
 }
@@ -93,6 +104,7 @@ TEST(RunMemory, MaxMemoryRefusesARunWhoseEstimateExceedsIt) {
 // The estimate against the measured peak resident set, for scenes of each platform: within a
 // factor of 1.5 either way (docs/reliability.md gives the figures).
 TEST(RunMemory, EstimateIsWithinAFactorOfTheMeasuredPeak) {
+  if (kAsan) GTEST_SKIP() << "ASan's shadow and quarantine are not in the estimate";
   struct Case {
     const char* args;
   };
