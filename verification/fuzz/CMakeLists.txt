@@ -12,10 +12,15 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
                       "scripts/setup installs clang-14 and libclang-rt-14-dev)")
 endif()
 
+# RtlmDependencies defines GTKWave's FST writer for the tracing code; nothing here uses it.
+if(TARGET rtlm_fst)
+  set_target_properties(rtlm_fst PROPERTIES EXCLUDE_FROM_ALL ON)
+endif()
+
 set(RTLM_FUZZ_SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined
                   -fno-omit-frame-pointer)
 # -O1 and line tables only (after the build type's -O2 -g, so they win): the instrumented
-# nlohmann/tinygltf code compiles in about half the time, and stack traces keep file:line.
+# nlohmann/tinygltf code compiles faster, and stack traces keep file:line.
 add_compile_options(-O1 -gline-tables-only)
 set(src ${PROJECT_SOURCE_DIR})
 add_library(rtlm_fuzz_loaders STATIC
