@@ -68,8 +68,9 @@ TEST_F(CompareCli, IdenticalRerunPasses) {
   const auto r = run_rtlm("compare " + (base() / "a").string() + " " + (base() / "b").string(), d);
   EXPECT_EQ(r.code, 0) << r.err << out(d);
   EXPECT_NE(out(d).find("rtlm compare: OK: 0 differences beyond tolerance in 0 of 1 pair;"), std::string::npos) << out(d);
-  // host_* times differ between the runs and are ignored, with a count.
-  EXPECT_NE(out(d).find("built-in **.host_* 5"), std::string::npos) << out(d);
+  // host_* times (and the peak RSS, host_peak_rss_bytes) differ between the runs and are
+  // ignored, with a count.
+  EXPECT_NE(out(d).find("built-in **.host_* 6"), std::string::npos) << out(d);
 }
 
 TEST_F(CompareCli, InjectedChangeIsCaughtAndNamedFirst) {
