@@ -17,7 +17,7 @@ SWEEP = os.path.join(SRC, "scripts", "sweep.py")
 # Host-dependent columns, and the ones naming the mode's command or folder.
 VARYING = ("wall_s", "worker", "started_at", "finished_at", "out_dir", "command", "stderr_tail",
            "report", "host_time_s", "host_s_per_frame", "host_build_s", "host_run_s",
-           "host_run_s_per_frame")
+           "host_run_s_per_frame", "host_peak_rss_bytes")
 
 
 def sweep(args):
