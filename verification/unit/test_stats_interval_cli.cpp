@@ -64,7 +64,7 @@ void counters(const nlohmann::json& j, const std::string& prefix, std::map<std::
 // The report without what legitimately differs (host times, the outputs list, the interval).
 nlohmann::json comparable(nlohmann::json r) {
   for (const char* k : {"host_time_s", "host_s_per_frame", "host_build_s", "host_run_s", "host_run_s_per_frame",
-                        "outputs", "stats_interval"})
+                        "host_peak_rss_bytes", "outputs", "stats_interval"})
     r.erase(k);
   r["summary"].erase("host");
   return r;
