@@ -463,7 +463,19 @@ void Simulation::run(Time until) {
         // (which evaluates them too) follows.
         if (delta_.empty() && !runnable_.empty()) continue;
       }
-      if (!delta_.empty()) goto delta_cycle;
+      if (!delta_.empty()) {
+        if ((rare_ & kRarePoll) && ++deltas_unpolled_ == kDeltaPollInterval) {
+          deltas_unpolled_ = 0;
+          polling_between_steps_ = false;
+          const bool stop = interrupt_poll_();
+          polling_between_steps_ = true;
+          if (stop) {
+            interrupted_ = true;
+            return;
+          }
+        }
+        goto delta_cycle;
+      }
       if ((rare_ & kRarePoll) && interrupt_poll_()) {
         interrupted_ = true;
         return;

@@ -282,13 +282,19 @@ class Simulation {
   bool stopped() const { return rare_ & kRareStop; }
   // True when the last run() ended because an interrupt (SIGINT) was requested.
   bool interrupted() const { return interrupted_; }
+  // True while the interrupt poll is called between time steps (the state holds until
+  // next_event_time()), false while it is called between delta cycles of one time.
+  bool polling_between_time_steps() const { return polling_between_steps_; }
+  static constexpr std::uint64_t kDeltaPollInterval = 1024;
   // The time of the earliest pending timed notification that will fire, Time::max() when
   // none. Between time steps (in the poll hook) the simulated state holds from now() until
   // then, which is what a sampler at fixed simulated intervals needs. Drops stale entries
   // (cancelled or overridden notifications) at the front of the queue, as the next time step
   // would; behaviour and results are unchanged.
   Time next_event_time();
-  // Polled between time steps; e.g. tlm::interrupt_requested (tlm/interrupt.hpp).
+  // Polled between time steps, and every kDeltaPollInterval delta cycles within one time
+  // (a functional-level run whose time never advances still sees a stop request); e.g.
+  // tlm::interrupt_requested (tlm/interrupt.hpp). True ends run() with interrupted().
   void set_interrupt_poll(std::function<bool()> poll) {
     interrupt_poll_ = std::move(poll);
     if (interrupt_poll_)
@@ -488,6 +494,8 @@ class Simulation {
   enum : std::uint8_t { kRareStop = 1, kRareUpdates = 2, kRarePoll = 4 };
   std::uint8_t rare_ = 0;
   bool interrupted_ = false;
+  bool polling_between_steps_ = true;
+  std::uint64_t deltas_unpolled_ = 0;
   bool tearing_down_ = false;
   std::function<bool()> interrupt_poll_;
   std::string name_;

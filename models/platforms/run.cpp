@@ -325,7 +325,8 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   // Polled between time steps, outside simulated time: the progress line costs the model
   // nothing and cannot change its results.
   sim.set_interrupt_poll([&] {
-    if (sampler) sampler->advance(sim.now(), sim.next_event_time());
+    // Between delta cycles the state at this time is not final yet: samples only between steps.
+    if (sampler && sim.polling_between_time_steps()) sampler->advance(sim.now(), sim.next_event_time());
     if (opt.progress && (++polls & 0xfff) == 0)
       progress.update(fmt::format("{}: frame {}/{}  sim {}", scene->name, current_frame + 1, frames, sim.now().str()));
     return tlm::interrupt_requested() || (opt.stop_requested && opt.stop_requested());

@@ -175,12 +175,13 @@ TEST(Cli, RunErrorsExitOneAndStillWriteValidTraces) {
 TEST(Cli, InterruptLeavesValidTracesAndPartialReport) {
   fs::path d = scratch("sigint");
   // Far more frames than fit in the time: SIGINT arrives mid-run. rtlm installs its handler
-  // before it opens the trace files, so the signal goes once trace.vcd exists (not after a
-  // fixed delay, which a loaded machine can outlast before the handler is in place).
+  // before it opens the trace files, so the signal goes once trace.vcd.tmp exists (not after a
+  // fixed delay, which a loaded machine can outlast before the handler is in place; the trace
+  // has its final name only when whole).
   const std::string run = std::string(RTLM_BINARY_DIR) + "/rtlm run example --frames 1000000 --trace vcd,perfetto " +
                           "--trace-window :50us --out " + d.string() + " 2>" + (d / "stderr.txt").string() + " >" +
                           (d / "stdout.txt").string();
-  const std::string vcd_path = (d / "trace.vcd").string();
+  const std::string vcd_path = (d / "trace.vcd.tmp").string();
   const std::string cmd = "sh -c '" + run + " & p=$!; i=0; while [ ! -e " + vcd_path +
                           " ] && [ $i -lt 1200 ]; do sleep 0.05; i=$((i+1)); done; sleep 0.2; kill -INT $p; wait $p'";
   const int st = std::system(cmd.c_str());

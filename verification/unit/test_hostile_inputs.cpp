@@ -263,6 +263,30 @@ TEST(HostileCli, SigtermEndsTheRunLikeCtrlC) {
   for (const char* f : {"trace.vcd.tmp", "trace.json.tmp", "report.json.tmp"}) EXPECT_FALSE(fs::exists(d / f)) << f;
 }
 
+// At `functional` simulated time never advances (every step is a delta cycle): the stop is
+// still seen, through the kernel's poll every 1024 delta cycles.
+TEST(HostileCli, SigtermStopsAFunctionalRunWhoseTimeNeverAdvances) {
+  const fs::path d = scratch("sigterm-functional");
+  const std::string small =
+      " --set tre.render.width=128 --set tre.render.height=72 --set tre.map.width=256 --set tre.map.height=256"
+      " --set tre.render.visibility_steps=200 --set tre.shade.haze_steps=200 --set tre.path.margin=40"
+      " --set tre.path.clearance=15 --set tre.path.speed=5";
+  const std::string run = std::string(RTLM_BINARY_DIR) + "/rtlm run tre-default --fidelity functional " +
+                          "--frames 2000000000 --quiet --out " + d.string() + small + " 2>" +
+                          (d / "stderr.txt").string() + " >/dev/null";
+  const std::string frame = (d / "frame_0002.png").string();
+  const std::string cmd = "timeout -s KILL 120 sh -c '" + run + " & p=$!; i=0; while [ ! -e " + frame +
+                          " ] && [ $i -lt 1200 ]; do sleep 0.05; i=$((i+1)); done; kill -TERM $p; wait $p'";
+  const int code = rtlm::testing::exit_code(std::system(cmd.c_str()));
+  const std::string err = rtlm::testing::slurp(d / "stderr.txt");
+  EXPECT_EQ(code, 1) << err;
+  EXPECT_THAT(err, HasSubstr("interrupted (SIGTERM) during simulation at 0 s"));
+  const auto rep = rtlm::testing::read_json(d / "report.json");
+  ASSERT_TRUE(rep.contains("interrupted")) << err;
+  EXPECT_EQ(rep.value("interrupted_phase", ""), "simulation");
+  EXPECT_GE(rep["frames"].get<int>(), 3);
+}
+
 // A signal while the scene is still being built (tre-benchmark generates a 7455 x 8005 map
 // for seconds) ends the run there, not when the build is done: exit 1, report.json saying
 // phase "build" and no frames, empty statistics, valid traces, and the message says so.

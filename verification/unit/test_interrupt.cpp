@@ -17,6 +17,7 @@
 #include "scenes/mpbr/mesh.hpp"
 #include "scenes/terrain/fractal.hpp"
 #include "tlm/input_file.hpp"
+#include "tlm/simulation.hpp"
 #include "verification/support/rtlm_cli.hpp"
 
 namespace {
@@ -129,6 +130,35 @@ TEST_F(Interrupt, SignalStopsAWorkerWithoutHostWork) {
   tlm::request_interrupt();
   worker.join();
   EXPECT_EQ(outcome.load(), 1);
+}
+
+// A run whose simulated time never advances (the functional level: every step is a delta
+// cycle) still sees a stop request: the poll is also called every kDeltaPollInterval delta
+// cycles, and says it is not between time steps then (a sampler must not sample there).
+TEST_F(Interrupt, DeltaCyclesAlonePollTheStop) {
+  tlm::Simulation sim("deltas");
+  tlm::Event ping(sim, "ping");
+  std::uint64_t turns = 0;
+  sim.spawn("spinner", [&]() -> tlm::Co<void> {
+    for (;;) {
+      ping.notify_delta();
+      co_await ping;
+      ++turns;
+    }
+  });
+  int polls = 0, between_steps = 0;
+  sim.set_interrupt_poll([&] {
+    ++polls;
+    if (sim.polling_between_time_steps()) ++between_steps;
+    return polls == 5;
+  });
+  sim.run();
+  EXPECT_TRUE(sim.interrupted());
+  EXPECT_EQ(sim.now(), tlm::Time::zero());
+  EXPECT_EQ(polls, 5);
+  EXPECT_EQ(between_steps, 0);  // no time step ever happened
+  EXPECT_GE(turns, 4 * tlm::Simulation::kDeltaPollInterval);
+  EXPECT_LE(turns, 5 * tlm::Simulation::kDeltaPollInterval + 1);
 }
 
 // The long builders stop at a request instead of finishing: the terrain generator (on its

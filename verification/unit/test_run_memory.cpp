@@ -66,8 +66,9 @@ TEST(RunMemory, TwoBillionFramesRunInConstantMemoryUntilStopped) {
   EXPECT_GE(rep["frames"].get<int>(), 3) << err;
   // The memory of a 2-frame run, give or take the allocator.
   const double rss = rep["host_peak_rss_bytes"].get<double>();
-  if (!kAsan)
+  if (!kAsan) {
     EXPECT_LT(rss, 1.15 * two_rss + 16e6) << "2 frames: " << two_rss << " bytes; " << rep["frames"] << " frames: " << rss;
+  }
   // The estimate does not depend on the frame count.
   EXPECT_EQ(rep["memory_estimate_bytes"], two["memory_estimate_bytes"]);
 }
