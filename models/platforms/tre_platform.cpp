@@ -287,6 +287,7 @@ class TrePlatform final : public Platform {
     j["clock_hz"] = cell_->core_hz();
     j["chips"] = cell_->chips();
     j["levels"] = {{"cores", to_string(cell_->fidelity())}, {"interconnect", to_string(cell_->interconnect_fidelity())}};
+    if (!server_) return j;  // stopped in prepare() before the server existed: nothing ran
     j["ray_spes"] = server_->ray_spes();
     j["compression_spe"] = server_->compression_spe() ? server_->compression_spe()->name() : "";
     j["map"] = {{"width", info_.width},
@@ -435,6 +436,7 @@ class TrePlatform final : public Platform {
   std::vector<std::string> write_outputs(const std::filesystem::path& dir) override {
     std::vector<std::string> out;
     (void)dir;
+    if (!server_) return out;  // stopped in prepare() before the server existed
     for (int f = 0; f < server_->delivered(); ++f) out.push_back(tre::Client::frame_file_name(static_cast<std::uint32_t>(f)));
     return out;
   }
