@@ -269,7 +269,10 @@ int run_scene_once(const RunOptions& opt, nlohmann::json* verify_result) {
   // generating a terrain, checking the views) call tlm::checkpoint(): a signal or the
   // embedder's stop ends them within about a second, and the progress line shows them.
   Progress progress(opt.progress);
-  tlm::HostWork host_work([&opt] { return opt.stop_requested && opt.stop_requested(); },
+  tlm::HostWork host_work([&opt] {
+                            const auto& ask = opt.stop_requested_now ? opt.stop_requested_now : opt.stop_requested;
+                            return ask && ask();
+                          },
                           [&](std::string_view job, double f) {
                             progress.update(f >= 0 ? fmt::format("{}: {} {:.0f} %", scene->name, job, 100.0 * f)
                                                    : fmt::format("{}: {}", scene->name, job));

@@ -38,8 +38,12 @@ struct RunOptions {
   // own handlers sets this false and requests a stop with tlm::request_interrupt().
   bool install_signal_handlers = true;
   // Polled between time steps with the signal flag: true stops this run as Ctrl-C would
-  // (a per-run stop for embedders running several simulations in one process).
+  // (a per-run stop for embedders running several simulations in one process). It may count
+  // its calls and look only at every Nth (the poll comes every time step).
   std::function<bool()> stop_requested;
+  // The same question answered at once, for the builders' checkpoints before and after the
+  // simulation (asked at most every 200 ms; tlm::HostWork). Empty: stop_requested is asked.
+  std::function<bool()> stop_requested_now;
 };
 
 // Exit codes of the rtlm command.

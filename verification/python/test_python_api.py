@@ -341,8 +341,23 @@ def _test_stop():
         check(isinstance(e, rtlm.RunError) and e.exit_code == 1, "stop: Interrupted is a RunError")
         check(e.report is not None and e.report.interrupted and e.report.frames_done < 24,
               f"stop: partial report {e.report!r}")
-        check(str(e).startswith("rtlm: interrupted at "), f"stop: message {e}")
+        check(str(e).startswith("rtlm: interrupted during simulation at "), f"stop: message {e}")
         print(f"stop: Interrupted after {dt:.2f} s, {e.report.frames_done} of 24 frames")
+    # A stop while the platform is still being built (tre-benchmark generates its 7455 x 8005
+    # map for seconds): the builders' checkpoints see it; a 0-frame report says "build".
+    ev = threading.Event()
+    threading.Timer(0.3, ev.set).start()
+    t0 = time.monotonic()
+    try:
+        rtlm.run("tre-benchmark", fidelity="functional", frames=1, stop=ev)
+        check(False, "stop in build: the run was not stopped")
+    except rtlm.Interrupted as e:
+        dt = time.monotonic() - t0
+        check(e.report is not None and e.report.report.get("interrupted_phase") == "build"
+              and e.report.frames_done == 0, f"stop in build: report {e.report!r}")
+        check(str(e).startswith("rtlm: interrupted while building scene 'tre-benchmark'"),
+              f"stop in build: message {e}")
+        print(f"stop: Interrupted in the build after {dt:.2f} s")
     # Ctrl-C: a real SIGINT to this process while the main thread is in rtlm.run
     threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
     t0 = time.monotonic()

@@ -39,6 +39,17 @@ class PythonStop {
     const auto now = std::chrono::steady_clock::now();
     if (now - last_ < std::chrono::milliseconds(20)) return false;
     last_ = now;
+    return ask();
+  }
+  // Asked at once (the builders' checkpoints, themselves at most every 200 ms).
+  bool now() {
+    if (stopped_) return true;
+    last_ = std::chrono::steady_clock::now();
+    return ask();
+  }
+
+ private:
+  bool ask() {
     py::gil_scoped_acquire gil;
     if (PyErr_CheckSignals() != 0) {  // a handler raised (KeyboardInterrupt): kept for later
       pending_ = std::make_unique<py::error_already_set>();
@@ -54,6 +65,7 @@ class PythonStop {
     return stopped_;
   }
 
+ public:
   // With the GIL held, after the run: re-raises what a signal handler or the stop callable
   // raised during it.
   void rethrow() {
@@ -171,6 +183,7 @@ py::tuple run(const std::string& scene, const std::string& out_dir, const std::s
   opt.log = &log;
   PythonStop poll(std::move(stop));
   opt.stop_requested = [&poll] { return poll(); };
+  opt.stop_requested_now = [&poll] { return poll.now(); };
   int rc = 0;
   {
     py::gil_scoped_release nogil;
