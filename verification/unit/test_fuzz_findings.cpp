@@ -13,22 +13,13 @@
 #include "scenes/image_io.hpp"
 #include "tlm/config.hpp"
 #include "tlm/input_file.hpp"
+#include "verification/support/expect_error.hpp"
 
 namespace {
 
 using ::testing::HasSubstr;
 
-template <class F>
-std::string config_error_of(F&& f) {
-  try {
-    f();
-  } catch (const tlm::ConfigError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("(not a ConfigError) ") + e.what();
-  }
-  return "(no error)";
-}
+using rtlm::testing::config_error_of;
 
 // fuzz_config, regressions/config/set_value_invalid_utf8: `--set fuzz.frames=214z\xb759705` made
 // the int parser's message (json::dump of the value) throw nlohmann's type_error 316, which the

@@ -18,6 +18,7 @@
 #include "scenes/image_io.hpp"
 #include "tlm/config.hpp"
 #include "tlm/input_file.hpp"
+#include "verification/support/expect_error.hpp"
 #include "verification/support/rtlm_cli.hpp"
 
 namespace fs = std::filesystem;
@@ -38,17 +39,7 @@ fs::path make_fifo(const fs::path& p) {
   return p;
 }
 
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const tlm::ConfigError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("(not a ConfigError) ") + e.what();
-  }
-  return "(no error)";
-}
+using rtlm::testing::config_error_of;
 
 // PNG chunks need a correct CRC-32 (libpng rejects the header otherwise).
 std::uint32_t crc32(const std::string& bytes) {
@@ -87,32 +78,32 @@ TEST(InputFile, RefusesWhatIsNotARegularFileWithoutOpeningIt) {
   const fs::path d = scratch("input");
   const fs::path fifo = make_fifo(d / "pipe");
   // Returns at once: stat(), never open() (opening a FIFO for reading blocks).
-  EXPECT_THAT(error_of([&] { tlm::check_input_file(fifo, "tre.map.file"); }),
+  EXPECT_THAT(config_error_of([&] { tlm::check_input_file(fifo, "tre.map.file"); }),
               AllOf(HasSubstr("tre.map.file: "), HasSubstr("pipe"), HasSubstr("FIFO")));
-  EXPECT_THAT(error_of([&] { tlm::check_input_file(d, "--config"); }),
+  EXPECT_THAT(config_error_of([&] { tlm::check_input_file(d, "--config"); }),
               AllOf(HasSubstr("--config: "), HasSubstr("a directory")));
-  EXPECT_THAT(error_of([&] { tlm::check_input_file(d / "absent.json", "k"); }), HasSubstr("no such file"));
-  EXPECT_THAT(error_of([&] { tlm::check_input_file("", "k"); }), HasSubstr("empty path"));
-  EXPECT_THAT(error_of([&] { tlm::check_input_file("/dev/null", "k"); }), HasSubstr("character device"));
+  EXPECT_THAT(config_error_of([&] { tlm::check_input_file(d / "absent.json", "k"); }), HasSubstr("no such file"));
+  EXPECT_THAT(config_error_of([&] { tlm::check_input_file("", "k"); }), HasSubstr("empty path"));
+  EXPECT_THAT(config_error_of([&] { tlm::check_input_file("/dev/null", "k"); }), HasSubstr("character device"));
   std::ofstream(d / "ok.txt") << "12345";
   EXPECT_EQ(tlm::check_input_file(d / "ok.txt", "k"), 5u);
   EXPECT_EQ(tlm::read_text_file(d / "ok.txt", "k"), "12345");
-  EXPECT_THAT(error_of([&] { tlm::read_text_file(d / "ok.txt", "keyframes", 4); }),
+  EXPECT_THAT(config_error_of([&] { tlm::read_text_file(d / "ok.txt", "keyframes", 4); }),
               AllOf(HasSubstr("keyframes: "), HasSubstr("5 bytes"), HasSubstr("limit for this file is 4 bytes")));
   // Outputs: absent or regular is fine, a FIFO is refused.
   EXPECT_NO_THROW(tlm::check_output_file(d / "new.json", "--out"));
   EXPECT_NO_THROW(tlm::check_output_file(d / "ok.txt", "--out"));
-  EXPECT_THAT(error_of([&] { tlm::check_output_file(fifo, "--out"); }),
+  EXPECT_THAT(config_error_of([&] { tlm::check_output_file(fifo, "--out"); }),
               AllOf(HasSubstr("--out: cannot write"), HasSubstr("FIFO")));
 }
 
 TEST(InputFile, LoadForKeyNamesTheKeyAndTheFileOnce) {
-  EXPECT_EQ(error_of([] { tlm::load_for_key("mpbr.object.mesh", "a.obj", []() -> int { throw std::runtime_error("a.obj:3: bad face"); }); }),
+  EXPECT_EQ(config_error_of([] { tlm::load_for_key("mpbr.object.mesh", "a.obj", []() -> int { throw std::runtime_error("a.obj:3: bad face"); }); }),
             "mpbr.object.mesh = 'a.obj': a.obj:3: bad face");
-  EXPECT_THAT(error_of([] { tlm::load_for_key("tre.map.file", "m.png", []() -> int { throw std::bad_alloc(); }); }),
+  EXPECT_THAT(config_error_of([] { tlm::load_for_key("tre.map.file", "m.png", []() -> int { throw std::bad_alloc(); }); }),
               AllOf(HasSubstr("tre.map.file = 'm.png'"), HasSubstr("out of memory")));
   // A message that already names the key is not prefixed twice.
-  EXPECT_EQ(error_of([] { tlm::load_for_key("k.x", "f", []() -> int { throw tlm::ConfigError("k.x: is not set"); }); }),
+  EXPECT_EQ(config_error_of([] { tlm::load_for_key("k.x", "f", []() -> int { throw tlm::ConfigError("k.x: is not set"); }); }),
             "k.x: is not set");
   EXPECT_EQ(tlm::load_for_key("k", "f", [] { return 7; }), 7);
 }
@@ -120,28 +111,28 @@ TEST(InputFile, LoadForKeyNamesTheKeyAndTheFileOnce) {
 TEST(ImageHeader, APngCannotDeclareMoreThanItsBytesCanHold) {
   namespace sc = rtlm::scenes;
   // 100000 x 100000 16-bit grey in 74 bytes: 20 GB raw, deflate cannot expand that far.
-  EXPECT_THAT(error_of([] { sc::check_image_header("h.png", "height image", "png", 100000, 100000, 1, 2, 74,
+  EXPECT_THAT(config_error_of([] { sc::check_image_header("h.png", "height image", "png", 100000, 100000, 1, 2, 74,
                                                    UINT64_MAX); }),
               AllOf(HasSubstr("height image 'h.png'"), HasSubstr("100000x100000"), HasSubstr("74-byte PNG")));
   // The same pixels, at a plausible size for the file: fine (the limit is the caller's).
   EXPECT_NO_THROW(sc::check_image_header("h.png", "height image", "png", 100000, 100000, 1, 2,
                                          std::uint64_t{30} << 20, UINT64_MAX));
   // Pixel limit, whatever the format; and the part held (a crop) is what counts when given.
-  EXPECT_THAT(error_of([] { sc::check_image_header("b.exr", "background depth", "openexr", 60000, 60000, 1, 4,
+  EXPECT_THAT(config_error_of([] { sc::check_image_header("b.exr", "background depth", "openexr", 60000, 60000, 1, 4,
                                                    std::uint64_t{1} << 30); }),
               AllOf(HasSubstr("background depth 'b.exr'"), HasSubstr("limit is 268435456 pixels")));
   EXPECT_NO_THROW(sc::check_image_header("b.exr", "crop", "openexr", 60000, 60000, 1, 4, std::uint64_t{1} << 30,
                                          sc::kMaxImagePixels, 1000 * 1000));
-  EXPECT_THAT(error_of([] { sc::check_image_header("z.png", "image", "png", 0, 10, 1, 1, 100); }),
+  EXPECT_THAT(config_error_of([] { sc::check_image_header("z.png", "image", "png", 0, 10, 1, 1, 100); }),
               HasSubstr("declares 0x10"));
 }
 
 TEST(ImageHeader, ReadImageRefusesALyingPngBeforeDecoding) {
   const fs::path d = scratch("readimage");
   lying_png(d / "big.png", 60000, 60000, 8, 2);
-  EXPECT_THAT(error_of([&] { rtlm::scenes::read_image(d / "big.png"); }),
+  EXPECT_THAT(config_error_of([&] { rtlm::scenes::read_image(d / "big.png"); }),
               AllOf(HasSubstr("big.png"), HasSubstr("60000x60000")));
-  EXPECT_THAT(error_of([&] { rtlm::scenes::read_image(make_fifo(d / "p.png")); }), HasSubstr("FIFO"));
+  EXPECT_THAT(config_error_of([&] { rtlm::scenes::read_image(make_fifo(d / "p.png")); }), HasSubstr("FIFO"));
 }
 
 // ---- the rtlm command ------------------------------------------------------------------------
